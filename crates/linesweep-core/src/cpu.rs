@@ -1,0 +1,162 @@
+//! The CPU reference executor: runs a [`SweepPlan`] with Rust twins of condensers and
+//! accumulators. It is the oracle for GPU tests and the fallback where no adapter exists.
+
+use crate::pattern::{PatternGeometry, SweepPattern};
+use crate::plan::SweepPlan;
+use crate::space::CellGrid;
+
+/// What a condenser sees at one sample (the twin of the WGSL `Sample` struct).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Position in cell coordinates.
+    pub position: Vec<f64>,
+    /// Linear index of the cell holding the sample, if it lies in the grid.
+    pub cell: Option<usize>,
+    /// 0-based index of the sample along its ray.
+    pub step: u32,
+    /// Index of the direction (pattern).
+    pub direction: usize,
+    /// Distance between consecutive samples, cell units.
+    pub step_length: f64,
+    /// Storage index of the sample within its direction.
+    pub storage: u64,
+}
+
+/// Rust twin of a WGSL condenser: what a ray remembers.
+pub trait CpuCondenser: Sync {
+    /// Per-ray state.
+    type State;
+    /// Sweep data emitted per sample.
+    type Data: Clone + Send + Sync;
+    /// State at the ray's entry into the space.
+    fn init(&self, direction: usize) -> Self::State;
+    /// Takes in one sample.
+    fn digest(&self, state: &mut Self::State, sample: &Sample);
+    /// Sweep data after digesting `sample`.
+    fn emit(&self, state: &Self::State, sample: &Sample) -> Self::Data;
+}
+
+/// Rust twin of a WGSL two-pass accumulator: how sweep data becomes output.
+pub trait CpuAccumulator: Sync {
+    /// Sweep data it reads.
+    type Data;
+    /// Per-cell state kept between batches.
+    type State: Clone + Send;
+    /// Final per-cell output.
+    type Output: Send;
+    /// State before any direction.
+    fn begin(&self, cell: usize) -> Self::State;
+    /// Adds the sweep data of direction `direction` at the cell.
+    fn add(&self, state: &mut Self::State, data: &Self::Data, direction: usize);
+    /// Output from the final state.
+    fn finish(&self, state: &Self::State, cell: usize) -> Self::Output;
+}
+
+/// Rust twin of a WGSL direct-mode store: writes sweep data into the output as it is made.
+pub trait CpuDirectStore: Sync {
+    /// Sweep data it stores.
+    type Data;
+    /// Output element.
+    type Output;
+    /// Stores `data` of `sample` into `output`.
+    fn store(&self, output: &mut [Self::Output], sample: &Sample, data: &Self::Data);
+}
+
+/// Sample `step` of ray `ray` as a condenser sees it.
+pub fn sample_of(grid: &CellGrid, pattern: &SweepPattern, direction: usize, ray: usize, step: u32) -> Sample {
+    let position = pattern.sample_position(ray, step);
+    let cell = match pattern.geometry() {
+        PatternGeometry::Snap(_) => Some(grid.linear(&position.iter().map(|x| x.floor() as i64).collect::<Vec<_>>())),
+        PatternGeometry::Uniform(_) => grid.cell_of(&position).map(|c| grid.linear(&c)),
+    };
+    Sample {
+        position,
+        cell,
+        step,
+        direction,
+        step_length: pattern.step_length(),
+        storage: pattern.storage_of(ray, step),
+    }
+}
+
+/// Runs every ray of `plan` through `condenser`, handing each sample and its sweep data to `f`.
+fn sweep_batch<C: CpuCondenser>(
+    grid: &CellGrid,
+    patterns: &[SweepPattern],
+    parts: &[crate::plan::BatchPart],
+    condenser: &C,
+    mut f: impl FnMut(&Sample, C::Data),
+) {
+    for part in parts {
+        let pattern = &patterns[part.direction];
+        for ray in part.rays.clone() {
+            let mut state = condenser.init(part.direction);
+            for step in 0..pattern.rays()[ray].steps {
+                let sample = sample_of(grid, pattern, part.direction, ray, step);
+                condenser.digest(&mut state, &sample);
+                let data = condenser.emit(&state, &sample);
+                f(&sample, data);
+            }
+        }
+    }
+}
+
+/// Two-pass execution (thesis alg. 3–4): per batch, sweep into storage, then gather at every
+/// cell centre from each direction's nearest sample; `finish` after the last batch.
+pub fn run_two_pass<C, A>(
+    grid: &CellGrid,
+    patterns: &[SweepPattern],
+    plan: &SweepPlan,
+    condenser: &C,
+    accumulator: &A,
+) -> Vec<A::Output>
+where
+    C: CpuCondenser,
+    A: CpuAccumulator<Data = C::Data>,
+{
+    let mut states: Vec<A::State> = (0..grid.len()).map(|c| accumulator.begin(c)).collect();
+    for batch in &plan.batches {
+        let words = batch.parts.iter().map(|p| p.storage.end - p.storage.start).sum::<u64>();
+        let mut storage: Vec<Option<C::Data>> = vec![None; words as usize];
+        let part_of = |direction: usize, index: u64| {
+            batch
+                .parts
+                .iter()
+                .find(|p| p.direction == direction && p.storage.contains(&index))
+        };
+        sweep_batch(grid, patterns, &batch.parts, condenser, |sample, data| {
+            let part = part_of(sample.direction, sample.storage).expect("sample storage lies in its part");
+            storage[(part.storage_base + sample.storage - part.storage.start) as usize] = Some(data);
+        });
+        for (cell, state) in states.iter_mut().enumerate() {
+            let centre: Vec<f64> = grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
+            for part in &batch.parts {
+                let Some(index) = patterns[part.direction].storage_index(&centre) else { continue };
+                if !part.storage.contains(&index) {
+                    continue;
+                }
+                if let Some(data) = &storage[(part.storage_base + index - part.storage.start) as usize] {
+                    accumulator.add(state, data, part.direction);
+                }
+            }
+        }
+    }
+    states.iter().enumerate().map(|(c, s)| accumulator.finish(s, c)).collect()
+}
+
+/// Direct execution (thesis alg. 2): each sample's data is stored into `output` at once.
+pub fn run_direct<C, S>(
+    grid: &CellGrid,
+    patterns: &[SweepPattern],
+    plan: &SweepPlan,
+    condenser: &C,
+    store: &S,
+    output: &mut [S::Output],
+) where
+    C: CpuCondenser,
+    S: CpuDirectStore<Data = C::Data>,
+{
+    for batch in &plan.batches {
+        sweep_batch(grid, patterns, &batch.parts, condenser, |sample, data| store.store(output, sample, &data));
+    }
+}
