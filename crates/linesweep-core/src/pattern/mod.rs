@@ -328,8 +328,8 @@ impl SweepPattern {
     /// nearest lattice point and clamped to the ray's samples (thesis
     /// `get_storage_preprojected`).
     pub fn storage_index_preprojected(&self, projected: &[f64]) -> Option<u64> {
-        let step = projected[0].round() as i64;
-        let lattice: Vec<i64> = projected[1..].iter().map(|x| x.round() as i64).collect();
+        let step = round_half_up(projected[0]);
+        let lattice: Vec<i64> = projected[1..].iter().map(|&x| round_half_up(x)).collect();
         self.lookup(&lattice, step)
     }
 
@@ -395,6 +395,11 @@ fn cell_box(grid: &CellGrid, space: &dyn ProblemSpace) -> Result<(Vec<u32>, Vec<
         size.push((z - a) as u32);
     }
     Ok((lo, size))
+}
+
+/// `floor(x + 0.5)`: the rounding the WGSL prelude uses too (WGSL's `round` rounds half to even).
+pub fn round_half_up(x: f64) -> i64 {
+    (x + 0.5).floor() as i64
 }
 
 /// Floor division for a positive divisor.

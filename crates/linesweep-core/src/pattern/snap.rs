@@ -104,13 +104,20 @@ impl SnapGeometry {
     }
 
     /// `[sample, lattice...]` coordinates of `p`, continuous (the base line unrounded).
+    ///
+    /// The base line is taken as `(k * p_j + 1/2) / q`, half a `1/q` past the exact one: at a
+    /// cell centre `k * p_j` is an integer, so the minor coordinates then never tie at a half
+    /// and rounding them (half up, half away from zero or half to even alike) gives exactly
+    /// the integer offset [`Self::base_offset`], i.e. the cell's own sample for spacing 1.
+    /// With the exact base line, `k * p_j / q` ending in `.5` (e.g. direction (2, 1) at odd
+    /// layers) would round to the neighbouring ray.
     pub fn project(&self, p: &[f64]) -> Vec<f64> {
         let m = self.major;
         let rel = p[m] - 0.5 - self.box_lo[m] as f64;
         let k = if self.forward { rel } else { self.box_size[m] as f64 - 1.0 - rel };
         let mut out = vec![k / self.spacing as f64];
         for axis in self.minor_axes() {
-            let base = k * self.numerators[axis] as f64 / SNAP_DENOMINATOR as f64;
+            let base = (k * self.numerators[axis] as f64 + 0.5) / SNAP_DENOMINATOR as f64;
             out.push((p[axis] - 0.5 - self.box_lo[axis] as f64 - base) / self.spacing as f64);
         }
         out

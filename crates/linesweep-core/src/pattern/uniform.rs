@@ -69,8 +69,18 @@ pub(super) fn build(
     let lattice = RayLattice { min: vec![-reach; n - 1], dims: vec![side as u32; n - 1] };
     let mut rays = Vec::new();
     let mut origin = vec![0.0; n];
+    // Lattice coordinates of `cell`, advanced in place like an odometer (`x` fastest).
+    let mut coords = lattice.min.clone();
     for cell in 0..lattice.len() {
-        let coords = lattice.coords(cell);
+        if cell > 0 {
+            for (c, (&min, &dim)) in coords.iter_mut().zip(lattice.min.iter().zip(&lattice.dims)) {
+                *c += 1;
+                if *c < min + dim as i64 {
+                    break;
+                }
+                *c = min;
+            }
+        }
         for (axis, o) in origin.iter_mut().enumerate() {
             *o = geometry.anchor[axis];
             for (i, &u) in coords.iter().enumerate() {

@@ -1,0 +1,429 @@
+//! The kernel builder: assembles the generated header, the user's snippets and the prelude
+//! from `shaders/`, then parses and validates the result with naga (thesis 5.6).
+
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+
+use crate::error::CodegenError;
+use crate::traits::{Access, Accumulator, Binding, Condenser, DirectOutput, DirectStore, Parameter};
+use crate::types::{StructDef, WgslType};
+use crate::vector::{helpers_used, to_vec, vector_types};
+
+const PRELUDE: &str = include_str!("../../../shaders/prelude.wgsl");
+const TWO_PASS: &str = include_str!("../../../shaders/two_pass.wgsl");
+const DIRECT: &str = include_str!("../../../shaders/direct.wgsl");
+
+/// Marker for "no ray" in ray lattices and lookup tables.
+pub const NO_RAY: u32 = u32::MAX;
+/// Marker for "sample outside the grid" in `Sample::cell`.
+pub const NO_CELL: u32 = u32::MAX;
+/// Marker for "no sample of this direction here" from the storage lookups.
+pub const NO_SAMPLE: u32 = u32::MAX;
+/// Pattern kind tag of Uniform parts.
+pub const KIND_UNIFORM: u32 = 0;
+/// Pattern kind tag of SnapToGrid parts.
+pub const KIND_SNAP: u32 = 1;
+
+/// How sweep data reaches the output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Sweep, gather and finish passes (entry points `sweep`, `gather`, `finish`).
+    TwoPass,
+    /// Atomic stores during the sweep (entry point `sweep`).
+    Direct,
+}
+
+/// Options shared by every kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KernelOptions {
+    /// Dimension n of the problem space (>= 1).
+    pub dim: usize,
+    /// Threads per workgroup.
+    pub workgroup_size: u32,
+    /// SnapToGrid denominator q (see `linesweep_core::pattern::SNAP_DENOMINATOR`).
+    pub snap_denominator: u32,
+}
+
+impl KernelOptions {
+    /// Options for dimension `dim` with the default workgroup size of 64.
+    pub fn new(dim: usize) -> Self {
+        Self {
+            dim,
+            workgroup_size: 64,
+            snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32,
+        }
+    }
+
+    fn lattice_dim(&self) -> usize {
+        self.dim.saturating_sub(1).max(1)
+    }
+}
+
+/// A generated, naga-validated kernel.
+#[derive(Debug, Clone)]
+pub struct Kernel {
+    /// The complete WGSL source.
+    pub source: String,
+    /// The validated module.
+    pub module: naga::Module,
+    /// Accumulation mode.
+    pub mode: Mode,
+    /// Options it was built with.
+    pub options: KernelOptions,
+    /// The user bindings of group 1, in binding order.
+    pub user_bindings: Vec<Binding>,
+    /// Bytes per element of the sweep-data buffer (two-pass) or 0 (direct).
+    pub sweep_data_bytes: u64,
+    /// Bytes per cell of the accumulator state (two-pass) or 0.
+    pub state_bytes: u64,
+    /// Bytes per cell of the output.
+    pub output_bytes: u64,
+    /// Whether the kernel uses float atomics.
+    pub float_atomics: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Section {
+    name: String,
+    first_line: usize,
+    lines: usize,
+}
+
+#[derive(Default)]
+struct Assembler {
+    source: String,
+    sections: Vec<Section>,
+}
+
+impl Assembler {
+    fn add(&mut self, name: impl Into<String>, code: &str) {
+        let first_line = self.source.lines().count() + 1;
+        let mut code = code.to_string();
+        if !code.ends_with('\n') {
+            code.push('\n');
+        }
+        let lines = code.lines().count();
+        self.source.push_str(&code);
+        self.sections.push(Section { name: name.into(), first_line, lines });
+    }
+}
+
+/// The generated `PartRecord`: one direction part of a batch, as the prelude reads it.
+pub fn part_record(options: &KernelOptions) -> StructDef {
+    let n = options.dim as u32;
+    let ld = options.lattice_dim() as u32;
+    let arr = |t: WgslType, len: u32| WgslType::Array(Box::new(t), len);
+    let mut s = StructDef::new("PartRecord");
+    for name in [
+        "ray_base",
+        "ray_count",
+        "first_ray",
+        "table_base",
+        "storage_base",
+        "storage_start",
+        "stride",
+        "direction",
+        "kind",
+        "major",
+        "forward",
+    ] {
+        s = s.field(name, WgslType::U32);
+    }
+    s.field("spacing", WgslType::I32)
+        .field("layers", WgslType::I32)
+        .field("step_length", WgslType::F32)
+        .field("grid", WgslType::F32)
+        .field("lattice_min", arr(WgslType::I32, ld))
+        .field("lattice_dims", arr(WgslType::U32, ld))
+        .field("anchor", arr(WgslType::F32, n))
+        .field("basis", arr(WgslType::F32, n * n))
+        .field("numer", arr(WgslType::I32, n))
+        .field("box_lo", arr(WgslType::I32, n))
+        .field("box_size", arr(WgslType::I32, n))
+}
+
+/// The generated `SweepParams`: per-dispatch constants.
+pub fn sweep_params(options: &KernelOptions) -> StructDef {
+    StructDef::new("SweepParams")
+        .field("dims", WgslType::Array(Box::new(WgslType::U32), options.dim as u32))
+        .field("cell_count", WgslType::U32)
+        .field("part_count", WgslType::U32)
+        .field("ray_count", WgslType::U32)
+        .field("first_batch", WgslType::U32)
+}
+
+fn header(options: &KernelOptions) -> String {
+    let (vec, ivec) = vector_types(options.dim);
+    format!(
+        "// Generated by linesweep-wgsl for a {dim}-D sweep.\n\
+         const DIM: u32 = {dim}u;\n\
+         const LATTICE_DIM: u32 = {ld}u;\n\
+         const WORKGROUP_SIZE: u32 = {wg}u;\n\
+         const NO_RAY: u32 = {NO_RAY}u;\n\
+         const NO_CELL: u32 = {NO_CELL}u;\n\
+         const NO_SAMPLE: u32 = {NO_SAMPLE}u;\n\
+         const SNAP_Q: i32 = {q}i;\n\
+         const KIND_UNIFORM: u32 = {KIND_UNIFORM}u;\n\
+         const KIND_SNAP: u32 = {KIND_SNAP}u;\n\
+         alias Vec = {vec};\n\
+         alias IVec = {ivec};\n\
+         struct Sample {{\n    position: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n}}\n\
+         struct RayInfo {{\n    lattice_cell: u32,\n    steps: u32,\n    direction: u32,\n}}\n\
+         struct RayRecord {{\n    lattice_cell: u32,\n    first_step: i32,\n    steps: u32,\n    offset: u32,\n}}\n\
+         {part}{params}\
+         @group(0) @binding(0) var<storage, read> params: SweepParams;\n\
+         @group(0) @binding(1) var<storage, read> parts: array<PartRecord>;\n\
+         @group(0) @binding(2) var<storage, read> rays: array<RayRecord>;\n\
+         @group(0) @binding(3) var<storage, read> cell_ray: array<u32>;\n\
+         {to_vec}",
+        dim = options.dim,
+        ld = options.lattice_dim(),
+        wg = options.workgroup_size,
+        q = options.snap_denominator,
+        part = part_record(options).wgsl(),
+        params = sweep_params(options).wgsl(),
+        to_vec = to_vec(options.dim),
+    )
+}
+
+fn parameters_and_bindings(
+    asm: &mut Assembler,
+    owner: &str,
+    parameters: &[Parameter],
+    bindings: &[Binding],
+    next_binding: &mut u32,
+    all: &mut Vec<Binding>,
+) {
+    let mut code = String::new();
+    for p in parameters {
+        code.push_str(&p.wgsl());
+    }
+    for b in bindings {
+        let access = match b.access {
+            Access::Read => "read",
+            Access::ReadWrite => "read_write",
+        };
+        code.push_str(&format!(
+            "@group(1) @binding({}) var<storage, {access}> {}: {};\n",
+            next_binding, b.name, b.ty
+        ));
+        *next_binding += 1;
+        all.push(b.clone());
+    }
+    if !code.is_empty() {
+        asm.add(format!("{owner}: parameters and bindings"), &code);
+    }
+}
+
+fn function(asm: &mut Assembler, section: String, signature: &str, body: &str) {
+    let first_line = asm.source.lines().count() + 2;
+    asm.source.push_str(signature);
+    asm.source.push_str(" {\n");
+    let mut body = body.to_string();
+    if !body.ends_with('\n') {
+        body.push('\n');
+    }
+    let lines = body.lines().count();
+    asm.source.push_str(&body);
+    asm.source.push_str("}\n");
+    asm.sections.push(Section { name: section, first_line, lines });
+}
+
+fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, all: &mut Vec<Binding>) {
+    let who = format!("condenser {}", c.name());
+    parameters_and_bindings(asm, &who, &c.parameters(), &c.bindings(), next, all);
+    let mut state = c.state();
+    state.name = "CondenserState".into();
+    if state.fields.is_empty() {
+        state = state.field("unused", WgslType::U32);
+    }
+    asm.add(
+        format!("{who}: state and sweep data"),
+        &format!("{}alias SweepData = {};\n", state.wgsl(), c.sweep_data()),
+    );
+    let helpers = c.helpers();
+    if !helpers.is_empty() {
+        asm.add(format!("{who}: helpers"), &helpers);
+    }
+    function(asm, format!("{who}: init"), "fn condenser_init(ray: RayInfo) -> CondenserState", &c.init());
+    function(
+        asm,
+        format!("{who}: digest"),
+        "fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample)",
+        &c.digest(),
+    );
+    function(
+        asm,
+        format!("{who}: emit"),
+        "fn condenser_emit(state: CondenserState, sample: Sample) -> SweepData",
+        &c.emit(),
+    );
+}
+
+fn finish(
+    mut asm: Assembler,
+    options: KernelOptions,
+    mode: Mode,
+    user_bindings: Vec<Binding>,
+    sizes: (u64, u64, u64),
+    float_atomics: bool,
+) -> Result<Kernel, CodegenError> {
+    asm.add("shaders/prelude.wgsl", PRELUDE);
+    match mode {
+        Mode::TwoPass => asm.add("shaders/two_pass.wgsl", TWO_PASS),
+        Mode::Direct => asm.add("shaders/direct.wgsl", DIRECT),
+    }
+    let helpers = helpers_used(&asm.source, options.dim);
+    if !helpers.is_empty() {
+        let header_end = asm.sections[0].lines;
+        let mut lines: Vec<&str> = asm.source.lines().collect();
+        let helper_lines: Vec<&str> = helpers.lines().collect();
+        let count = helper_lines.len();
+        lines.splice(header_end..header_end, helper_lines);
+        let source = lines.join("\n") + "\n";
+        for s in asm.sections.iter_mut().skip(1) {
+            s.first_line += count;
+        }
+        asm.sections.insert(
+            1,
+            Section { name: "generated vector helpers".into(), first_line: header_end + 1, lines: count },
+        );
+        asm.source = source;
+    }
+    let module = validate(&asm.source, &asm.sections, float_atomics)?;
+    Ok(Kernel {
+        source: asm.source,
+        module,
+        mode,
+        options,
+        user_bindings,
+        sweep_data_bytes: sizes.0,
+        state_bytes: sizes.1,
+        output_bytes: sizes.2,
+        float_atomics,
+    })
+}
+
+fn locate(sections: &[Section], line: usize) -> (String, usize) {
+    sections
+        .iter()
+        .rev()
+        .find(|s| line >= s.first_line)
+        .map(|s| (s.name.clone(), line + 1 - s.first_line))
+        .unwrap_or_else(|| ("generated code".into(), line))
+}
+
+fn validate(source: &str, sections: &[Section], float_atomics: bool) -> Result<naga::Module, CodegenError> {
+    let module = naga::front::wgsl::parse_str(source).map_err(|e| {
+        let line = e.location(source).map(|l| l.line_number as usize).unwrap_or(0);
+        let (snippet, line) = locate(sections, line);
+        CodegenError::Parse { snippet, line, message: e.message().to_string() }
+    })?;
+    let mut caps = Capabilities::default();
+    if float_atomics {
+        caps |= Capabilities::SHADER_FLOAT32_ATOMIC;
+    }
+    Validator::new(ValidationFlags::all(), caps).validate(&module).map_err(|e| {
+        let line = e
+            .spans()
+            .next()
+            .map(|(span, _)| span.location(source).line_number as usize)
+            .unwrap_or(0);
+        let (snippet, line) = locate(sections, line);
+        CodegenError::Validation { snippet, line, message: format!("{}", e.as_inner()) }
+    })?;
+    Ok(module)
+}
+
+fn check_options(options: &KernelOptions) -> Result<(), CodegenError> {
+    if options.dim == 0 {
+        return Err(CodegenError::Options("dimension must be at least 1".into()));
+    }
+    if options.workgroup_size == 0 || options.workgroup_size > 1024 {
+        return Err(CodegenError::Options(format!(
+            "workgroup size {} must lie in 1..=1024",
+            options.workgroup_size
+        )));
+    }
+    Ok(())
+}
+
+/// A two-pass kernel: `sweep` stores the condenser's sweep data, `gather` accumulates it per
+/// cell, `finish` writes the output.
+pub fn two_pass(
+    options: KernelOptions,
+    condenser: &dyn Condenser,
+    accumulator: &dyn Accumulator,
+) -> Result<Kernel, CodegenError> {
+    check_options(&options)?;
+    let mut asm = Assembler::default();
+    asm.add("generated header", &header(&options));
+    let (mut next, mut bindings) = (0, Vec::new());
+    condenser_sections(&mut asm, condenser, &mut next, &mut bindings);
+    let who = format!("accumulator {}", accumulator.name());
+    parameters_and_bindings(&mut asm, &who, &accumulator.parameters(), &accumulator.bindings(), &mut next, &mut bindings);
+    asm.add(
+        format!("{who}: types"),
+        &format!("alias AccumulatorState = {};\nalias Output = {};\n", accumulator.state(), accumulator.output()),
+    );
+    let helpers = accumulator.helpers();
+    if !helpers.is_empty() {
+        asm.add(format!("{who}: helpers"), &helpers);
+    }
+    function(
+        &mut asm,
+        format!("{who}: begin"),
+        "fn accumulator_begin(cell: u32, centre: Vec) -> AccumulatorState",
+        &accumulator.begin(),
+    );
+    function(
+        &mut asm,
+        format!("{who}: add"),
+        "fn accumulator_add(state: ptr<function, AccumulatorState>, data: SweepData, direction: u32)",
+        &accumulator.add(),
+    );
+    function(
+        &mut asm,
+        format!("{who}: finish"),
+        "fn accumulator_finish(state: AccumulatorState, cell: u32) -> Output",
+        &accumulator.finish(),
+    );
+    let sizes = (
+        crate::types::stride_of(&condenser.sweep_data()) as u64,
+        crate::types::stride_of(&accumulator.state()) as u64,
+        crate::types::stride_of(&accumulator.output()) as u64,
+    );
+    finish(asm, options, Mode::TwoPass, bindings, sizes, false)
+}
+
+/// A direct-mode kernel: `sweep` hands each sample's sweep data to the store's atomics.
+pub fn direct(
+    options: KernelOptions,
+    condenser: &dyn Condenser,
+    store: &dyn DirectStore,
+) -> Result<Kernel, CodegenError> {
+    check_options(&options)?;
+    let mut asm = Assembler::default();
+    asm.add("generated header", &header(&options));
+    let (mut next, mut bindings) = (0, Vec::new());
+    condenser_sections(&mut asm, condenser, &mut next, &mut bindings);
+    let who = format!("store {}", store.name());
+    parameters_and_bindings(&mut asm, &who, &store.parameters(), &store.bindings(), &mut next, &mut bindings);
+    let (element, float_atomics) = match store.output() {
+        DirectOutput::AtomicU32 => ("atomic<u32>", false),
+        DirectOutput::AtomicF32 => ("atomic<f32>", true),
+    };
+    asm.add(
+        format!("{who}: output"),
+        &format!(
+            "const OUTPUT_WORDS_PER_CELL: u32 = {}u;\n@group(0) @binding(4) var<storage, read_write> output: array<{element}>;\n",
+            store.words_per_cell()
+        ),
+    );
+    let helpers = store.helpers();
+    if !helpers.is_empty() {
+        asm.add(format!("{who}: helpers"), &helpers);
+    }
+    function(&mut asm, format!("{who}: store"), "fn direct_store(sample: Sample, data: SweepData)", &store.store());
+    let sizes = (0, 0, 4 * store.words_per_cell() as u64);
+    finish(asm, options, Mode::Direct, bindings, sizes, float_atomics)
+}

@@ -1,0 +1,194 @@
+//! The user's side of a kernel: condensers, accumulators and direct-mode stores as WGSL
+//! snippets (thesis 4.1, 5.5–5.7).
+//!
+//! Each snippet is the *body* of a function whose signature the generator writes:
+//!
+//! | snippet | generated signature |
+//! | --- | --- |
+//! | [`Condenser::init`] | `fn condenser_init(ray: RayInfo) -> CondenserState` |
+//! | [`Condenser::digest`] | `fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample)` |
+//! | [`Condenser::emit`] | `fn condenser_emit(state: CondenserState, sample: Sample) -> SweepData` |
+//! | [`Accumulator::begin`] | `fn accumulator_begin(cell: u32, centre: Vec) -> AccumulatorState` |
+//! | [`Accumulator::add`] | `fn accumulator_add(state: ptr<function, AccumulatorState>, data: SweepData, direction: u32)` |
+//! | [`Accumulator::finish`] | `fn accumulator_finish(state: AccumulatorState, cell: u32) -> Output` |
+//! | [`DirectStore::store`] | `fn direct_store(sample: Sample, data: SweepData)` |
+//!
+//! `Sample` has `position: Vec` (cell units), `cell: u32` (linear cell index, or `NO_CELL`),
+//! `step: u32`, `direction: u32`, `step_length: f32` (cell units) and `storage: u32`.
+//! `Vec` is `vecN<f32>` for n in 2..=4, `f32` for n = 1 and `array<f32, n>` above 4.
+
+use crate::types::{StructDef, WgslType};
+
+/// A static parameter, pasted into the kernel as a WGSL `const` (thesis 5.5.1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    /// WGSL identifier.
+    pub name: String,
+    /// Value.
+    pub value: ParameterValue,
+}
+
+/// Value of a [`Parameter`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParameterValue {
+    /// `f32` constant.
+    F32(f32),
+    /// `u32` constant.
+    U32(u32),
+    /// `i32` constant.
+    I32(i32),
+    /// `bool` constant.
+    Bool(bool),
+}
+
+impl Parameter {
+    /// A parameter named `name`.
+    pub fn new(name: impl Into<String>, value: ParameterValue) -> Self {
+        Self { name: name.into(), value }
+    }
+
+    /// The WGSL `const` declaration.
+    pub fn wgsl(&self) -> String {
+        let (ty, v) = match self.value {
+            ParameterValue::F32(x) => ("f32", format_f32(x)),
+            ParameterValue::U32(x) => ("u32", format!("{x}u")),
+            ParameterValue::I32(x) => ("i32", format!("{x}i")),
+            ParameterValue::Bool(x) => ("bool", x.to_string()),
+        };
+        format!("const {}: {ty} = {v};\n", self.name)
+    }
+}
+
+/// Exact WGSL spelling of an `f32` (bit pattern preserved; infinities and NaN via bitcast).
+pub fn format_f32(x: f32) -> String {
+    if x.is_finite() {
+        format!("{x:?}f")
+    } else {
+        format!("bitcast<f32>({}u)", x.to_bits())
+    }
+}
+
+/// How a dynamic binding is accessed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Access {
+    /// `var<storage, read>`
+    Read,
+    /// `var<storage, read_write>`
+    ReadWrite,
+}
+
+/// A dynamic parameter: a storage buffer in bind group 1 (thesis 5.5.2). Bindings are
+/// numbered in the order condenser, accumulator or store declare them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Binding {
+    /// WGSL identifier.
+    pub name: String,
+    /// WGSL type, e.g. `array<f32>`.
+    pub ty: String,
+    /// Access mode.
+    pub access: Access,
+}
+
+impl Binding {
+    /// A read-only storage binding.
+    pub fn read(name: impl Into<String>, ty: impl Into<String>) -> Self {
+        Self { name: name.into(), ty: ty.into(), access: Access::Read }
+    }
+
+    /// A read-write storage binding.
+    pub fn read_write(name: impl Into<String>, ty: impl Into<String>) -> Self {
+        Self { name: name.into(), ty: ty.into(), access: Access::ReadWrite }
+    }
+}
+
+/// What a ray remembers as it walks (thesis "information condensation").
+pub trait Condenser {
+    /// Name used in error messages.
+    fn name(&self) -> &str;
+    /// Per-ray state; its WGSL name is replaced by `CondenserState`.
+    fn state(&self) -> StructDef;
+    /// Type of the sweep data emitted at each sample (alias `SweepData`). Two-pass mode keeps
+    /// it in a storage buffer, so it must be host-shareable.
+    fn sweep_data(&self) -> WgslType;
+    /// Body of `condenser_init`.
+    fn init(&self) -> String;
+    /// Body of `condenser_digest`.
+    fn digest(&self) -> String;
+    /// Body of `condenser_emit`.
+    fn emit(&self) -> String;
+    /// Static parameters.
+    fn parameters(&self) -> Vec<Parameter> {
+        Vec::new()
+    }
+    /// Dynamic inputs (bind group 1).
+    fn bindings(&self) -> Vec<Binding> {
+        Vec::new()
+    }
+    /// Extra WGSL functions the snippets call.
+    fn helpers(&self) -> String {
+        String::new()
+    }
+}
+
+/// How the sweep data of all directions becomes output in two-pass mode (thesis alg. 4).
+pub trait Accumulator {
+    /// Name used in error messages.
+    fn name(&self) -> &str;
+    /// Per-cell state kept in a storage buffer between batches (alias `AccumulatorState`).
+    fn state(&self) -> WgslType;
+    /// Output element type (alias `Output`), read back by the host.
+    fn output(&self) -> WgslType;
+    /// Body of `accumulator_begin`.
+    fn begin(&self) -> String;
+    /// Body of `accumulator_add`.
+    fn add(&self) -> String;
+    /// Body of `accumulator_finish`.
+    fn finish(&self) -> String;
+    /// Static parameters.
+    fn parameters(&self) -> Vec<Parameter> {
+        Vec::new()
+    }
+    /// Dynamic inputs (bind group 1, after the condenser's).
+    fn bindings(&self) -> Vec<Binding> {
+        Vec::new()
+    }
+    /// Extra WGSL functions the snippets call.
+    fn helpers(&self) -> String {
+        String::new()
+    }
+}
+
+/// The output buffer of a direct-mode kernel (`@group(0) @binding(4) var<storage, read_write> output`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DirectOutput {
+    /// `array<atomic<u32>>`
+    AtomicU32,
+    /// `array<atomic<f32>>` (needs the `SHADER_FLOAT32_ATOMIC` feature).
+    AtomicF32,
+}
+
+/// How sweep data is stored at once in direct mode (thesis alg. 2).
+pub trait DirectStore {
+    /// Name used in error messages.
+    fn name(&self) -> &str;
+    /// Element type of the output buffer.
+    fn output(&self) -> DirectOutput;
+    /// Output words per cell.
+    fn words_per_cell(&self) -> u32 {
+        1
+    }
+    /// Body of `direct_store`.
+    fn store(&self) -> String;
+    /// Static parameters.
+    fn parameters(&self) -> Vec<Parameter> {
+        Vec::new()
+    }
+    /// Dynamic inputs (bind group 1, after the condenser's).
+    fn bindings(&self) -> Vec<Binding> {
+        Vec::new()
+    }
+    /// Extra WGSL functions the snippet calls.
+    fn helpers(&self) -> String {
+        String::new()
+    }
+}

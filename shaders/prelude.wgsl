@@ -1,0 +1,259 @@
+// linesweep framework prelude: ray walking and storage lookup for every pattern.
+//
+// The generator puts in front of this file: the constants DIM, LATTICE_DIM, WORKGROUP_SIZE,
+// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, KIND_UNIFORM, KIND_SNAP; the alias `Vec`; the structs
+// Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`; and the bindings
+// `params`, `parts`, `rays` and `cell_ray` of group 0. Arrays of length DIM hold points,
+// LATTICE_DIM the (n-1) ray-lattice coordinates (at least one entry, unused in 1-D).
+
+// Floor division for b > 0 (WGSL `/` truncates towards zero).
+fn floor_div(a: i32, b: i32) -> i32 {
+    let q = a / b;
+    return select(q, q - 1, (a % b != 0) && (a < 0));
+}
+
+// round(a / b) for b > 0, halves rounded up.
+fn round_div(a: i32, b: i32) -> i32 {
+    return floor_div(2 * a + b, 2 * b);
+}
+
+// SnapToGrid: rounded base-line offset R_axis(k) = floor((k p + q/2) / q).
+fn snap_offset(p: u32, axis: u32, k: i32) -> i32 {
+    return floor_div(k * parts[p].numer[axis] + SNAP_Q / 2, SNAP_Q);
+}
+
+// Space axis of lattice axis i for SnapToGrid (the minor axes in increasing order).
+fn minor_axis(p: u32, i: u32) -> u32 {
+    return select(i, i + 1u, i >= parts[p].major);
+}
+
+// The part of the batch that owns batch ray `ray` (binary search over ray bases).
+fn find_part(ray: u32) -> u32 {
+    var lo = 0u;
+    var hi = params.part_count - 1u;
+    while (lo < hi) {
+        let mid = (lo + hi + 1u) / 2u;
+        if (parts[mid].ray_base <= ray) {
+            lo = mid;
+        } else {
+            hi = mid - 1u;
+        }
+    }
+    return lo;
+}
+
+// Lattice coordinates of linear lattice cell `index` of part p.
+fn lattice_coords(p: u32, index: u32) -> array<i32, LATTICE_DIM> {
+    var c: array<i32, LATTICE_DIM>;
+    var rest = index;
+    for (var i = 0u; i + 1u < DIM; i++) {
+        let d = parts[p].lattice_dims[i];
+        c[i] = parts[p].lattice_min[i] + i32(rest % d);
+        rest = rest / d;
+    }
+    return c;
+}
+
+// Linear lattice cell of coordinates `c`, or NO_RAY outside the lattice.
+fn lattice_index(p: u32, c: ptr<function, array<i32, LATTICE_DIM>>) -> u32 {
+    var index = 0u;
+    for (var k = 0u; k + 1u < DIM; k++) {
+        let i = DIM - 2u - k;
+        let rel = (*c)[i] - parts[p].lattice_min[i];
+        if (rel < 0 || rel >= i32(parts[p].lattice_dims[i])) {
+            return NO_RAY;
+        }
+        index = index * parts[p].lattice_dims[i] + u32(rel);
+    }
+    return index;
+}
+
+// Linear cell index of integer cell coordinates, or NO_CELL outside the grid (x fastest).
+fn cell_linear(c: ptr<function, array<i32, DIM>>) -> u32 {
+    var index = 0u;
+    for (var k = 0u; k < DIM; k++) {
+        let a = DIM - 1u - k;
+        let v = (*c)[a];
+        if (v < 0 || v >= i32(params.dims[a])) {
+            return NO_CELL;
+        }
+        index = index * params.dims[a] + u32(v);
+    }
+    return index;
+}
+
+// Integer coordinates of linear cell `index`.
+fn cell_coords(index: u32) -> array<i32, DIM> {
+    var c: array<i32, DIM>;
+    var rest = index;
+    for (var a = 0u; a < DIM; a++) {
+        c[a] = i32(rest % params.dims[a]);
+        rest = rest / params.dims[a];
+    }
+    return c;
+}
+
+// Centre of cell `c` in cell coordinates.
+fn cell_centre(c: ptr<function, array<i32, DIM>>) -> Vec {
+    var x: array<f32, DIM>;
+    for (var a = 0u; a < DIM; a++) {
+        x[a] = f32((*c)[a]) + 0.5;
+    }
+    return to_vec(x);
+}
+
+// A ray being walked: its part, record, lattice coordinates and (Uniform) origin.
+struct RayWalk {
+    part: u32,
+    ray: RayRecord,
+    coords: array<i32, LATTICE_DIM>,
+    origin: array<f32, DIM>,
+}
+
+// Starts walking batch ray `ray` (thesis `init_framework`).
+fn ray_walk(ray: u32) -> RayWalk {
+    var w: RayWalk;
+    w.part = find_part(ray);
+    let p = w.part;
+    w.ray = rays[ray];
+    w.coords = lattice_coords(p, w.ray.lattice_cell);
+    if (parts[p].kind == KIND_UNIFORM) {
+        for (var a = 0u; a < DIM; a++) {
+            var o = parts[p].anchor[a];
+            for (var i = 0u; i + 1u < DIM; i++) {
+                o += parts[p].grid * f32(w.coords[i]) * parts[p].basis[(i + 1u) * DIM + a];
+            }
+            w.origin[a] = o;
+        }
+    }
+    return w;
+}
+
+// Sample j of the walked ray (thesis `sweep_step`).
+fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
+    let p = (*w).part;
+    let t = (*w).ray.first_step + i32(j);
+    var pos: array<f32, DIM>;
+    var cell: array<i32, DIM>;
+    if (parts[p].kind == KIND_SNAP) {
+        let k = parts[p].spacing * t;
+        let m = parts[p].major;
+        for (var a = 0u; a < DIM; a++) {
+            cell[a] = parts[p].box_lo[a];
+        }
+        cell[m] += select(parts[p].box_size[m] - 1 - k, k, parts[p].forward == 1u);
+        for (var i = 0u; i + 1u < DIM; i++) {
+            let a = minor_axis(p, i);
+            cell[a] += snap_offset(p, a, k) + parts[p].spacing * (*w).coords[i];
+        }
+        for (var a = 0u; a < DIM; a++) {
+            pos[a] = f32(cell[a]) + 0.5;
+        }
+    } else {
+        let s = f32(t) * parts[p].grid;
+        for (var a = 0u; a < DIM; a++) {
+            pos[a] = (*w).origin[a] + s * parts[p].basis[a];
+            cell[a] = i32(floor(pos[a]));
+        }
+    }
+    return Sample(to_vec(pos), cell_linear(&cell), j, parts[p].direction, parts[p].step_length,
+                  (*w).ray.offset + j * parts[p].stride, p);
+}
+
+// Direction-local storage index of sample t on the ray at lattice coordinates `c`, clamped to
+// the ray; NO_SAMPLE if no ray of part p passes there.
+fn storage_lookup(p: u32, c: ptr<function, array<i32, LATTICE_DIM>>, t: i32) -> u32 {
+    let cell = lattice_index(p, c);
+    if (cell == NO_RAY) {
+        return NO_SAMPLE;
+    }
+    let r = cell_ray[parts[p].table_base + cell];
+    if (r == NO_RAY || r < parts[p].first_ray || r - parts[p].first_ray >= parts[p].ray_count) {
+        return NO_SAMPLE;
+    }
+    let ray = rays[parts[p].ray_base + r - parts[p].first_ray];
+    let j = clamp(t - ray.first_step, 0, i32(ray.steps) - 1);
+    return ray.offset + u32(j) * parts[p].stride;
+}
+
+// Storage index for a point projected into part p's frame ([step, lattice...], lattice
+// units): the nearest lattice point (thesis `get_storage_preprojected`).
+fn storage_index_preprojected(p: u32, proj: ptr<function, array<f32, DIM>>) -> u32 {
+    var c: array<i32, LATTICE_DIM>;
+    for (var i = 0u; i + 1u < DIM; i++) {
+        c[i] = i32(floor((*proj)[i + 1u] + 0.5));
+    }
+    return storage_lookup(p, &c, i32(floor((*proj)[0] + 0.5)));
+}
+
+// Projection of point x into part p's frame (thesis `get_intermediate_storage_projection`).
+fn storage_projection(p: u32, x: ptr<function, array<f32, DIM>>) -> array<f32, DIM> {
+    var proj: array<f32, DIM>;
+    if (parts[p].kind == KIND_SNAP) {
+        let m = parts[p].major;
+        let rel = (*x)[m] - 0.5 - f32(parts[p].box_lo[m]);
+        let k = select(f32(parts[p].box_size[m]) - 1.0 - rel, rel, parts[p].forward == 1u);
+        let s = f32(parts[p].spacing);
+        proj[0] = k / s;
+        for (var i = 0u; i + 1u < DIM; i++) {
+            let a = minor_axis(p, i);
+            let base = k * f32(parts[p].numer[a]) / f32(SNAP_Q);
+            proj[i + 1u] = ((*x)[a] - 0.5 - f32(parts[p].box_lo[a]) - base) / s;
+        }
+    } else {
+        for (var b = 0u; b < DIM; b++) {
+            var acc = 0.0;
+            for (var a = 0u; a < DIM; a++) {
+                acc += ((*x)[a] - parts[p].anchor[a]) * parts[p].basis[b * DIM + a];
+            }
+            proj[b] = acc / parts[p].grid;
+        }
+    }
+    return proj;
+}
+
+// Storage index of the sample nearest to the centre of cell `c` (thesis
+// `get_intermediate_storage`); exact for SnapToGrid.
+fn storage_index_cell(p: u32, c: ptr<function, array<i32, DIM>>) -> u32 {
+    if (parts[p].kind == KIND_SNAP) {
+        for (var a = 0u; a < DIM; a++) {
+            let rel = (*c)[a] - parts[p].box_lo[a];
+            if (rel < 0 || rel >= parts[p].box_size[a]) {
+                return NO_SAMPLE;
+            }
+        }
+        let m = parts[p].major;
+        let rel = (*c)[m] - parts[p].box_lo[m];
+        let layer = select(parts[p].box_size[m] - 1 - rel, rel, parts[p].forward == 1u);
+        let t = clamp(round_div(layer, parts[p].spacing), 0, parts[p].layers - 1);
+        let k = parts[p].spacing * t;
+        var w: array<i32, LATTICE_DIM>;
+        for (var i = 0u; i + 1u < DIM; i++) {
+            let a = minor_axis(p, i);
+            w[i] = round_div((*c)[a] - parts[p].box_lo[a] - snap_offset(p, a, k), parts[p].spacing);
+        }
+        return storage_lookup(p, &w, t);
+    }
+    var x: array<f32, DIM>;
+    for (var a = 0u; a < DIM; a++) {
+        x[a] = f32((*c)[a]) + 0.5;
+    }
+    var proj = storage_projection(p, &x);
+    return storage_index_preprojected(p, &proj);
+}
+
+// One thread per ray: walk it, condense, and store each sample's sweep data.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let ray = gid.x + gid.y * groups.x * WORKGROUP_SIZE;
+    if (ray >= params.ray_count) {
+        return;
+    }
+    var walk = ray_walk(ray);
+    var state = condenser_init(RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[walk.part].direction));
+    for (var j = 0u; j < walk.ray.steps; j++) {
+        let sample = walk_sample(&walk, j);
+        condenser_digest(&state, sample);
+        store_sweep_data(sample, condenser_emit(state, sample));
+    }
+}

@@ -1,0 +1,132 @@
+//! Adapter selection and the device the runtime uses.
+
+use std::time::Duration;
+
+use linesweep_core::PlanLimits;
+use serde::Serialize;
+
+use crate::error::RuntimeError;
+
+/// How long any single wait on the GPU may take before the run fails.
+pub const GPU_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// What the runtime knows about its adapter, as `lscli info` prints it.
+#[derive(Debug, Clone, Serialize)]
+pub struct AdapterSummary {
+    /// Adapter name, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)".
+    pub name: String,
+    /// Backend, e.g. "Vulkan".
+    pub backend: String,
+    /// Device type, e.g. "Cpu" or "DiscreteGpu".
+    pub device_type: String,
+    /// Driver name.
+    pub driver: String,
+    /// Driver version string.
+    pub driver_info: String,
+    /// Largest storage buffer binding in bytes.
+    pub max_storage_buffer_binding_size: u64,
+    /// Largest buffer in bytes.
+    pub max_buffer_size: u64,
+    /// Most workgroups per dispatch dimension.
+    pub max_compute_workgroups_per_dimension: u32,
+    /// Most invocations per workgroup.
+    pub max_compute_invocations_per_workgroup: u32,
+    /// Most storage buffers per shader stage.
+    pub max_storage_buffers_per_shader_stage: u32,
+    /// Whether `SHADER_FLOAT32_ATOMIC` (float `atomicAdd` on storage buffers) is enabled.
+    pub float32_atomics: bool,
+    /// Whether GPU timestamp queries are enabled.
+    pub timestamps: bool,
+}
+
+/// A wgpu device and queue chosen for line sweeping.
+#[derive(Debug)]
+pub struct GpuContext {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// The adapter's description and the limits in use.
+    pub summary: AdapterSummary,
+}
+
+impl GpuContext {
+    /// Opens the adapter chosen by `LINESWEEP_ADAPTER` (substring of the name, any case), else
+    /// `WGPU_ADAPTER_NAME`, else the best adapter (`WGPU_BACKEND` limits the backends), with
+    /// the adapter's own limits and float atomics and timestamps where available.
+    pub fn new() -> Result<Self, RuntimeError> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<Self, RuntimeError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let wanted = std::env::var("LINESWEEP_ADAPTER")
+            .ok()
+            .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
+            .filter(|s| !s.is_empty());
+        let adapter = match &wanted {
+            Some(name) => {
+                let needle = name.to_lowercase();
+                let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&needle))
+                    .ok_or_else(|| RuntimeError::NoAdapter(format!(" matching \"{name}\" (have: {})", names.join(", "))))?
+            }
+            None => instance
+                .request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    force_fallback_adapter: false,
+                    compatible_surface: None,
+                    ..Default::default()
+                })
+                .await
+                .map_err(|e| RuntimeError::NoAdapter(format!(" ({e})")))?,
+        };
+        let info = adapter.get_info();
+        let features = adapter.features()
+            & (wgpu::Features::SHADER_FLOAT32_ATOMIC | wgpu::Features::TIMESTAMP_QUERY);
+        let limits = adapter.limits();
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("linesweep"),
+                required_features: features,
+                required_limits: limits.clone(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| RuntimeError::RequestDevice { adapter: info.name.clone(), message: e.to_string() })?;
+        let summary = AdapterSummary {
+            name: info.name,
+            backend: format!("{:?}", info.backend),
+            device_type: format!("{:?}", info.device_type),
+            driver: info.driver,
+            driver_info: info.driver_info,
+            max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
+            max_buffer_size: limits.max_buffer_size,
+            max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
+            max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
+            max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
+            float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
+            timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
+        };
+        Ok(Self { device, queue, summary })
+    }
+
+    /// Plan limits of this device: one binding may hold at most
+    /// `min(max_storage_buffer_binding_size, max_buffer_size)` bytes, rounded down to 256.
+    pub fn plan_limits(&self) -> PlanLimits {
+        let s = &self.summary;
+        PlanLimits::binding(s.max_storage_buffer_binding_size.min(s.max_buffer_size) / 256 * 256)
+    }
+
+    /// Blocks until all submitted work is done, at most [`GPU_TIMEOUT`].
+    pub fn wait(&self) -> Result<(), RuntimeError> {
+        match self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(GPU_TIMEOUT) }) {
+            Ok(_) => Ok(()),
+            Err(wgpu::PollError::Timeout) => Err(RuntimeError::Timeout(GPU_TIMEOUT.as_secs())),
+            Err(e) => Err(RuntimeError::Gpu(e.to_string())),
+        }
+    }
+}
