@@ -197,7 +197,8 @@ fn storage_projection(p: u32, x: ptr<function, array<f32, DIM>>) -> array<f32, D
         proj[0] = k / s;
         for (var i = 0u; i + 1u < DIM; i++) {
             let a = minor_axis(p, i);
-            let base = k * f32(parts[p].numer[a]) / f32(SNAP_Q);
+            // Shifted by half a unit of 1/q so that rounding never meets a tie (matches the CPU).
+            let base = (k * f32(parts[p].numer[a]) + 0.5) / f32(SNAP_Q);
             proj[i + 1u] = ((*x)[a] - 0.5 - f32(parts[p].box_lo[a]) - base) / s;
         }
     } else {

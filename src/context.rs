@@ -59,7 +59,8 @@ impl GpuContext {
     }
 
     async fn new_async() -> Result<Self, RuntimeError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let wanted = std::env::var("LINESWEEP_ADAPTER")
             .ok()
             .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
@@ -72,7 +73,12 @@ impl GpuContext {
                 adapters
                     .into_iter()
                     .find(|a| a.get_info().name.to_lowercase().contains(&needle))
-                    .ok_or_else(|| RuntimeError::NoAdapter(format!(" matching \"{name}\" (have: {})", names.join(", "))))?
+                    .ok_or_else(|| {
+                        RuntimeError::NoAdapter(format!(
+                            " matching \"{name}\" (have: {})",
+                            names.join(", ")
+                        ))
+                    })?
             }
             None => instance
                 .request_adapter(&wgpu::RequestAdapterOptions {
@@ -96,7 +102,10 @@ impl GpuContext {
                 ..Default::default()
             })
             .await
-            .map_err(|e| RuntimeError::RequestDevice { adapter: info.name.clone(), message: e.to_string() })?;
+            .map_err(|e| RuntimeError::RequestDevice {
+                adapter: info.name.clone(),
+                message: e.to_string(),
+            })?;
         let summary = AdapterSummary {
             name: info.name,
             backend: format!("{:?}", info.backend),
@@ -111,7 +120,11 @@ impl GpuContext {
             float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
         };
-        Ok(Self { device, queue, summary })
+        Ok(Self {
+            device,
+            queue,
+            summary,
+        })
     }
 
     /// Plan limits of this device: one binding may hold at most
@@ -123,7 +136,10 @@ impl GpuContext {
 
     /// Blocks until all submitted work is done, at most [`GPU_TIMEOUT`].
     pub fn wait(&self) -> Result<(), RuntimeError> {
-        match self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(GPU_TIMEOUT) }) {
+        match self.device.poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(GPU_TIMEOUT),
+        }) {
             Ok(_) => Ok(()),
             Err(wgpu::PollError::Timeout) => Err(RuntimeError::Timeout(GPU_TIMEOUT.as_secs())),
             Err(e) => Err(RuntimeError::Gpu(e.to_string())),

@@ -8,7 +8,9 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum RuntimeError {
     /// No adapter matched; the message says how to get one (e.g. lavapipe).
-    #[error("no GPU adapter found{0}; install Mesa's lavapipe (`apt-get install mesa-vulkan-drivers`) or pick one with LINESWEEP_ADAPTER")]
+    #[error(
+        "no GPU adapter found{0}; install Mesa's lavapipe (`apt-get install mesa-vulkan-drivers`) or pick one with LINESWEEP_ADAPTER"
+    )]
     NoAdapter(String),
     /// The adapter refused to open a device.
     #[error("could not open a device on {adapter}: {message}")]

@@ -107,11 +107,16 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
 }
 
 fn to_i32(x: i64, what: &str) -> Result<i32, RuntimeError> {
-    i32::try_from(x).map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
+    i32::try_from(x)
+        .map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
 }
 
 /// Bytes of the batch's part records, ray records and lattice tables.
-fn batch_tables(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Result<[Vec<u8>; 3], RuntimeError> {
+fn batch_tables(
+    kernel: &Kernel,
+    patterns: &[SweepPattern],
+    batch: &Batch,
+) -> Result<[Vec<u8>; 3], RuntimeError> {
     let layout = part_record(&kernel.options).layout();
     let n = kernel.options.dim;
     let mut parts = Vec::new();
@@ -136,7 +141,14 @@ fn batch_tables(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Re
             .u32s("stride", &[pattern.stride()])
             .u32s("direction", &[part.direction as u32])
             .f32s("step_length", &[pattern.step_length() as f32])
-            .i32s("lattice_min", &lattice.min.iter().map(|&m| to_i32(m, "lattice coordinate")).collect::<Result<Vec<_>, _>>()?)
+            .i32s(
+                "lattice_min",
+                &lattice
+                    .min
+                    .iter()
+                    .map(|&m| to_i32(m, "lattice coordinate"))
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
             .u32s("lattice_dims", &lattice.dims);
         if lattice.dims.is_empty() {
             w.u32s("lattice_dims", &[1]);
@@ -146,7 +158,10 @@ fn batch_tables(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Re
                 let basis: Vec<f32> = g.basis.iter().flatten().map(|&x| x as f32).collect();
                 w.u32s("kind", &[KIND_UNIFORM])
                     .f32s("grid", &[g.grid as f32])
-                    .f32s("anchor", &g.anchor.iter().map(|&x| x as f32).collect::<Vec<_>>())
+                    .f32s(
+                        "anchor",
+                        &g.anchor.iter().map(|&x| x as f32).collect::<Vec<_>>(),
+                    )
                     .f32s("basis", &basis);
             }
             PatternGeometry::Snap(g) => {
@@ -155,9 +170,18 @@ fn batch_tables(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Re
                     .u32s("forward", &[g.forward as u32])
                     .i32s("spacing", &[g.spacing as i32])
                     .i32s("layers", &[g.layers as i32])
-                    .i32s("numer", &g.numerators.iter().map(|&x| x as i32).collect::<Vec<_>>())
-                    .i32s("box_lo", &g.box_lo.iter().map(|&x| x as i32).collect::<Vec<_>>())
-                    .i32s("box_size", &g.box_size.iter().map(|&x| x as i32).collect::<Vec<_>>());
+                    .i32s(
+                        "numer",
+                        &g.numerators.iter().map(|&x| x as i32).collect::<Vec<_>>(),
+                    )
+                    .i32s(
+                        "box_lo",
+                        &g.box_lo.iter().map(|&x| x as i32).collect::<Vec<_>>(),
+                    )
+                    .i32s(
+                        "box_size",
+                        &g.box_size.iter().map(|&x| x as i32).collect::<Vec<_>>(),
+                    );
             }
         }
         debug_assert_eq!(pattern.dim(), n);
@@ -170,7 +194,11 @@ fn batch_tables(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Re
     if table.is_empty() {
         table.push(u32::MAX);
     }
-    Ok([parts, bytemuck::cast_slice(&rays).to_vec(), bytemuck::cast_slice(&table).to_vec()])
+    Ok([
+        parts,
+        bytemuck::cast_slice(&rays).to_vec(),
+        bytemuck::cast_slice(&table).to_vec(),
+    ])
 }
 
 /// Dispatch size covering `threads` threads of `wg`-sized groups, split over y when x would
@@ -186,7 +214,11 @@ fn dispatch_size(threads: u64, wg: u32, max_per_dim: u32) -> (u32, u32) {
 }
 
 /// Runs `job` with `kernel` on `ctx`; blocks until the output is read back.
-pub fn run(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<RunOutput, RuntimeError> {
+pub fn run(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    job: &SweepJob<'_>,
+) -> Result<RunOutput, RuntimeError> {
     let start = Instant::now();
     validate_job(ctx, kernel, job)?;
     let device = &ctx.device;
@@ -210,13 +242,22 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
         )));
     }
     if let Some(p) = job.patterns.iter().find(|p| p.dim() != kernel.options.dim) {
-        return Err(RuntimeError::Input(format!("a pattern has {} dimensions, the kernel {}", p.dim(), kernel.options.dim)));
+        return Err(RuntimeError::Input(format!(
+            "a pattern has {} dimensions, the kernel {}",
+            p.dim(),
+            kernel.options.dim
+        )));
     }
     if job.inputs.len() != kernel.user_bindings.len() {
         return Err(RuntimeError::Input(format!(
             "kernel has {} user bindings ({}), got {} inputs",
             kernel.user_bindings.len(),
-            kernel.user_bindings.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
+            kernel
+                .user_bindings
+                .iter()
+                .map(|b| b.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
             job.inputs.len()
         )));
     }
@@ -228,14 +269,22 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
     }
     let limit = ctx.plan_limits().max_binding_bytes;
     let cells = job.grid.len() as u64;
-    for (what, bytes) in [("accumulator state", cells * kernel.state_bytes), ("output", cells * kernel.output_bytes)] {
+    for (what, bytes) in [
+        ("accumulator state", cells * kernel.state_bytes),
+        ("output", cells * kernel.output_bytes),
+    ] {
         if bytes > limit {
             return Err(RuntimeError::Input(format!(
                 "the {what} of {cells} cells needs {bytes} bytes, more than one binding ({limit} bytes) holds"
             )));
         }
     }
-    if let Some(b) = job.plan.batches.iter().find(|b| b.sweep_bytes.max(b.ray_bytes).max(b.table_bytes) > limit) {
+    if let Some(b) = job
+        .plan
+        .batches
+        .iter()
+        .find(|b| b.sweep_bytes.max(b.ray_bytes).max(b.table_bytes) > limit)
+    {
         return Err(RuntimeError::Input(format!(
             "the plan has a batch of {} bytes per binding, more than this device's {limit}; plan with GpuContext::plan_limits",
             b.sweep_bytes.max(b.ray_bytes).max(b.table_bytes)
@@ -262,7 +311,9 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
         Mode::TwoPass => 7,
         Mode::Direct => 5,
     };
-    let frame_entries: Vec<_> = (0..frame_bindings).map(|b| storage_entry(b, b < 4)).collect();
+    let frame_entries: Vec<_> = (0..frame_bindings)
+        .map(|b| storage_entry(b, b < 4))
+        .collect();
     let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("linesweep frame"),
         entries: &frame_entries,
@@ -357,7 +408,10 @@ impl Timer {
         let bytes = read_buffer(ctx, &self.readback)?;
         let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
         let period = ctx.queue.get_timestamp_period() as f64;
-        Ok(ticks.chunks_exact(2).map(|t| t[1].saturating_sub(t[0]) as f64 * period * 1e-6).collect())
+        Ok(ticks
+            .chunks_exact(2)
+            .map(|t| t[1].saturating_sub(t[0]) as f64 * period * 1e-6)
+            .collect())
     }
 }
 
@@ -382,18 +436,23 @@ fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>, Runti
 }
 
 fn storage_buffer(ctx: &GpuContext, label: &str, contents: &[u8]) -> wgpu::Buffer {
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-    })
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+        })
 }
 
 fn zeroed_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size: bytes.max(4).div_ceil(4) * 4,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        usage: wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })
 }
@@ -409,7 +468,12 @@ fn params_bytes(kernel: &Kernel, grid: &CellGrid, batch: &Batch, first: bool) ->
     w.finish()
 }
 
-fn execute(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>, start: Instant) -> Result<RunOutput, RuntimeError> {
+fn execute(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    job: &SweepJob<'_>,
+    start: Instant,
+) -> Result<RunOutput, RuntimeError> {
     let device = &ctx.device;
     let p = pipelines(ctx, kernel);
     let cells = job.grid.len() as u64;
@@ -427,14 +491,23 @@ fn execute(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>, start: Instant
     let user_entries: Vec<wgpu::BindGroupEntry> = user_buffers
         .iter()
         .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
         .collect();
     let user_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("linesweep user inputs"),
         layout: &p.user_layout,
         entries: &user_entries,
     });
-    let max_sweep = job.plan.batches.iter().map(|b| b.sweep_bytes).max().unwrap_or(0);
+    let max_sweep = job
+        .plan
+        .batches
+        .iter()
+        .map(|b| b.sweep_bytes)
+        .max()
+        .unwrap_or(0);
     let sweep_data = zeroed_buffer(ctx, "sweep data", max_sweep);
     let acc_state = zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes);
     let output = zeroed_buffer(ctx, "output", cells * kernel.output_bytes);
@@ -443,22 +516,50 @@ fn execute(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>, start: Instant
     let mut batches = Vec::new();
     for (index, batch) in job.plan.batches.iter().enumerate() {
         let [parts, rays, table] = batch_tables(kernel, job.patterns, batch)?;
-        let params = storage_buffer(ctx, "params", &params_bytes(kernel, job.grid, batch, index == 0));
+        let params = storage_buffer(
+            ctx,
+            "params",
+            &params_bytes(kernel, job.grid, batch, index == 0),
+        );
         let parts = storage_buffer(ctx, "parts", &parts);
         let rays = storage_buffer(ctx, "rays", &rays);
         let table = storage_buffer(ctx, "cell_ray", &table);
         let mut entries = vec![
-            wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: parts.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 2, resource: rays.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 3, resource: table.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: params.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: parts.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: rays.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: table.as_entire_binding(),
+            },
         ];
         if two_pass {
-            entries.push(wgpu::BindGroupEntry { binding: 4, resource: sweep_data.as_entire_binding() });
-            entries.push(wgpu::BindGroupEntry { binding: 5, resource: acc_state.as_entire_binding() });
-            entries.push(wgpu::BindGroupEntry { binding: 6, resource: output.as_entire_binding() });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 4,
+                resource: sweep_data.as_entire_binding(),
+            });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 5,
+                resource: acc_state.as_entire_binding(),
+            });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 6,
+                resource: output.as_entire_binding(),
+            });
         } else {
-            entries.push(wgpu::BindGroupEntry { binding: 4, resource: output.as_entire_binding() });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 4,
+                resource: output.as_entire_binding(),
+            });
         }
         let frame = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("linesweep frame"),
@@ -466,7 +567,9 @@ fn execute(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>, start: Instant
             entries: &entries,
         });
         let timer = Timer::new(ctx, if two_pass { 4 } else { 2 });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("batch"),
+        });
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("sweep"),
@@ -505,12 +608,21 @@ fn execute(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>, start: Instant
             rays: batch.rays(),
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
-            gather_ms: if two_pass { times.get(1).copied() } else { None },
+            gather_ms: if two_pass {
+                times.get(1).copied()
+            } else {
+                None
+            },
         });
         if two_pass && index + 1 == job.plan.batches.len() {
-            let finish = p.finish.as_ref().expect("two-pass kernels have a finish pass");
+            let finish = p
+                .finish
+                .as_ref()
+                .expect("two-pass kernels have a finish pass");
             let timer = Timer::new(ctx, 2);
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("finish") });
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("finish"),
+            });
             {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("finish"),
@@ -552,7 +664,11 @@ fn finalize(
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    let mut encoder = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("readback"),
+        });
     encoder.copy_buffer_to_buffer(output, 0, &readback, 0, output.size());
     ctx.queue.submit([encoder.finish()]);
     let mut data = read_buffer(ctx, &readback)?;
@@ -560,7 +676,11 @@ fn finalize(
     let gpu_ms = batches
         .iter()
         .map(|b| b.sweep_ms.map(|s| s + b.gather_ms.unwrap_or(0.0)))
-        .chain([finish_ms.or(if kernel.mode == Mode::Direct { Some(0.0) } else { None })])
+        .chain([finish_ms.or(if kernel.mode == Mode::Direct {
+            Some(0.0)
+        } else {
+            None
+        })])
         .sum::<Option<f64>>();
     let report = RunReport {
         adapter: ctx.summary.name.clone(),
@@ -579,5 +699,8 @@ fn finalize(
         gpu_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };
-    Ok(RunOutput { output: data, report })
+    Ok(RunOutput {
+        output: data,
+        report,
+    })
 }

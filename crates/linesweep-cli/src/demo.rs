@@ -1,12 +1,12 @@
 //! `lscli demo`: the demonstration kernels on built-in scenes, checked against the CPU
-//! reference executor.
+//! reference executor. Without a GPU adapter the CPU reference runs alone, with a message.
 
 use std::path::Path;
 use std::time::Instant;
 
 use linesweep::core::cpu::{run_direct, run_two_pass};
-use linesweep::core::pattern::{PatternKind, StorageLayout, build_patterns};
-use linesweep::core::plan::SweepPlan;
+use linesweep::core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
+use linesweep::core::plan::{PlanLimits, SweepPlan};
 use linesweep::core::{CellGrid, DirectionSet, SpreadOptions};
 use linesweep::demos::running_max::{MaxOverDirections, RunningMax};
 use linesweep::demos::sample_count::{AddU32, SampleCount};
@@ -18,18 +18,33 @@ use serde::Serialize;
 use crate::Failure;
 use crate::output::write_atomically;
 
+/// Binding budget of the CPU-only fallback (lavapipe's limit, so plans look alike).
+const CPU_BUDGET: u64 = 128 << 20;
+
 /// One demonstration run and its check against the CPU reference.
 #[derive(Debug, Serialize)]
 struct DemoEntry {
     name: String,
     pattern: &'static str,
-    max_error_vs_cpu: f64,
+    /// Largest |GPU - CPU| (running max) or number of differing cells (sample count);
+    /// `None` without a GPU.
+    gpu_vs_cpu: Option<f64>,
     cpu_ms: f64,
-    run: RunReport,
+    gpu: Option<RunReport>,
+}
+
+/// The whole demo report.
+#[derive(Debug, Serialize)]
+struct DemoReport {
+    device: String,
+    entries: Vec<DemoEntry>,
 }
 
 fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure { code: 2, message: e.to_string() }
+    Failure {
+        code: 2,
+        message: e.to_string(),
+    }
 }
 
 /// A smooth test field: a sum of sines over the cell coordinates.
@@ -37,49 +52,138 @@ fn scene(grid: &CellGrid) -> Vec<f32> {
     (0..grid.len())
         .map(|i| {
             let c = grid.coords(i);
-            let s: f64 = c.iter().enumerate().map(|(a, &x)| (x as f64 * (0.05 + 0.02 * a as f64)).sin()).sum();
+            let s: f64 = c
+                .iter()
+                .enumerate()
+                .map(|(a, &x)| (x as f64 * (0.05 + 0.02 * a as f64)).sin())
+                .sum();
             (s / grid.dim() as f64) as f32
         })
         .collect()
 }
 
-fn running_max(ctx: &GpuContext, dims: Vec<u32>, directions: usize) -> Result<DemoEntry, Failure> {
+/// The grid and SnapToGrid patterns of a demo scene.
+fn setup(dims: Vec<u32>, directions: usize) -> Result<(CellGrid, Vec<SweepPattern>), Failure> {
     let grid = CellGrid::new(dims).map_err(bad)?;
-    let dirs = DirectionSet::spread(grid.dim(), directions, &SpreadOptions::default()).map_err(bad)?.ordered_for_batches();
-    let patterns = build_patterns(&grid, &grid.space(), &dirs, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous)
+    let dirs = DirectionSet::spread(grid.dim(), directions, &SpreadOptions::default())
+        .map_err(bad)?
+        .ordered_for_batches();
+    let kind = PatternKind::SnapToGrid { spacing: 1 };
+    let patterns = build_patterns(&grid, &grid.space(), &dirs, kind, StorageLayout::Contiguous)
         .map_err(bad)?;
-    let plan = SweepPlan::new(&patterns, 4, ctx.plan_limits()).map_err(bad)?;
+    Ok((grid, patterns))
+}
+
+fn limits(ctx: Option<&GpuContext>) -> PlanLimits {
+    ctx.map(GpuContext::plan_limits)
+        .unwrap_or(PlanLimits::binding(CPU_BUDGET))
+}
+
+fn running_max(
+    ctx: Option<&GpuContext>,
+    dims: Vec<u32>,
+    directions: usize,
+) -> Result<DemoEntry, Failure> {
+    let (grid, patterns) = setup(dims, directions)?;
+    let plan = SweepPlan::new(&patterns, 4, limits(ctx)).map_err(bad)?;
     let field = scene(&grid);
-    let condenser = RunningMax { grid: &grid, field: &field };
-    let k = kernel::two_pass(KernelOptions::new(grid.dim()), &condenser, &MaxOverDirections).map_err(bad)?;
-    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &[bytemuck::cast_slice(&field)] })?;
+    let condenser = RunningMax {
+        grid: &grid,
+        field: &field,
+    };
     let t = Instant::now();
     let cpu = run_two_pass(&grid, &patterns, &plan, &condenser, &MaxOverDirections);
     let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
-    let err = out.values_f32().iter().zip(&cpu).map(|(g, c)| (*g as f64 - c).abs()).fold(0.0, f64::max);
-    Ok(DemoEntry { name: format!("running max {}-D", grid.dim()), pattern: "snap-to-grid", max_error_vs_cpu: err, cpu_ms, run: out.report })
+    let (gpu, gpu_vs_cpu) = match ctx {
+        Some(ctx) => {
+            let k = kernel::two_pass(
+                KernelOptions::new(grid.dim()),
+                &condenser,
+                &MaxOverDirections,
+            )
+            .map_err(bad)?;
+            let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&field)];
+            let out = run(
+                ctx,
+                &k,
+                &SweepJob {
+                    grid: &grid,
+                    patterns: &patterns,
+                    plan: &plan,
+                    inputs: &inputs,
+                },
+            )?;
+            let err = out
+                .values_f32()
+                .iter()
+                .zip(&cpu)
+                .map(|(g, c)| (*g as f64 - c).abs())
+                .fold(0.0, f64::max);
+            (Some(out.report), Some(err))
+        }
+        None => (None, None),
+    };
+    Ok(DemoEntry {
+        name: format!("running max {}-D", grid.dim()),
+        pattern: "snap-to-grid",
+        gpu_vs_cpu,
+        cpu_ms,
+        gpu,
+    })
 }
 
-fn sample_count(ctx: &GpuContext, dims: Vec<u32>, directions: usize) -> Result<DemoEntry, Failure> {
-    let grid = CellGrid::new(dims).map_err(bad)?;
-    let dirs = DirectionSet::spread(grid.dim(), directions, &SpreadOptions::default()).map_err(bad)?;
-    let patterns = build_patterns(&grid, &grid.space(), &dirs, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous)
-        .map_err(bad)?;
-    let plan = SweepPlan::new(&patterns, 0, ctx.plan_limits()).map_err(bad)?;
-    let condenser = SampleCount { grid: &grid, patterns: &patterns };
-    let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).map_err(bad)?;
-    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &[] })?;
+fn sample_count(
+    ctx: Option<&GpuContext>,
+    dims: Vec<u32>,
+    directions: usize,
+) -> Result<DemoEntry, Failure> {
+    let (grid, patterns) = setup(dims, directions)?;
+    let plan = SweepPlan::new(&patterns, 0, limits(ctx)).map_err(bad)?;
+    let condenser = SampleCount {
+        grid: &grid,
+        patterns: &patterns,
+    };
     let t = Instant::now();
     let mut cpu = vec![0u32; grid.len()];
     run_direct(&grid, &patterns, &plan, &condenser, &AddU32, &mut cpu);
     let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
-    let mismatches = out.words_u32().iter().zip(&cpu).filter(|(g, c)| g != c).count();
+    let expected = ((directions as u32) << 16) | directions as u32;
+    if let Some(cell) = cpu.iter().position(|&c| c != expected) {
+        return Err(Failure {
+            code: 1,
+            message: format!("CPU coverage check failed at cell {cell}"),
+        });
+    }
+    let (gpu, gpu_vs_cpu) = match ctx {
+        Some(ctx) => {
+            let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32)
+                .map_err(bad)?;
+            let out = run(
+                ctx,
+                &k,
+                &SweepJob {
+                    grid: &grid,
+                    patterns: &patterns,
+                    plan: &plan,
+                    inputs: &[],
+                },
+            )?;
+            let differing = out
+                .words_u32()
+                .iter()
+                .zip(&cpu)
+                .filter(|(g, c)| g != c)
+                .count();
+            (Some(out.report), Some(differing as f64))
+        }
+        None => (None, None),
+    };
     Ok(DemoEntry {
         name: format!("sample count {}-D", grid.dim()),
         pattern: "snap-to-grid",
-        max_error_vs_cpu: mismatches as f64,
+        gpu_vs_cpu,
         cpu_ms,
-        run: out.report,
+        gpu,
     })
 }
 
@@ -89,34 +193,74 @@ fn ms(x: Option<f64>) -> String {
 
 /// Runs the demonstrations, prints a table and writes `demo.json` into `out`.
 pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
-    let ctx = GpuContext::new()?;
+    let ctx = match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) => {
+            eprintln!("lscli: {e}; running the CPU reference executor only");
+            None
+        }
+    };
+    let ctx = ctx.as_ref();
     let entries = vec![
-        running_max(&ctx, vec![256, 256], 32)?,
-        running_max(&ctx, vec![64, 64, 64], 16)?,
-        sample_count(&ctx, vec![64, 64, 64], 16)?,
+        running_max(ctx, vec![256, 256], 32)?,
+        running_max(ctx, vec![64, 64, 64], 16)?,
+        sample_count(ctx, vec![64, 64, 64], 16)?,
     ];
-    let report = serde_json::to_string_pretty(&entries).map_err(|e| Failure { code: 1, message: e.to_string() })?;
-    write_atomically(&out.join("demo.json"), report.as_bytes())?;
+    let device = ctx
+        .map(|c| format!("{} ({})", c.summary.name, c.summary.backend))
+        .unwrap_or_else(|| "CPU reference".into());
+    let report = DemoReport { device, entries };
+    let text = serde_json::to_string_pretty(&report).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    write_atomically(&out.join("demo.json"), text.as_bytes())?;
     if json {
-        println!("{report}");
-        return Ok(());
+        println!("{text}");
+    } else {
+        print_table(&report);
+        println!("report: {}", out.join("demo.json").display());
     }
-    println!("device: {} ({})", ctx.summary.name, ctx.summary.backend);
-    println!("{:<20} {:>5} {:>10} {:>9} {:>10} {:>10} {:>10} {:>9} {:>12}", "kernel", "dirs", "rays", "batches", "sweep ms", "gather ms", "gpu ms", "wall ms", "max |gpu-cpu|");
-    for e in &entries {
-        let r = &e.run;
-        let sweep: Option<f64> = r.batches.iter().map(|b| b.sweep_ms).sum();
-        let gather: Option<f64> = r.batches.iter().map(|b| b.gather_ms).sum();
-        println!(
-            "{:<20} {:>5} {:>10} {:>9} {:>10} {:>10} {:>10} {:>9.1} {:>12.2e}",
-            e.name, r.directions, r.rays, r.batches.len(), ms(sweep), ms(gather), ms(r.gpu_ms), r.wall_ms, e.max_error_vs_cpu
-        );
-    }
-    println!("(sample count: error column is the number of cells that differ; report in {})", out.join("demo.json").display());
-    let worst = entries.iter().map(|e| e.max_error_vs_cpu).fold(0.0, f64::max);
+    let worst = report
+        .entries
+        .iter()
+        .filter_map(|e| e.gpu_vs_cpu)
+        .fold(0.0, f64::max);
     if worst > 1e-5 {
-        return Err(Failure { code: 1, message: format!("GPU and CPU disagree by {worst}") });
+        return Err(Failure {
+            code: 1,
+            message: format!("GPU and CPU disagree (worst {worst})"),
+        });
     }
     Ok(())
 }
 
+fn print_table(report: &DemoReport) {
+    println!("device: {}", report.device);
+    println!(
+        "{:<18} {:>5} {:>9} {:>8} {:>10} {:>10} {:>10} {:>10} {:>10}  gpu vs cpu",
+        "kernel", "dirs", "rays", "batches", "sweep ms", "gather ms", "gpu ms", "wall ms", "cpu ms"
+    );
+    for e in &report.entries {
+        let r = e.gpu.as_ref();
+        let sweep = r.and_then(|r| r.batches.iter().map(|b| b.sweep_ms).sum::<Option<f64>>());
+        let gather = r.and_then(|r| r.batches.iter().map(|b| b.gather_ms).sum::<Option<f64>>());
+        let check = match (e.gpu_vs_cpu, e.name.starts_with("sample count")) {
+            (Some(d), true) => format!("{d} cells differ"),
+            (Some(d), false) => format!("max |diff| {d:.1e}"),
+            (None, _) => "no GPU".into(),
+        };
+        println!(
+            "{:<18} {:>5} {:>9} {:>8} {:>10} {:>10} {:>10} {:>10} {:>10.1}  {check}",
+            e.name,
+            r.map_or(0, |r| r.directions),
+            r.map_or(0, |r| r.rays),
+            r.map_or(0, |r| r.batches.len()),
+            ms(sweep),
+            ms(gather),
+            ms(r.and_then(|r| r.gpu_ms)),
+            ms(r.map(|r| r.wall_ms)),
+            e.cpu_ms
+        );
+    }
+}

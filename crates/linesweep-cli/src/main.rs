@@ -49,7 +49,10 @@ impl From<linesweep::RuntimeError> for Failure {
             linesweep::RuntimeError::Input(_) | linesweep::RuntimeError::Sweep(_) => 2,
             _ => 1,
         };
-        Self { code, message: e.to_string() }
+        Self {
+            code,
+            message: e.to_string(),
+        }
     }
 }
 
@@ -72,15 +75,41 @@ fn info(json: bool) -> Result<(), Failure> {
     let ctx = GpuContext::new()?;
     let s = &ctx.summary;
     if json {
-        println!("{}", serde_json::to_string_pretty(s).map_err(|e| Failure { code: 1, message: e.to_string() })?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(s).map_err(|e| Failure {
+                code: 1,
+                message: e.to_string()
+            })?
+        );
     } else {
         println!("adapter:        {}", s.name);
         println!("backend:        {} ({})", s.backend, s.device_type);
         println!("driver:         {} {}", s.driver, s.driver_info);
-        println!("binding limit:  {} bytes (max buffer {} bytes)", s.max_storage_buffer_binding_size, s.max_buffer_size);
-        println!("workgroups:     {} per dimension, {} invocations each", s.max_compute_workgroups_per_dimension, s.max_compute_invocations_per_workgroup);
-        println!("f32 atomics:    {}", if s.float32_atomics { "yes" } else { "no (CAS loop)" });
-        println!("timestamps:     {}", if s.timestamps { "yes" } else { "no (wall time only)" });
+        println!(
+            "binding limit:  {} bytes (max buffer {} bytes)",
+            s.max_storage_buffer_binding_size, s.max_buffer_size
+        );
+        println!(
+            "workgroups:     {} per dimension, {} invocations each",
+            s.max_compute_workgroups_per_dimension, s.max_compute_invocations_per_workgroup
+        );
+        println!(
+            "f32 atomics:    {}",
+            if s.float32_atomics {
+                "yes"
+            } else {
+                "no (CAS loop)"
+            }
+        );
+        println!(
+            "timestamps:     {}",
+            if s.timestamps {
+                "yes"
+            } else {
+                "no (wall time only)"
+            }
+        );
     }
     Ok(())
 }

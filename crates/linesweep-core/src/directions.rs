@@ -21,7 +21,12 @@ pub struct SpreadOptions {
 
 impl Default for SpreadOptions {
     fn default() -> Self {
-        Self { seed: 0x5eed, lines: false, jitter: 0.0, max_iterations: 4000 }
+        Self {
+            seed: 0x5eed,
+            lines: false,
+            jitter: 0.0,
+            max_iterations: 4000,
+        }
     }
 }
 
@@ -39,12 +44,18 @@ impl DirectionSet {
             return Err(SweepError::NoDirections);
         }
         if dim == 0 {
-            return Err(SweepError::InvalidDirection("dimension must be at least 1".into()));
+            return Err(SweepError::InvalidDirection(
+                "dimension must be at least 1".into(),
+            ));
         }
         let mut data = Vec::with_capacity(dim * vectors.len());
         for (i, v) in vectors.iter().enumerate() {
             if v.len() != dim {
-                return Err(SweepError::DimensionMismatch { what: "direction", expected: dim, found: v.len() });
+                return Err(SweepError::DimensionMismatch {
+                    what: "direction",
+                    expected: dim,
+                    found: v.len(),
+                });
             }
             let u = normalized(v).ok_or_else(|| {
                 SweepError::InvalidDirection(format!("direction {i} is zero or not finite: {v:?}"))
@@ -61,7 +72,9 @@ impl DirectionSet {
             return Err(SweepError::NoDirections);
         }
         if dim == 0 {
-            return Err(SweepError::InvalidDirection("dimension must be at least 1".into()));
+            return Err(SweepError::InvalidDirection(
+                "dimension must be at least 1".into(),
+            ));
         }
         if !(0.0..=1.0).contains(&options.jitter) {
             return Err(SweepError::InvalidDirection(format!(
@@ -74,10 +87,12 @@ impl DirectionSet {
         }
         let mut rng = SplitMix64::new(options.seed);
         let mut points: Vec<Vec<f64>> = (0..count)
-            .map(|_| loop {
-                let v: Vec<f64> = (0..dim).map(|_| rng.next_normal()).collect();
-                if let Some(u) = normalized(&v) {
-                    break u;
+            .map(|_| {
+                loop {
+                    let v: Vec<f64> = (0..dim).map(|_| rng.next_normal()).collect();
+                    if let Some(u) = normalized(&v) {
+                        break u;
+                    }
                 }
             })
             .collect();
@@ -85,13 +100,22 @@ impl DirectionSet {
         if options.jitter > 0.0 {
             jitter(&mut points, options.lines, options.jitter, &mut rng);
         }
-        Ok(Self { dim, data: points.concat() })
+        Ok(Self {
+            dim,
+            data: points.concat(),
+        })
     }
 
     fn spread_1d(count: usize, lines: bool) -> Result<Self> {
         match (count, lines) {
-            (1, _) => Ok(Self { dim: 1, data: vec![1.0] }),
-            (2, false) => Ok(Self { dim: 1, data: vec![1.0, -1.0] }),
+            (1, _) => Ok(Self {
+                dim: 1,
+                data: vec![1.0],
+            }),
+            (2, false) => Ok(Self {
+                dim: 1,
+                data: vec![1.0, -1.0],
+            }),
             _ => Err(SweepError::InvalidDirection(format!(
                 "one dimension has only {} distinct {}; asked for {count}",
                 if lines { 1 } else { 2 },
@@ -156,15 +180,17 @@ impl DirectionSet {
                 .expect("an unused direction remains");
             used[first] = true;
             order.push(first);
-            if let Some(partner) = (0..n)
-                .filter(|&j| !used[j])
-                .min_by(|&a, &b| dot(self.get(first), self.get(a)).total_cmp(&dot(self.get(first), self.get(b))))
-            {
+            if let Some(partner) = (0..n).filter(|&j| !used[j]).min_by(|&a, &b| {
+                dot(self.get(first), self.get(a)).total_cmp(&dot(self.get(first), self.get(b)))
+            }) {
                 used[partner] = true;
                 order.push(partner);
             }
         }
-        Self { dim: self.dim, data: order.iter().flat_map(|&i| self.get(i).to_vec()).collect() }
+        Self {
+            dim: self.dim,
+            data: order.iter().flat_map(|&i| self.get(i).to_vec()).collect(),
+        }
     }
 
     fn distance_to_taken(&self, i: usize, taken: &[usize]) -> f64 {
@@ -200,10 +226,14 @@ fn forces(points: &[Vec<f64>], lines: bool) -> Vec<Vec<f64>> {
                 continue;
             }
             for sign in if lines { &[1.0, -1.0][..] } else { &[1.0][..] } {
-                let diff: Vec<f64> = (0..dim).map(|k| points[i][k] - sign * points[j][k]).collect();
+                let diff: Vec<f64> = (0..dim)
+                    .map(|k| points[i][k] - sign * points[j][k])
+                    .collect();
                 let r2 = dot(&diff, &diff).max(1e-24);
                 let scale = 1.0 / (r2 * r2.sqrt());
-                f[i].iter_mut().zip(&diff).for_each(|(a, b)| *a += scale * b);
+                f[i].iter_mut()
+                    .zip(&diff)
+                    .for_each(|(a, b)| *a += scale * b);
             }
         }
         let radial = dot(&f[i], &points[i]);
@@ -263,11 +293,21 @@ fn jitter(points: &mut [Vec<f64>], lines: bool, amount: f64, rng: &mut SplitMix6
         let dim = p.len();
         let g: Vec<f64> = (0..dim).map(|_| rng.next_normal()).collect();
         let radial = dot(&g, p);
-        let tangent: Vec<f64> = g.iter().zip(p.iter()).map(|(a, b)| a - radial * b).collect();
-        let Some(t) = normalized(&tangent) else { continue };
+        let tangent: Vec<f64> = g
+            .iter()
+            .zip(p.iter())
+            .map(|(a, b)| a - radial * b)
+            .collect();
+        let Some(t) = normalized(&tangent) else {
+            continue;
+        };
         // Uniform in the geodesic disc of radius `bound`, so the point cannot pass a neighbour.
         let angle = bound * rng.next_f64().powf(1.0 / (dim as f64 - 1.0).max(1.0));
-        let moved: Vec<f64> = p.iter().zip(&t).map(|(a, b)| a * angle.cos() + b * angle.sin()).collect();
+        let moved: Vec<f64> = p
+            .iter()
+            .zip(&t)
+            .map(|(a, b)| a * angle.cos() + b * angle.sin())
+            .collect();
         *p = normalized(&moved).unwrap_or_else(|| p.clone());
     }
 }
@@ -282,7 +322,10 @@ mod tests {
             let set = DirectionSet::spread(2, k, &SpreadOptions::default()).unwrap();
             let gap = set.min_separation(false);
             let ideal = std::f64::consts::TAU / k as f64;
-            assert!((gap - ideal).abs() <= 0.01 * ideal, "k={k}: gap {gap} vs {ideal}");
+            assert!(
+                (gap - ideal).abs() <= 0.01 * ideal,
+                "k={k}: gap {gap} vs {ideal}"
+            );
         }
     }
 
@@ -296,14 +339,25 @@ mod tests {
 
     #[test]
     fn lines_spread_over_half_circle() {
-        let set = DirectionSet::spread(2, 8, &SpreadOptions { lines: true, ..Default::default() }).unwrap();
+        let set = DirectionSet::spread(
+            2,
+            8,
+            &SpreadOptions {
+                lines: true,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let ideal = std::f64::consts::PI / 8.0;
         assert!((set.min_separation(true) - ideal).abs() < 0.01 * ideal);
     }
 
     #[test]
     fn jitter_is_seeded_and_bounded() {
-        let opts = SpreadOptions { jitter: 1.0, ..Default::default() };
+        let opts = SpreadOptions {
+            jitter: 1.0,
+            ..Default::default()
+        };
         let a = DirectionSet::spread(3, 20, &opts).unwrap();
         let b = DirectionSet::spread(3, 20, &opts).unwrap();
         assert_eq!(a, b);
@@ -317,7 +371,9 @@ mod tests {
 
     #[test]
     fn batch_order_pairs_opposites() {
-        let set = DirectionSet::spread(2, 16, &SpreadOptions::default()).unwrap().ordered_for_batches();
+        let set = DirectionSet::spread(2, 16, &SpreadOptions::default())
+            .unwrap()
+            .ordered_for_batches();
         for pair in 0..8 {
             let c = dot(set.get(2 * pair), set.get(2 * pair + 1));
             assert!(c < -0.99, "pair {pair}: cos {c}");
@@ -326,7 +382,10 @@ mod tests {
 
     #[test]
     fn bad_input_is_an_error() {
-        assert_eq!(DirectionSet::spread(2, 0, &SpreadOptions::default()), Err(SweepError::NoDirections));
+        assert_eq!(
+            DirectionSet::spread(2, 0, &SpreadOptions::default()),
+            Err(SweepError::NoDirections)
+        );
         assert!(DirectionSet::from_vectors(2, &[vec![0.0, 0.0]]).is_err());
         assert!(DirectionSet::from_vectors(2, &[vec![f64::NAN, 1.0]]).is_err());
         assert!(DirectionSet::from_vectors(3, &[vec![1.0, 0.0]]).is_err());

@@ -38,7 +38,9 @@ pub enum SweepError {
         dim: usize,
     },
     /// The memory budget cannot hold a single ray.
-    #[error("a budget of {budget} bytes per binding cannot hold even one ray ({needed} bytes); raise the budget")]
+    #[error(
+        "a budget of {budget} bytes per binding cannot hold even one ray ({needed} bytes); raise the budget"
+    )]
     BudgetTooSmall {
         /// The budget in bytes.
         budget: u64,

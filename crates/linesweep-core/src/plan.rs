@@ -23,7 +23,9 @@ pub struct PlanLimits {
 impl PlanLimits {
     /// Limits of one binding of `bytes`.
     pub fn binding(bytes: u64) -> Self {
-        Self { max_binding_bytes: bytes }
+        Self {
+            max_binding_bytes: bytes,
+        }
     }
 }
 
@@ -60,7 +62,10 @@ pub struct Batch {
 impl Batch {
     /// Rays swept by the batch (threads of the sweep dispatch).
     pub fn rays(&self) -> u64 {
-        self.parts.iter().map(|p| (p.rays.end - p.rays.start) as u64).sum()
+        self.parts
+            .iter()
+            .map(|p| (p.rays.end - p.rays.start) as u64)
+            .sum()
     }
 
     /// Total bytes the batch needs on the device.
@@ -138,7 +143,11 @@ impl SweepPlan {
     /// Packs the patterns, in order, into as few batches as the limits allow; a direction
     /// too large for one binding is split into ray ranges. Fails only when a single ray or a
     /// single direction's lattice table cannot fit.
-    pub fn new(patterns: &[SweepPattern], bytes_per_sample: u64, limits: PlanLimits) -> Result<Self> {
+    pub fn new(
+        patterns: &[SweepPattern],
+        bytes_per_sample: u64,
+        limits: PlanLimits,
+    ) -> Result<Self> {
         if patterns.is_empty() {
             return Err(SweepError::NoDirections);
         }
@@ -148,7 +157,10 @@ impl SweepPlan {
         for (direction, pattern) in patterns.iter().enumerate() {
             let table = pattern.cell_ray().len() as u64 * CELL_RAY_BYTES;
             if table > budget {
-                return Err(SweepError::BudgetTooSmall { budget, needed: table });
+                return Err(SweepError::BudgetTooSmall {
+                    budget,
+                    needed: table,
+                });
             }
             let whole_words = pattern.storage_len();
             let rays = pattern.rays().len();
@@ -169,9 +181,13 @@ impl SweepPlan {
             let mut start = 0;
             while start < rays {
                 let mut end = start;
+                // Storage range of rays [start, end), grown one group at a time so that the
+                // search stays linear in the rays (re-scanning [start, next) is quadratic).
+                let (mut lo, mut hi) = (u64::MAX, 0);
                 loop {
                     let next = (end + group).min(rays);
-                    let (s0, s1) = pattern.storage_range(start, next);
+                    let (g0, g1) = pattern.storage_range(end, next);
+                    let (s0, s1) = (lo.min(g0), hi.max(g1));
                     let table_needed = if b.has_table(direction) { 0 } else { table };
                     let ok = (b.words + s1 - s0) * bytes_per_sample <= budget
                         && (b.rays + (next - start) as u64) * RAY_RECORD_BYTES <= budget
@@ -179,17 +195,19 @@ impl SweepPlan {
                     if !ok {
                         break;
                     }
-                    end = next;
+                    (lo, hi, end) = (s0, s1, next);
                     if end == rays {
                         break;
                     }
                 }
                 if end == start {
                     if b.parts.is_empty() {
-                        let (s0, s1) = pattern.storage_range(start, (start + group).min(rays));
+                        let next = (start + group).min(rays);
+                        let (s0, s1) = pattern.storage_range(start, next);
                         return Err(SweepError::BudgetTooSmall {
                             budget,
-                            needed: ((s1 - s0) * bytes_per_sample).max(RAY_RECORD_BYTES),
+                            needed: ((s1 - s0) * bytes_per_sample)
+                                .max((next - start) as u64 * RAY_RECORD_BYTES),
                         });
                     }
                     b.finish(bytes_per_sample, &mut batches);
@@ -203,7 +221,11 @@ impl SweepPlan {
             }
         }
         b.finish(bytes_per_sample, &mut batches);
-        Ok(Self { bytes_per_sample, limits, batches })
+        Ok(Self {
+            bytes_per_sample,
+            limits,
+            batches,
+        })
     }
 
     /// Largest batch in bytes.

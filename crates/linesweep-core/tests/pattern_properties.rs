@@ -8,7 +8,8 @@ mod common;
 use common::{Case, case, cell_centres, directions, distance, layout, samples, uniform_grid};
 use linesweep_core::pattern::{NO_RAY, PatternGeometry, SnapGeometry, UniformGeometry};
 use linesweep_core::{
-    BallSpace, BoxSpace, CellGrid, PatternKind, ProblemSpace, StorageLayout, SweepPattern, build_patterns,
+    BallSpace, BoxSpace, CellGrid, PatternKind, ProblemSpace, StorageLayout, SweepPattern,
+    build_patterns,
 };
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -25,13 +26,25 @@ fn config() -> ProptestConfig {
 }
 
 fn uniform(case: &Case, space: &dyn ProblemSpace, grid: f64) -> Vec<SweepPattern> {
-    build_patterns(&case.grid, space, &case.directions, PatternKind::Uniform { grid }, case.layout)
-        .expect("valid Uniform inputs")
+    build_patterns(
+        &case.grid,
+        space,
+        &case.directions,
+        PatternKind::Uniform { grid },
+        case.layout,
+    )
+    .expect("valid Uniform inputs")
 }
 
 fn snap(case: &Case, spacing: u32) -> Vec<SweepPattern> {
-    build_patterns(&case.grid, &case.grid.space(), &case.directions, PatternKind::SnapToGrid { spacing }, case.layout)
-        .expect("valid SnapToGrid inputs")
+    build_patterns(
+        &case.grid,
+        &case.grid.space(),
+        &case.directions,
+        PatternKind::SnapToGrid { spacing },
+        case.layout,
+    )
+    .expect("valid SnapToGrid inputs")
 }
 
 fn uniform_geometry(pattern: &SweepPattern) -> &UniformGeometry {
@@ -50,11 +63,17 @@ fn snap_geometry(pattern: &SweepPattern) -> &SnapGeometry {
 
 /// Whether `p` lies in box `b` up to [`TOL`].
 fn in_box(b: &BoxSpace, p: &[f64]) -> bool {
-    p.iter().zip(b.min().iter().zip(b.max())).all(|(x, (lo, hi))| *x >= lo - TOL && *x <= hi + TOL)
+    p.iter()
+        .zip(b.min().iter().zip(b.max()))
+        .all(|(x, (lo, hi))| *x >= lo - TOL && *x <= hi + TOL)
 }
 
 /// Calls `f` with every integer point of the box `[lo, hi]` (inclusive per axis).
-fn for_each_point(lo: &[i64], hi: &[i64], mut f: impl FnMut(&[i64]) -> Result<(), TestCaseError>) -> Result<(), TestCaseError> {
+fn for_each_point(
+    lo: &[i64],
+    hi: &[i64],
+    mut f: impl FnMut(&[i64]) -> Result<(), TestCaseError>,
+) -> Result<(), TestCaseError> {
     if lo.iter().zip(hi).any(|(a, b)| a > b) {
         return Ok(());
     }
@@ -84,8 +103,21 @@ fn check_storage(pattern: &SweepPattern, layout: StorageLayout) -> Result<(), Te
     let mut count = 0u64;
     for (ray, step) in samples(pattern) {
         let index = pattern.storage_of(ray, step) as usize;
-        prop_assert!(index < len, "ray {} step {}: storage {} >= {}", ray, step, index, len);
-        prop_assert!(!used[index], "ray {} step {}: storage {} used twice", ray, step, index);
+        prop_assert!(
+            index < len,
+            "ray {} step {}: storage {} >= {}",
+            ray,
+            step,
+            index,
+            len
+        );
+        prop_assert!(
+            !used[index],
+            "ray {} step {}: storage {} used twice",
+            ray,
+            step,
+            index
+        );
         used[index] = true;
         count += 1;
     }
@@ -104,7 +136,10 @@ fn check_storage(pattern: &SweepPattern, layout: StorageLayout) -> Result<(), Te
 /// Brute force for a Uniform pattern: scans every lattice line within (and one beyond) the
 /// ball around the anchor that holds `space`, over every step reaching that ball, counts the
 /// lattice points inside `space`, and compares with the pattern's rays and lookup table.
-fn check_uniform_rays(pattern: &SweepPattern, space: &dyn ProblemSpace) -> Result<(), TestCaseError> {
+fn check_uniform_rays(
+    pattern: &SweepPattern,
+    space: &dyn ProblemSpace,
+) -> Result<(), TestCaseError> {
     let g = uniform_geometry(pattern);
     let n = g.anchor.len();
     let radius = space.bounds().half_diagonal() / g.grid + 1.0;
@@ -115,18 +150,47 @@ fn check_uniform_rays(pattern: &SweepPattern, space: &dyn ProblemSpace) -> Resul
         if perp2 > radius * radius {
             return Ok(());
         }
-        let inside: Vec<i64> = (-reach..=reach).filter(|&k| space.contains(&g.position(coords, k))).collect();
-        let ray = pattern.lattice().index(coords).map(|cell| pattern.cell_ray()[cell]).unwrap_or(NO_RAY);
+        let inside: Vec<i64> = (-reach..=reach)
+            .filter(|&k| space.contains(&g.position(coords, k)))
+            .collect();
+        let ray = pattern
+            .lattice()
+            .index(coords)
+            .map(|cell| pattern.cell_ray()[cell])
+            .unwrap_or(NO_RAY);
         if inside.is_empty() {
-            prop_assert_eq!(ray, NO_RAY, "lattice line {:?} misses the space but has a ray", coords);
+            prop_assert_eq!(
+                ray,
+                NO_RAY,
+                "lattice line {:?} misses the space but has a ray",
+                coords
+            );
             return Ok(());
         }
         found_rays += 1;
-        prop_assert_ne!(ray, NO_RAY, "lattice line {:?} has {} samples in the space but no ray", coords, inside.len());
+        prop_assert_ne!(
+            ray,
+            NO_RAY,
+            "lattice line {:?} has {} samples in the space but no ray",
+            coords,
+            inside.len()
+        );
         let r = pattern.rays()[ray as usize];
-        prop_assert_eq!(pattern.lattice().coords(r.lattice_cell as usize), coords.to_vec());
-        prop_assert_eq!(inside.len() as i64, inside[inside.len() - 1] - inside[0] + 1, "samples of a line are contiguous");
-        prop_assert_eq!((r.first_step as i64, r.steps as usize), (inside[0], inside.len()), "line {:?}", coords);
+        prop_assert_eq!(
+            pattern.lattice().coords(r.lattice_cell as usize),
+            coords.to_vec()
+        );
+        prop_assert_eq!(
+            inside.len() as i64,
+            inside[inside.len() - 1] - inside[0] + 1,
+            "samples of a line are contiguous"
+        );
+        prop_assert_eq!(
+            (r.first_step as i64, r.steps as usize),
+            (inside[0], inside.len()),
+            "line {:?}",
+            coords
+        );
         Ok(())
     })?;
     prop_assert_eq!(found_rays, pattern.rays().len());
@@ -143,25 +207,57 @@ fn check_snap_rays(pattern: &SweepPattern) -> Result<(), TestCaseError> {
     let (mut w_lo, mut w_hi) = (Vec::new(), Vec::new());
     for axis in g.minor_axes() {
         let offsets: Vec<i64> = (0..g.layers).map(|t| g.base_offset(axis, s * t)).collect();
-        let (r_min, r_max) = (*offsets.iter().min().unwrap(), *offsets.iter().max().unwrap());
+        let (r_min, r_max) = (
+            *offsets.iter().min().unwrap(),
+            *offsets.iter().max().unwrap(),
+        );
         w_lo.push((-r_max).div_euclid(s) - 1);
         w_hi.push((g.box_size[axis] - 1 - r_min).div_euclid(s) + 1);
     }
-    let in_box = |cell: &[i64]| (0..cell.len()).all(|a| cell[a] >= g.box_lo[a] && cell[a] < g.box_lo[a] + g.box_size[a]);
+    let in_box = |cell: &[i64]| {
+        (0..cell.len()).all(|a| cell[a] >= g.box_lo[a] && cell[a] < g.box_lo[a] + g.box_size[a])
+    };
     let mut found_rays = 0usize;
     for_each_point(&w_lo, &w_hi, |w| {
         let inside: Vec<i64> = (-1..=g.layers).filter(|&t| in_box(&g.cell(w, t))).collect();
-        let ray = pattern.lattice().index(w).map(|cell| pattern.cell_ray()[cell]).unwrap_or(NO_RAY);
+        let ray = pattern
+            .lattice()
+            .index(w)
+            .map(|cell| pattern.cell_ray()[cell])
+            .unwrap_or(NO_RAY);
         if inside.is_empty() {
-            prop_assert_eq!(ray, NO_RAY, "translate {:?} misses the box but has a ray", w);
+            prop_assert_eq!(
+                ray,
+                NO_RAY,
+                "translate {:?} misses the box but has a ray",
+                w
+            );
             return Ok(());
         }
         found_rays += 1;
-        prop_assert_ne!(ray, NO_RAY, "translate {:?} has {} samples in the box but no ray", w, inside.len());
+        prop_assert_ne!(
+            ray,
+            NO_RAY,
+            "translate {:?} has {} samples in the box but no ray",
+            w,
+            inside.len()
+        );
         let r = pattern.rays()[ray as usize];
-        prop_assert_eq!(pattern.lattice().coords(r.lattice_cell as usize), w.to_vec());
-        prop_assert_eq!(inside.len() as i64, inside[inside.len() - 1] - inside[0] + 1, "samples of a ray are contiguous");
-        prop_assert_eq!((r.first_step as i64, r.steps as usize), (inside[0], inside.len()), "translate {:?}", w);
+        prop_assert_eq!(
+            pattern.lattice().coords(r.lattice_cell as usize),
+            w.to_vec()
+        );
+        prop_assert_eq!(
+            inside.len() as i64,
+            inside[inside.len() - 1] - inside[0] + 1,
+            "samples of a ray are contiguous"
+        );
+        prop_assert_eq!(
+            (r.first_step as i64, r.steps as usize),
+            (inside[0], inside.len()),
+            "translate {:?}",
+            w
+        );
         Ok(())
     })?;
     prop_assert_eq!(found_rays, pattern.rays().len());
@@ -179,8 +275,15 @@ fn checked_cells(grid: &CellGrid, samples: usize) -> Vec<usize> {
     let n = grid.dim();
     let mut chosen: Vec<usize> = (0..1usize << n)
         .map(|corner| {
-            let coords: Vec<i64> =
-                (0..n).map(|a| if corner >> a & 1 == 1 { grid.dims()[a] as i64 - 1 } else { 0 }).collect();
+            let coords: Vec<i64> = (0..n)
+                .map(|a| {
+                    if corner >> a & 1 == 1 {
+                        grid.dims()[a] as i64 - 1
+                    } else {
+                        0
+                    }
+                })
+                .collect();
             grid.linear(&coords)
         })
         .collect();
@@ -382,13 +485,33 @@ proptest! {
 #[test]
 fn snap_preprojected_half_way_base_line_finds_the_cells_sample() {
     let cases: [(Vec<u32>, Vec<Vec<f64>>); 2] = [
-        (vec![9, 7], vec![vec![2.0, 1.0], vec![-2.0, 1.0], vec![1.0, -2.0], vec![-1.0, -2.0], vec![4.0, 3.0]]),
-        (vec![6, 5, 7], vec![vec![4.0, 2.0, 1.0], vec![-1.0, 4.0, -2.0], vec![2.0, -2.0, 4.0]]),
+        (
+            vec![9, 7],
+            vec![
+                vec![2.0, 1.0],
+                vec![-2.0, 1.0],
+                vec![1.0, -2.0],
+                vec![-1.0, -2.0],
+                vec![4.0, 3.0],
+            ],
+        ),
+        (
+            vec![6, 5, 7],
+            vec![
+                vec![4.0, 2.0, 1.0],
+                vec![-1.0, 4.0, -2.0],
+                vec![2.0, -2.0, 4.0],
+            ],
+        ),
     ];
     for (dims, vectors) in cases {
         let grid = CellGrid::new(dims).unwrap();
         let directions = linesweep_core::DirectionSet::from_vectors(grid.dim(), &vectors).unwrap();
-        let case = Case { grid, directions, layout: StorageLayout::Contiguous };
+        let case = Case {
+            grid,
+            directions,
+            layout: StorageLayout::Contiguous,
+        };
         for pattern in snap(&case, 1) {
             for centre in cell_centres(&case.grid) {
                 let projected = pattern.project(&centre);

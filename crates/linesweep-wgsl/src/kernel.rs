@@ -4,7 +4,9 @@
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 
 use crate::error::CodegenError;
-use crate::traits::{Access, Accumulator, Binding, Condenser, DirectOutput, DirectStore, Parameter};
+use crate::traits::{
+    Access, Accumulator, Binding, Condenser, DirectOutput, DirectStore, Parameter,
+};
 use crate::types::{StructDef, WgslType};
 use crate::vector::{helpers_used, to_vec, vector_types};
 
@@ -103,7 +105,11 @@ impl Assembler {
         }
         let lines = code.lines().count();
         self.source.push_str(&code);
-        self.sections.push(Section { name: name.into(), first_line, lines });
+        self.sections.push(Section {
+            name: name.into(),
+            first_line,
+            lines,
+        });
     }
 }
 
@@ -144,7 +150,10 @@ pub fn part_record(options: &KernelOptions) -> StructDef {
 /// The generated `SweepParams`: per-dispatch constants.
 pub fn sweep_params(options: &KernelOptions) -> StructDef {
     StructDef::new("SweepParams")
-        .field("dims", WgslType::Array(Box::new(WgslType::U32), options.dim as u32))
+        .field(
+            "dims",
+            WgslType::Array(Box::new(WgslType::U32), options.dim as u32),
+        )
         .field("cell_count", WgslType::U32)
         .field("part_count", WgslType::U32)
         .field("ray_count", WgslType::U32)
@@ -225,10 +234,19 @@ fn function(asm: &mut Assembler, section: String, signature: &str, body: &str) {
     let lines = body.lines().count();
     asm.source.push_str(&body);
     asm.source.push_str("}\n");
-    asm.sections.push(Section { name: section, first_line, lines });
+    asm.sections.push(Section {
+        name: section,
+        first_line,
+        lines,
+    });
 }
 
-fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, all: &mut Vec<Binding>) {
+fn condenser_sections(
+    asm: &mut Assembler,
+    c: &dyn Condenser,
+    next: &mut u32,
+    all: &mut Vec<Binding>,
+) {
     let who = format!("condenser {}", c.name());
     parameters_and_bindings(asm, &who, &c.parameters(), &c.bindings(), next, all);
     let mut state = c.state();
@@ -244,7 +262,12 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
     if !helpers.is_empty() {
         asm.add(format!("{who}: helpers"), &helpers);
     }
-    function(asm, format!("{who}: init"), "fn condenser_init(ray: RayInfo) -> CondenserState", &c.init());
+    function(
+        asm,
+        format!("{who}: init"),
+        "fn condenser_init(ray: RayInfo) -> CondenserState",
+        &c.init(),
+    );
     function(
         asm,
         format!("{who}: digest"),
@@ -285,7 +308,11 @@ fn finish(
         }
         asm.sections.insert(
             1,
-            Section { name: "generated vector helpers".into(), first_line: header_end + 1, lines: count },
+            Section {
+                name: "generated vector helpers".into(),
+                first_line: header_end + 1,
+                lines: count,
+            },
         );
         asm.source = source;
     }
@@ -312,25 +339,48 @@ fn locate(sections: &[Section], line: usize) -> (String, usize) {
         .unwrap_or_else(|| ("generated code".into(), line))
 }
 
-fn validate(source: &str, sections: &[Section], float_atomics: bool) -> Result<naga::Module, CodegenError> {
+fn validate(
+    source: &str,
+    sections: &[Section],
+    float_atomics: bool,
+) -> Result<naga::Module, CodegenError> {
     let module = naga::front::wgsl::parse_str(source).map_err(|e| {
-        let line = e.location(source).map(|l| l.line_number as usize).unwrap_or(0);
+        let line = e
+            .location(source)
+            .map(|l| l.line_number as usize)
+            .unwrap_or(0);
         let (snippet, line) = locate(sections, line);
-        CodegenError::Parse { snippet, line, message: e.message().to_string() }
+        CodegenError::Parse {
+            snippet,
+            line,
+            message: e.message().to_string(),
+        }
     })?;
     let mut caps = Capabilities::default();
     if float_atomics {
         caps |= Capabilities::SHADER_FLOAT32_ATOMIC;
     }
-    Validator::new(ValidationFlags::all(), caps).validate(&module).map_err(|e| {
-        let line = e
-            .spans()
-            .next()
-            .map(|(span, _)| span.location(source).line_number as usize)
-            .unwrap_or(0);
-        let (snippet, line) = locate(sections, line);
-        CodegenError::Validation { snippet, line, message: format!("{}", e.as_inner()) }
-    })?;
+    Validator::new(ValidationFlags::all(), caps)
+        .validate(&module)
+        .map_err(|e| {
+            let line = e
+                .spans()
+                .next()
+                .map(|(span, _)| span.location(source).line_number as usize)
+                .unwrap_or(0);
+            let (snippet, line) = locate(sections, line);
+            let mut message = e.as_inner().to_string();
+            let mut cause = std::error::Error::source(e.as_inner());
+            while let Some(c) = cause {
+                message.push_str(&format!(": {c}"));
+                cause = c.source();
+            }
+            CodegenError::Validation {
+                snippet,
+                line,
+                message,
+            }
+        })?;
     Ok(module)
 }
 
@@ -360,10 +410,21 @@ pub fn two_pass(
     let (mut next, mut bindings) = (0, Vec::new());
     condenser_sections(&mut asm, condenser, &mut next, &mut bindings);
     let who = format!("accumulator {}", accumulator.name());
-    parameters_and_bindings(&mut asm, &who, &accumulator.parameters(), &accumulator.bindings(), &mut next, &mut bindings);
+    parameters_and_bindings(
+        &mut asm,
+        &who,
+        &accumulator.parameters(),
+        &accumulator.bindings(),
+        &mut next,
+        &mut bindings,
+    );
     asm.add(
         format!("{who}: types"),
-        &format!("alias AccumulatorState = {};\nalias Output = {};\n", accumulator.state(), accumulator.output()),
+        &format!(
+            "alias AccumulatorState = {};\nalias Output = {};\n",
+            accumulator.state(),
+            accumulator.output()
+        ),
     );
     let helpers = accumulator.helpers();
     if !helpers.is_empty() {
@@ -407,7 +468,14 @@ pub fn direct(
     let (mut next, mut bindings) = (0, Vec::new());
     condenser_sections(&mut asm, condenser, &mut next, &mut bindings);
     let who = format!("store {}", store.name());
-    parameters_and_bindings(&mut asm, &who, &store.parameters(), &store.bindings(), &mut next, &mut bindings);
+    parameters_and_bindings(
+        &mut asm,
+        &who,
+        &store.parameters(),
+        &store.bindings(),
+        &mut next,
+        &mut bindings,
+    );
     let (element, float_atomics) = match store.output() {
         DirectOutput::AtomicU32 => ("atomic<u32>", false),
         DirectOutput::AtomicF32 => ("atomic<f32>", true),
@@ -423,7 +491,12 @@ pub fn direct(
     if !helpers.is_empty() {
         asm.add(format!("{who}: helpers"), &helpers);
     }
-    function(&mut asm, format!("{who}: store"), "fn direct_store(sample: Sample, data: SweepData)", &store.store());
+    function(
+        &mut asm,
+        format!("{who}: store"),
+        "fn direct_store(sample: Sample, data: SweepData)",
+        &store.store(),
+    );
     let sizes = (0, 0, 4 * store.words_per_cell() as u64);
     finish(asm, options, Mode::Direct, bindings, sizes, float_atomics)
 }

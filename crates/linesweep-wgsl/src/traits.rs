@@ -44,7 +44,10 @@ pub enum ParameterValue {
 impl Parameter {
     /// A parameter named `name`.
     pub fn new(name: impl Into<String>, value: ParameterValue) -> Self {
-        Self { name: name.into(), value }
+        Self {
+            name: name.into(),
+            value,
+        }
     }
 
     /// The WGSL `const` declaration.
@@ -92,12 +95,20 @@ pub struct Binding {
 impl Binding {
     /// A read-only storage binding.
     pub fn read(name: impl Into<String>, ty: impl Into<String>) -> Self {
-        Self { name: name.into(), ty: ty.into(), access: Access::Read }
+        Self {
+            name: name.into(),
+            ty: ty.into(),
+            access: Access::Read,
+        }
     }
 
     /// A read-write storage binding.
     pub fn read_write(name: impl Into<String>, ty: impl Into<String>) -> Self {
-        Self { name: name.into(), ty: ty.into(), access: Access::ReadWrite }
+        Self {
+            name: name.into(),
+            ty: ty.into(),
+            access: Access::ReadWrite,
+        }
     }
 }
 

@@ -32,7 +32,11 @@ impl WgslType {
         match self {
             WgslType::F32 | WgslType::U32 | WgslType::I32 => 4,
             WgslType::VecF32(n) | WgslType::VecU32(n) | WgslType::VecI32(n) => {
-                if *n == 2 { 8 } else { 16 }
+                if *n == 2 {
+                    8
+                } else {
+                    16
+                }
             }
             WgslType::Array(t, _) => t.align(),
             WgslType::Struct(s) => s.layout().align,
@@ -97,7 +101,10 @@ pub struct StructLayout {
 impl StructDef {
     /// A struct named `name` with no fields yet.
     pub fn new(name: impl Into<String>) -> Self {
-        Self { name: name.into(), fields: Vec::new() }
+        Self {
+            name: name.into(),
+            fields: Vec::new(),
+        }
     }
 
     /// Adds a field.
@@ -119,7 +126,11 @@ impl StructDef {
             offset += ty.size();
             align = align.max(ty.align());
         }
-        StructLayout { fields, size: round_up(offset.max(4), align), align }
+        StructLayout {
+            fields,
+            size: round_up(offset.max(4), align),
+            align,
+        }
     }
 
     /// WGSL declaration, fields in layout order.
@@ -136,7 +147,10 @@ impl StructDef {
 impl StructLayout {
     /// Byte offset of field `name`.
     pub fn offset(&self, name: &str) -> Option<u32> {
-        self.fields.iter().find(|(n, _, _)| n == name).map(|(_, _, o)| *o)
+        self.fields
+            .iter()
+            .find(|(n, _, _)| n == name)
+            .map(|(_, _, o)| *o)
     }
 }
 
@@ -150,7 +164,10 @@ pub struct StructWriter<'a> {
 impl<'a> StructWriter<'a> {
     /// A zeroed instance.
     pub fn new(layout: &'a StructLayout) -> Self {
-        Self { layout, bytes: vec![0; layout.size as usize] }
+        Self {
+            layout,
+            bytes: vec![0; layout.size as usize],
+        }
     }
 
     fn put(&mut self, name: &str, words: impl IntoIterator<Item = u32>) -> &mut Self {
@@ -220,7 +237,9 @@ mod tests {
 
     #[test]
     fn writer_places_words_at_offsets() {
-        let s = StructDef::new("S").field("x", WgslType::U32).field("v", WgslType::Array(Box::new(WgslType::F32), 2));
+        let s = StructDef::new("S")
+            .field("x", WgslType::U32)
+            .field("v", WgslType::Array(Box::new(WgslType::F32), 2));
         let l = s.layout();
         let mut w = StructWriter::new(&l);
         w.u32s("x", &[7]).f32s("v", &[1.0, 2.0]);

@@ -144,7 +144,12 @@ pub struct SweepPattern {
 
 impl SweepPattern {
     /// The Uniform pattern of unit direction `dir` over `space` (thesis `default_rays`).
-    pub fn uniform(space: &dyn ProblemSpace, dir: &[f64], grid: f64, layout: StorageLayout) -> Result<Self> {
+    pub fn uniform(
+        space: &dyn ProblemSpace,
+        dir: &[f64],
+        grid: f64,
+        layout: StorageLayout,
+    ) -> Result<Self> {
         let (geometry, lattice, rays) = uniform::build(space, dir, grid)?;
         Self::assemble(PatternGeometry::Uniform(geometry), lattice, rays, layout)
     }
@@ -206,7 +211,15 @@ impl SweepPattern {
                 "{storage_len} samples in one direction exceed 32-bit indexing; use a coarser grid"
             )));
         }
-        Ok(Self { geometry, lattice, rays, cell_ray, stride, storage_len, samples })
+        Ok(Self {
+            geometry,
+            lattice,
+            rays,
+            cell_ray,
+            stride,
+            storage_len,
+            samples,
+        })
     }
 
     /// Dimension n.
@@ -273,7 +286,11 @@ impl SweepPattern {
         if start >= end {
             return (0, 0);
         }
-        let first = self.rays[start..end].iter().map(|r| r.offset as u64).min().unwrap_or(0);
+        let first = self.rays[start..end]
+            .iter()
+            .map(|r| r.offset as u64)
+            .min()
+            .unwrap_or(0);
         let last = self.rays[start..end]
             .iter()
             .map(|r| r.offset as u64 + (r.steps.max(1) as u64 - 1) * self.stride as u64 + 1)
@@ -359,9 +376,17 @@ pub fn build_patterns(
     kind.validate()?;
     if space.dim() != grid.dim() || directions.dim() != grid.dim() {
         return Err(SweepError::DimensionMismatch {
-            what: if space.dim() != grid.dim() { "problem space" } else { "direction set" },
+            what: if space.dim() != grid.dim() {
+                "problem space"
+            } else {
+                "direction set"
+            },
             expected: grid.dim(),
-            found: if space.dim() != grid.dim() { space.dim() } else { directions.dim() },
+            found: if space.dim() != grid.dim() {
+                space.dim()
+            } else {
+                directions.dim()
+            },
         });
     }
     let dirs: Vec<&[f64]> = directions.iter().collect();

@@ -43,30 +43,46 @@ pub(super) fn build(
 ) -> Result<(UniformGeometry, RayLattice, Vec<RayRecord>)> {
     let n = space.dim();
     if dir.len() != n {
-        return Err(SweepError::DimensionMismatch { what: "direction", expected: n, found: dir.len() });
+        return Err(SweepError::DimensionMismatch {
+            what: "direction",
+            expected: n,
+            found: dir.len(),
+        });
     }
     if !(grid.is_finite() && grid > 0.0) {
         return Err(SweepError::InvalidGrid(grid));
     }
     let l = length(dir);
     if !(l.is_finite() && (l - 1.0).abs() < 1e-6) {
-        return Err(SweepError::InvalidDirection(format!("direction {dir:?} is not a unit vector")));
+        return Err(SweepError::InvalidDirection(format!(
+            "direction {dir:?} is not a unit vector"
+        )));
     }
     let bounds = space.bounds();
     let radius = bounds.half_diagonal();
     if !radius.is_finite() || radius <= 0.0 {
         return Err(SweepError::DegenerateSpace("bounds have no extent".into()));
     }
-    let reach = (radius / grid).ceil() as i64;
-    let side = 2 * reach + 1;
-    let cells = (side as u128).pow(n as u32 - 1);
-    if cells >= u32::MAX as u128 {
+    // `side` lattice lines per axis and at most `side` samples per ray. Sized in f64 first so
+    // that a tiny grid (even one making them infinite) is an error, not an integer overflow.
+    let reach = (radius / grid).ceil();
+    let side = 2.0 * reach + 1.0;
+    let cells = side.powi(n as i32 - 1);
+    if side.max(cells) >= u32::MAX as f64 {
         return Err(SweepError::TooLarge(format!(
-            "a ray lattice of {cells} cells for grid {grid}; use a coarser grid"
+            "a ray lattice of {cells:.3e} cells with rays of up to {side:.3e} samples for grid {grid}; use a coarser grid"
         )));
     }
-    let geometry = UniformGeometry { anchor: bounds.centre(), basis: orthonormal_basis(dir), grid };
-    let lattice = RayLattice { min: vec![-reach; n - 1], dims: vec![side as u32; n - 1] };
+    let (reach, side) = (reach as i64, side as u32);
+    let geometry = UniformGeometry {
+        anchor: bounds.centre(),
+        basis: orthonormal_basis(dir),
+        grid,
+    };
+    let lattice = RayLattice {
+        min: vec![-reach; n - 1],
+        dims: vec![side; n - 1],
+    };
     let mut rays = Vec::new();
     let mut origin = vec![0.0; n];
     // Lattice coordinates of `cell`, advanced in place like an odometer (`x` fastest).
@@ -87,7 +103,9 @@ pub(super) fn build(
                 *o += grid * u as f64 * geometry.basis[i + 1][axis];
             }
         }
-        let Some((t_in, t_out)) = space.intersect(&origin, dir) else { continue };
+        let Some((t_in, t_out)) = space.intersect(&origin, dir) else {
+            continue;
+        };
         let first = (t_in / grid).ceil() as i64;
         let last = (t_out / grid).floor() as i64;
         if last >= first {

@@ -1,23 +1,26 @@
 //! Shared strategies and brute-force helpers of the linesweep-core integration tests.
 
-#![allow(dead_code, reason = "each test binary uses a different subset of the helpers")]
+#![allow(
+    dead_code,
+    reason = "each test binary uses a different subset of the helpers"
+)]
 
 use linesweep_core::{CellGrid, DirectionSet, SpreadOptions, StorageLayout, SweepPattern};
 use proptest::prelude::*;
 
 /// A random sweep set-up: a cell grid, a direction set of the same dimension and a layout.
 #[derive(Debug, Clone)]
-pub struct Case {
+pub(crate) struct Case {
     /// The cell grid; its whole box is the problem space.
-    pub grid: CellGrid,
+    pub(crate) grid: CellGrid,
     /// The sweep directions.
-    pub directions: DirectionSet,
+    pub(crate) directions: DirectionSet,
     /// How sweep data is laid out.
-    pub layout: StorageLayout,
+    pub(crate) layout: StorageLayout,
 }
 
 /// Cells per axis: 2-D up to 24, 3-D up to 10, 5-D up to 4.
-pub fn dims() -> impl Strategy<Value = Vec<u32>> {
+pub(crate) fn dims() -> impl Strategy<Value = Vec<u32>> {
     prop_oneof![
         prop::collection::vec(1u32..=24, 2),
         prop::collection::vec(1u32..=10, 3),
@@ -26,7 +29,7 @@ pub fn dims() -> impl Strategy<Value = Vec<u32>> {
 }
 
 /// `Contiguous`, or `Interleaved` of width 4 or 32.
-pub fn layout() -> impl Strategy<Value = StorageLayout> {
+pub(crate) fn layout() -> impl Strategy<Value = StorageLayout> {
     prop_oneof![
         Just(StorageLayout::Contiguous),
         Just(StorageLayout::Interleaved { width: 4 }),
@@ -36,43 +39,60 @@ pub fn layout() -> impl Strategy<Value = StorageLayout> {
 
 /// `count` (1..=`max_count`) spread directions in `dim` dimensions from a random seed,
 /// jittered half the time.
-pub fn directions(dim: usize, max_count: usize) -> impl Strategy<Value = DirectionSet> {
-    (any::<u64>(), 1..=max_count, prop_oneof![Just(0.0), 0.0..=1.0f64]).prop_map(
-        move |(seed, count, jitter)| {
-            let options = SpreadOptions { seed, jitter, ..SpreadOptions::default() };
-            DirectionSet::spread(dim, count, &options).expect("valid spread parameters")
-        },
+pub(crate) fn directions(dim: usize, max_count: usize) -> impl Strategy<Value = DirectionSet> {
+    (
+        any::<u64>(),
+        1..=max_count,
+        prop_oneof![Just(0.0), 0.0..=1.0f64],
     )
+        .prop_map(move |(seed, count, jitter)| {
+            let options = SpreadOptions {
+                seed,
+                jitter,
+                ..SpreadOptions::default()
+            };
+            DirectionSet::spread(dim, count, &options).expect("valid spread parameters")
+        })
 }
 
 /// A random [`Case`] with up to `max_count` directions.
-pub fn case(max_count: usize) -> impl Strategy<Value = Case> {
+pub(crate) fn case(max_count: usize) -> impl Strategy<Value = Case> {
     (dims(), layout()).prop_flat_map(move |(dims, layout)| {
         let dim = dims.len();
-        (Just(dims), directions(dim, max_count), Just(layout)).prop_map(|(dims, directions, layout)| Case {
-            grid: CellGrid::new(dims).expect("non-empty grid"),
-            directions,
-            layout,
-        })
+        (Just(dims), directions(dim, max_count), Just(layout)).prop_map(
+            |(dims, directions, layout)| Case {
+                grid: CellGrid::new(dims).expect("non-empty grid"),
+                directions,
+                layout,
+            },
+        )
     })
 }
 
 /// A Uniform grid spacing in [0.4, 2.0] cell units.
-pub fn uniform_grid() -> impl Strategy<Value = f64> {
+pub(crate) fn uniform_grid() -> impl Strategy<Value = f64> {
     0.4..=2.0f64
 }
 
 /// Every `(ray, step)` of a pattern, in ray order.
-pub fn samples(pattern: &SweepPattern) -> impl Iterator<Item = (usize, u32)> + '_ {
-    pattern.rays().iter().enumerate().flat_map(|(ray, r)| (0..r.steps).map(move |step| (ray, step)))
+pub(crate) fn samples(pattern: &SweepPattern) -> impl Iterator<Item = (usize, u32)> + '_ {
+    pattern
+        .rays()
+        .iter()
+        .enumerate()
+        .flat_map(|(ray, r)| (0..r.steps).map(move |step| (ray, step)))
 }
 
 /// Centres of all cells of `grid`, in linear cell order.
-pub fn cell_centres(grid: &CellGrid) -> impl Iterator<Item = Vec<f64>> + '_ {
+pub(crate) fn cell_centres(grid: &CellGrid) -> impl Iterator<Item = Vec<f64>> + '_ {
     (0..grid.len()).map(|cell| grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect())
 }
 
 /// Euclidean distance.
-pub fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }

@@ -1,0 +1,146 @@
+//! Snapshots of generated WGSL (2-D, 3-D and 5-D kernels) and error reporting of bad snippets.
+
+use linesweep::core::CellGrid;
+use linesweep::demos::running_max::{MaxOverDirections, RunningMax};
+use linesweep::demos::sample_count::SampleCount;
+use linesweep::wgsl::kernel::{self, KernelOptions};
+use linesweep::wgsl::{AtomicAddF32, AtomicAddU32, CodegenError, Condenser, StructDef, WgslType};
+
+fn running_max_source(dims: Vec<u32>) -> String {
+    let grid = CellGrid::new(dims).unwrap();
+    let field = vec![0.0; grid.len()];
+    let condenser = RunningMax {
+        grid: &grid,
+        field: &field,
+    };
+    kernel::two_pass(
+        KernelOptions::new(grid.dim()),
+        &condenser,
+        &MaxOverDirections,
+    )
+    .unwrap()
+    .source
+}
+
+#[test]
+fn two_pass_2d_kernel() {
+    insta::assert_snapshot!(running_max_source(vec![8, 8]));
+}
+
+#[test]
+fn two_pass_3d_kernel() {
+    insta::assert_snapshot!(running_max_source(vec![4, 4, 4]));
+}
+
+#[test]
+fn two_pass_5d_kernel() {
+    insta::assert_snapshot!(running_max_source(vec![2, 2, 2, 2, 2]));
+}
+
+#[test]
+fn direct_kernels_validate_in_every_dimension() {
+    for dim in 1..=6 {
+        let grid = CellGrid::new(vec![3; dim]).unwrap();
+        let condenser = SampleCount {
+            grid: &grid,
+            patterns: &[],
+        };
+        kernel::direct(KernelOptions::new(dim), &condenser, &AtomicAddU32).unwrap();
+        kernel::direct(
+            KernelOptions::new(dim),
+            &Broken(""),
+            &AtomicAddF32 { native: false },
+        )
+        .unwrap();
+        kernel::direct(
+            KernelOptions::new(dim),
+            &Broken(""),
+            &AtomicAddF32 { native: true },
+        )
+        .unwrap();
+    }
+}
+
+#[test]
+fn direct_3d_kernel() {
+    let grid = CellGrid::new(vec![4, 4, 4]).unwrap();
+    let condenser = SampleCount {
+        grid: &grid,
+        patterns: &[],
+    };
+    insta::assert_snapshot!(
+        kernel::direct(KernelOptions::new(3), &condenser, &AtomicAddU32)
+            .unwrap()
+            .source
+    );
+}
+
+struct Broken(&'static str);
+
+impl Condenser for Broken {
+    fn name(&self) -> &str {
+        "Broken"
+    }
+    fn state(&self) -> StructDef {
+        StructDef::new("S").field("x", WgslType::F32)
+    }
+    fn sweep_data(&self) -> WgslType {
+        WgslType::F32
+    }
+    fn init(&self) -> String {
+        "return CondenserState(0.0);".into()
+    }
+    fn digest(&self) -> String {
+        self.0.into()
+    }
+    fn emit(&self) -> String {
+        "return state.x;".into()
+    }
+}
+
+#[test]
+fn a_bad_snippet_names_itself_and_its_line() {
+    let err = kernel::two_pass(
+        KernelOptions::new(2),
+        &Broken("(*state).x = 1.0;\n(*state).x = undefined_thing;"),
+        &MaxOverDirections,
+    )
+    .unwrap_err();
+    match &err {
+        CodegenError::Parse { snippet, line, .. }
+        | CodegenError::Validation { snippet, line, .. } => {
+            assert_eq!(snippet, "condenser Broken: digest", "{err}");
+            assert_eq!(*line, 2, "{err}");
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+    let type_error = kernel::two_pass(
+        KernelOptions::new(3),
+        &Broken("(*state).x = 1u;"),
+        &MaxOverDirections,
+    )
+    .unwrap_err();
+    assert!(
+        type_error
+            .to_string()
+            .contains("condenser Broken: digest, line 1"),
+        "{type_error}"
+    );
+}
+
+#[test]
+fn bad_options_are_errors() {
+    let mut options = KernelOptions::new(0);
+    assert!(matches!(
+        kernel::two_pass(options, &Broken(""), &MaxOverDirections),
+        Err(CodegenError::Options(_))
+    ));
+    options = KernelOptions {
+        workgroup_size: 0,
+        ..KernelOptions::new(2)
+    };
+    assert!(matches!(
+        kernel::two_pass(options, &Broken(""), &MaxOverDirections),
+        Err(CodegenError::Options(_))
+    ));
+}
