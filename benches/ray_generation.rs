@@ -89,6 +89,11 @@ fn to_json(threads: usize, results: &[Measurement]) -> String {
 }
 
 fn main() {
+    // `cargo test --all-targets` also runs benches; only `cargo bench` (which passes `--bench`) measures.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("ray_generation: run with `cargo bench --bench ray_generation`");
+        return;
+    }
     let grid = CellGrid::new(vec![SIZE; 3]).expect("valid grid");
     let directions =
         DirectionSet::spread(3, DIRECTIONS, &SpreadOptions::default()).expect("valid directions");

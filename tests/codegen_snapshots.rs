@@ -144,3 +144,33 @@ fn bad_options_are_errors() {
         Err(CodegenError::Options(_))
     ));
 }
+
+#[test]
+fn vector_helpers_are_generated_on_request() {
+    let body = "let p = sample.position;\n\
+                let q = vec_normalize(vec_add(vec_scale(p, 2.0), vec_sub(p, vec_mul(p, vec_div(p, p)))));\n\
+                let r = vec_from_ivec(vec_round(q));\n\
+                (*state).x = vec_dot(q, r) + vec_length(p) + vec_get(p, 0u);";
+    for dim in [1, 2, 3, 4, 5, 7] {
+        let k =
+            kernel::two_pass(KernelOptions::new(dim), &Broken(body), &MaxOverDirections).unwrap();
+        assert!(k.source.contains("fn vec_normalize("), "{dim}-D");
+        if dim > 4 {
+            assert!(
+                k.source
+                    .contains(&format!("a[{}] + b[{}]", dim - 1, dim - 1)),
+                "{dim}-D add is unrolled"
+            );
+        }
+    }
+    let plain = kernel::two_pass(
+        KernelOptions::new(5),
+        &Broken("(*state).x = 1.0;"),
+        &MaxOverDirections,
+    )
+    .unwrap();
+    assert!(
+        !plain.source.contains("fn vec_add("),
+        "helpers nobody calls are left out"
+    );
+}

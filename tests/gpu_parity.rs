@@ -216,6 +216,9 @@ fn check_sample_count(dims: Vec<u32>, count: usize, budget: Option<u64>) {
         .map(PlanLimits::binding)
         .unwrap_or_else(|| ctx.plan_limits());
     let plan = SweepPlan::new(&pats, 0, limits).unwrap();
+    if budget.is_some() {
+        assert!(plan.batches.len() > 1, "budget must force several batches");
+    }
     let condenser = SampleCount {
         grid: &grid,
         patterns: &pats,

@@ -159,11 +159,11 @@ fn check_uniform_rays(
             .map(|cell| pattern.cell_ray()[cell])
             .unwrap_or(NO_RAY);
         if inside.is_empty() {
-            prop_assert_eq!(
-                ray,
-                NO_RAY,
-                "lattice line {:?} misses the space but has a ray",
-                coords
+            prop_assert!(
+                is_neighbour_fallback(&pattern, coords, ray),
+                "lattice line {:?} misses the space but its table entry {:?} is not a neighbouring ray",
+                coords,
+                ray
             );
             return Ok(());
         }
@@ -226,11 +226,11 @@ fn check_snap_rays(pattern: &SweepPattern) -> Result<(), TestCaseError> {
             .map(|cell| pattern.cell_ray()[cell])
             .unwrap_or(NO_RAY);
         if inside.is_empty() {
-            prop_assert_eq!(
-                ray,
-                NO_RAY,
-                "translate {:?} misses the box but has a ray",
-                w
+            prop_assert!(
+                is_neighbour_fallback(&pattern, w, ray),
+                "translate {:?} misses the box but its table entry {:?} is not a neighbouring ray",
+                w,
+                ray
             );
             return Ok(());
         }
@@ -524,4 +524,16 @@ fn snap_preprojected_half_way_base_line_finds_the_cells_sample() {
             }
         }
     }
+}
+
+/// A lattice cell whose own line misses the space either has no ray ([`NO_RAY`]) or borrows
+/// the ray of a neighbouring lattice cell (each coordinate within one step).
+fn is_neighbour_fallback(pattern: &SweepPattern, coords: &[i64], ray: u32) -> bool {
+    if ray == NO_RAY {
+        return true;
+    }
+    let own = pattern
+        .lattice()
+        .coords(pattern.rays()[ray as usize].lattice_cell as usize);
+    own.as_slice() != coords && own.iter().zip(coords).all(|(a, b)| (a - b).abs() <= 1)
 }

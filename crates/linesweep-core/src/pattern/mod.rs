@@ -183,6 +183,7 @@ impl SweepPattern {
         for (i, r) in rays.iter().enumerate() {
             cell_ray[r.lattice_cell as usize] = i as u32;
         }
+        fill_from_neighbours(&lattice, &mut cell_ray);
         let samples: u64 = rays.iter().map(|r| r.steps as u64).sum();
         let (stride, storage_len) = match layout {
             StorageLayout::Contiguous => {
@@ -400,6 +401,54 @@ pub fn build_patterns(
             dirs.par_iter()
                 .map(|d| SweepPattern::snap_to_grid(grid, &lo, &size, d, spacing, layout))
                 .collect()
+        }
+    }
+}
+
+/// Points each lattice cell whose own line misses the space at the nearest ray among its
+/// 3^(n-1) neighbouring lattice cells (smallest lattice distance, then lowest index), so that a
+/// point near the boundary of the space, whose nearest lattice line just misses it, still
+/// finds a nearby sample of the direction. Cells with no ray around them keep [`NO_RAY`].
+fn fill_from_neighbours(lattice: &RayLattice, cell_ray: &mut [u32]) {
+    let dims: Vec<i64> = lattice.dims.iter().map(|&d| d as i64).collect();
+    let mut offsets: Vec<Vec<i64>> = (0..3usize.pow(dims.len() as u32))
+        .map(|mut code| {
+            dims.iter()
+                .map(|_| {
+                    let o = (code % 3) as i64 - 1;
+                    code /= 3;
+                    o
+                })
+                .collect()
+        })
+        .filter(|o: &Vec<i64>| o.iter().any(|&x| x != 0))
+        .collect();
+    offsets.sort_by_key(|o| o.iter().map(|x| x * x).sum::<i64>());
+    let own = cell_ray.to_vec();
+    let mut coords = vec![0i64; dims.len()];
+    for (cell, slot) in cell_ray.iter_mut().enumerate() {
+        if own[cell] == NO_RAY {
+            *slot = offsets
+                .iter()
+                .find_map(|o| {
+                    let mut index = 0i64;
+                    for axis in (0..dims.len()).rev() {
+                        let c = coords[axis] + o[axis];
+                        if c < 0 || c >= dims[axis] {
+                            return None;
+                        }
+                        index = index * dims[axis] + c;
+                    }
+                    Some(own[index as usize]).filter(|&r| r != NO_RAY)
+                })
+                .unwrap_or(NO_RAY);
+        }
+        for (axis, c) in coords.iter_mut().enumerate() {
+            *c += 1;
+            if *c < dims[axis] {
+                break;
+            }
+            *c = 0;
         }
     }
 }
