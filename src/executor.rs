@@ -1,6 +1,7 @@
 //! Executes a [`SweepPlan`] with a generated [`Kernel`]: batch by batch, a sweep pass and (in
 //! two-pass mode) a gather pass, then a finish pass; GPU timestamps per pass where available.
 
+use std::ops::Range;
 use std::time::Instant;
 
 use linesweep_core::pattern::{PatternGeometry, SweepPattern};
@@ -64,6 +65,9 @@ pub struct RunReport {
     pub samples: u64,
     /// Per-batch figures.
     pub batches: Vec<BatchReport>,
+    /// Cell windows each gather and finish pass was split into (1 unless the accumulator
+    /// state or output exceeds one binding).
+    pub cell_chunks: usize,
     /// GPU time of the finish pass, ms.
     pub finish_ms: Option<f64>,
     /// Sum of all GPU pass times, ms.
@@ -269,15 +273,20 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
     }
     let limit = ctx.plan_limits().max_binding_bytes;
     let cells = job.grid.len() as u64;
-    for (what, bytes) in [
-        ("accumulator state", cells * kernel.state_bytes),
-        ("output", cells * kernel.output_bytes),
-    ] {
-        if bytes > limit {
-            return Err(RuntimeError::Input(format!(
-                "the {what} of {cells} cells needs {bytes} bytes, more than one binding ({limit} bytes) holds"
-            )));
-        }
+    let (what, bytes, cap) = match kernel.mode {
+        // Two-pass state and output are gathered in windows of one binding each.
+        Mode::TwoPass => (
+            "accumulator state or output",
+            cells * kernel.state_bytes.max(kernel.output_bytes),
+            ctx.summary.max_buffer_size,
+        ),
+        // Direct stores reach any cell from any ray, so the whole output must be one binding.
+        Mode::Direct => ("direct-mode output", cells * kernel.output_bytes, limit),
+    };
+    if bytes > cap {
+        return Err(RuntimeError::Input(format!(
+            "the {what} of {cells} cells needs {bytes} bytes, more than this device allows ({cap} bytes)"
+        )));
     }
     if let Some(b) = job
         .plan
@@ -457,15 +466,116 @@ fn zeroed_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
     })
 }
 
-fn params_bytes(kernel: &Kernel, grid: &CellGrid, batch: &Batch, first: bool) -> Vec<u8> {
+fn params_bytes(
+    kernel: &Kernel,
+    grid: &CellGrid,
+    batch: &Batch,
+    first: bool,
+    cells: &Range<u64>,
+) -> Vec<u8> {
     let layout = sweep_params(&kernel.options).layout();
     let mut w = StructWriter::new(&layout);
     w.u32s("dims", grid.dims())
-        .u32s("cell_count", &[grid.len() as u32])
+        .u32s("cell_offset", &[cells.start as u32])
+        .u32s("cell_count", &[(cells.end - cells.start) as u32])
         .u32s("part_count", &[batch.parts.len() as u32])
         .u32s("ray_count", &[batch.rays() as u32])
         .u32s("first_batch", &[first as u32]);
     w.finish()
+}
+
+/// Cell ranges whose accumulator state and output each fit one binding of `limit` bytes,
+/// with every range's byte offset a multiple of `align` (the storage offset alignment).
+fn cell_chunks(cells: u64, bytes_per_cell: u64, limit: u64, align: u64) -> Vec<Range<u64>> {
+    let step = align.max(4).div_ceil(4);
+    let per_chunk = (limit / bytes_per_cell.max(1) / step * step).max(step);
+    (0..cells.div_ceil(per_chunk))
+        .map(|i| i * per_chunk..((i + 1) * per_chunk).min(cells))
+        .collect()
+}
+
+/// A window of `buffer` covering `cells` cells of `bytes` each.
+fn window<'a>(
+    buffer: &'a wgpu::Buffer,
+    cells: &Range<u64>,
+    bytes: u64,
+) -> wgpu::BindingResource<'a> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer,
+        offset: cells.start * bytes,
+        size: wgpu::BufferSize::new(((cells.end - cells.start) * bytes).max(4)),
+    })
+}
+
+/// Records one compute pass of `threads` threads.
+fn encode_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    groups: [&wgpu::BindGroup; 2],
+    threads: u64,
+    dispatch: (u32, u32),
+    timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
+) {
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: None,
+        timestamp_writes: timestamps,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, groups[0], &[]);
+    pass.set_bind_group(1, groups[1], &[]);
+    let (x, y) = dispatch_size(threads, dispatch.0, dispatch.1);
+    pass.dispatch_workgroups(x, y, 1);
+}
+
+/// Buffers that live for the whole run.
+struct RunBuffers {
+    sweep_data: wgpu::Buffer,
+    acc_state: wgpu::Buffer,
+    output: wgpu::Buffer,
+}
+
+/// The frame bind group of one batch, with the accumulator state and output windowed to `cells`.
+fn frame_group(
+    ctx: &GpuContext,
+    p: &Pipelines,
+    kernel: &Kernel,
+    tables: &[wgpu::Buffer; 4],
+    run: &RunBuffers,
+    cells: &Range<u64>,
+) -> wgpu::BindGroup {
+    let mut entries: Vec<wgpu::BindGroupEntry> = tables
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    match kernel.mode {
+        Mode::TwoPass => {
+            entries.push(wgpu::BindGroupEntry {
+                binding: 4,
+                resource: run.sweep_data.as_entire_binding(),
+            });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 5,
+                resource: window(&run.acc_state, cells, kernel.state_bytes),
+            });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 6,
+                resource: window(&run.output, cells, kernel.output_bytes),
+            });
+        }
+        Mode::Direct => entries.push(wgpu::BindGroupEntry {
+            binding: 4,
+            resource: run.output.as_entire_binding(),
+        }),
+    }
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("linesweep frame"),
+        layout: &p.frame_layout,
+        entries: &entries,
+    })
 }
 
 fn execute(
@@ -508,89 +618,99 @@ fn execute(
         .map(|b| b.sweep_bytes)
         .max()
         .unwrap_or(0);
-    let sweep_data = zeroed_buffer(ctx, "sweep data", max_sweep);
-    let acc_state = zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes);
-    let output = zeroed_buffer(ctx, "output", cells * kernel.output_bytes);
-    let wg = kernel.options.workgroup_size;
-    let max_dim = ctx.summary.max_compute_workgroups_per_dimension;
+    let run = RunBuffers {
+        sweep_data: zeroed_buffer(ctx, "sweep data", max_sweep),
+        acc_state: zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes),
+        output: zeroed_buffer(ctx, "output", cells * kernel.output_bytes),
+    };
+    let chunks = if two_pass {
+        let align = device.limits().min_storage_buffer_offset_alignment as u64;
+        let limit = ctx
+            .plan_limits()
+            .max_binding_bytes
+            .min(job.plan.limits.max_binding_bytes);
+        cell_chunks(
+            cells,
+            kernel.state_bytes.max(kernel.output_bytes),
+            limit,
+            align,
+        )
+    } else {
+        std::iter::once(0..cells).collect()
+    };
+    let dispatch = (
+        kernel.options.workgroup_size,
+        ctx.summary.max_compute_workgroups_per_dimension,
+    );
     let mut batches = Vec::new();
+    let mut finish_ms = None;
     for (index, batch) in job.plan.batches.iter().enumerate() {
         let [parts, rays, table] = batch_tables(kernel, job.patterns, batch)?;
-        let params = storage_buffer(
-            ctx,
-            "params",
-            &params_bytes(kernel, job.grid, batch, index == 0),
+        let (parts, rays, table) = (
+            storage_buffer(ctx, "parts", &parts),
+            storage_buffer(ctx, "rays", &rays),
+            storage_buffer(ctx, "cell_ray", &table),
         );
-        let parts = storage_buffer(ctx, "parts", &parts);
-        let rays = storage_buffer(ctx, "rays", &rays);
-        let table = storage_buffer(ctx, "cell_ray", &table);
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: params.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: parts.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: rays.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 3,
-                resource: table.as_entire_binding(),
-            },
-        ];
-        if two_pass {
-            entries.push(wgpu::BindGroupEntry {
-                binding: 4,
-                resource: sweep_data.as_entire_binding(),
-            });
-            entries.push(wgpu::BindGroupEntry {
-                binding: 5,
-                resource: acc_state.as_entire_binding(),
-            });
-            entries.push(wgpu::BindGroupEntry {
-                binding: 6,
-                resource: output.as_entire_binding(),
-            });
+        let groups: Vec<wgpu::BindGroup> = chunks
+            .iter()
+            .map(|c| {
+                let params = storage_buffer(
+                    ctx,
+                    "params",
+                    &params_bytes(kernel, job.grid, batch, index == 0, c),
+                );
+                frame_group(
+                    ctx,
+                    &p,
+                    kernel,
+                    &[params, parts.clone(), rays.clone(), table.clone()],
+                    &run,
+                    c,
+                )
+            })
+            .collect();
+        let last = index + 1 == job.plan.batches.len();
+        let passes = 1 + if two_pass {
+            chunks.len() * (1 + last as usize)
         } else {
-            entries.push(wgpu::BindGroupEntry {
-                binding: 4,
-                resource: output.as_entire_binding(),
-            });
-        }
-        let frame = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("linesweep frame"),
-            layout: &p.frame_layout,
-            entries: &entries,
-        });
-        let timer = Timer::new(ctx, if two_pass { 4 } else { 2 });
+            0
+        };
+        let timer = Timer::new(ctx, 2 * passes as u32);
+        let slot = |i: usize| timer.as_ref().map(|t| t.writes(i as u32));
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("batch"),
         });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("sweep"),
-                timestamp_writes: timer.as_ref().map(|t| t.writes(0)),
-            });
-            pass.set_pipeline(&p.sweep);
-            pass.set_bind_group(0, &frame, &[]);
-            pass.set_bind_group(1, &user_group, &[]);
-            let (x, y) = dispatch_size(batch.rays(), wg, max_dim);
-            pass.dispatch_workgroups(x, y, 1);
-        }
-        if let Some(gather) = &p.gather {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("gather"),
-                timestamp_writes: timer.as_ref().map(|t| t.writes(1)),
-            });
-            pass.set_pipeline(gather);
-            pass.set_bind_group(0, &frame, &[]);
-            pass.set_bind_group(1, &user_group, &[]);
-            let (x, y) = dispatch_size(cells, wg, max_dim);
-            pass.dispatch_workgroups(x, y, 1);
+        encode_pass(
+            &mut encoder,
+            &p.sweep,
+            [&groups[0], &user_group],
+            batch.rays(),
+            dispatch,
+            slot(0),
+        );
+        if let (Some(gather), Some(finish)) = (&p.gather, &p.finish) {
+            for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
+                encode_pass(
+                    &mut encoder,
+                    gather,
+                    [g, &user_group],
+                    c.end - c.start,
+                    dispatch,
+                    slot(1 + i),
+                );
+            }
+            if last {
+                for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
+                    encode_pass(
+                        &mut encoder,
+                        finish,
+                        [g, &user_group],
+                        c.end - c.start,
+                        dispatch,
+                        slot(1 + chunks.len() + i),
+                    );
+                }
+            }
         }
         if let Some(t) = &timer {
             t.resolve(&mut encoder);
@@ -603,49 +723,31 @@ fn execute(
                 Vec::new()
             }
         };
+        let span = |r: Range<usize>| (times.len() >= r.end).then(|| times[r].iter().sum::<f64>());
+        if two_pass && last {
+            finish_ms = span(1 + chunks.len()..1 + 2 * chunks.len());
+        }
         batches.push(BatchReport {
             parts: batch.parts.len(),
             rays: batch.rays(),
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
             gather_ms: if two_pass {
-                times.get(1).copied()
+                span(1..1 + chunks.len())
             } else {
                 None
             },
         });
-        if two_pass && index + 1 == job.plan.batches.len() {
-            let finish = p
-                .finish
-                .as_ref()
-                .expect("two-pass kernels have a finish pass");
-            let timer = Timer::new(ctx, 2);
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("finish"),
-            });
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("finish"),
-                    timestamp_writes: timer.as_ref().map(|t| t.writes(0)),
-                });
-                pass.set_pipeline(finish);
-                pass.set_bind_group(0, &frame, &[]);
-                pass.set_bind_group(1, &user_group, &[]);
-                let (x, y) = dispatch_size(cells, wg, max_dim);
-                pass.dispatch_workgroups(x, y, 1);
-            }
-            if let Some(t) = &timer {
-                t.resolve(&mut encoder);
-            }
-            ctx.queue.submit([encoder.finish()]);
-            let finish_ms = match &timer {
-                Some(t) => t.read(ctx)?.first().copied(),
-                None => None,
-            };
-            return finalize(ctx, kernel, job, &output, batches, finish_ms, start);
-        }
     }
-    finalize(ctx, kernel, job, &output, batches, None, start)
+    finalize(
+        ctx,
+        kernel,
+        job,
+        &run.output,
+        (batches, chunks.len()),
+        finish_ms,
+        start,
+    )
 }
 
 fn finalize(
@@ -653,7 +755,7 @@ fn finalize(
     kernel: &Kernel,
     job: &SweepJob<'_>,
     output: &wgpu::Buffer,
-    batches: Vec<BatchReport>,
+    (batches, cell_chunks): (Vec<BatchReport>, usize),
     finish_ms: Option<f64>,
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
@@ -695,6 +797,7 @@ fn finalize(
         rays: job.patterns.iter().map(|p| p.rays().len() as u64).sum(),
         samples: job.patterns.iter().map(|p| p.samples()).sum(),
         batches,
+        cell_chunks,
         finish_ms,
         gpu_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,

@@ -89,7 +89,7 @@ fn check_running_max(
         &MaxOverDirections,
     )
     .unwrap();
-    let gpu = run(
+    let out = run(
         &ctx,
         &k,
         &SweepJob {
@@ -99,8 +99,11 @@ fn check_running_max(
             inputs: &[bytemuck::cast_slice(&values)],
         },
     )
-    .unwrap()
-    .values_f32();
+    .unwrap();
+    if budget.is_some_and(|b| grid.len() as u64 * 4 > b) {
+        assert!(out.report.cell_chunks > 1, "budget must split the gather");
+    }
+    let gpu = out.values_f32();
     let cpu = run_two_pass(&grid, &pats, &plan, &condenser, &MaxOverDirections);
     let skip = match kind {
         PatternKind::Uniform { .. } => ambiguous_cells(&grid, &pats, 1e-4),

@@ -154,6 +154,7 @@ pub fn sweep_params(options: &KernelOptions) -> StructDef {
             "dims",
             WgslType::Array(Box::new(WgslType::U32), options.dim as u32),
         )
+        .field("cell_offset", WgslType::U32)
         .field("cell_count", WgslType::U32)
         .field("part_count", WgslType::U32)
         .field("ray_count", WgslType::U32)
