@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Runs every test on this machine's Vulkan device, installing Mesa's lavapipe
-# (a CPU Vulkan driver) first where no Vulkan driver is present.
+# Runs every test, installing Mesa's lavapipe (the CPU Vulkan driver the GPU tests run on
+# in CI) first where it is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && ! ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1; then
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
     if command -v apt-get >/dev/null 2>&1; then
         SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
         $SUDO apt-get update -qq
