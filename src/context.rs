@@ -134,6 +134,14 @@ impl GpuContext {
         PlanLimits::binding(s.max_storage_buffer_binding_size.min(s.max_buffer_size) / 256 * 256)
     }
 
+    /// The f32 atomic-add store suited to this device: native float atomics where
+    /// `SHADER_FLOAT32_ATOMIC` is enabled, the compare-exchange loop otherwise.
+    pub fn atomic_add_f32(&self) -> linesweep_wgsl::AtomicAddF32 {
+        linesweep_wgsl::AtomicAddF32 {
+            native: self.summary.float32_atomics,
+        }
+    }
+
     /// Blocks until all submitted work is done, at most [`GPU_TIMEOUT`].
     pub fn wait(&self) -> Result<(), RuntimeError> {
         match self.device.poll(wgpu::PollType::Wait {

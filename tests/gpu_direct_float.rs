@@ -110,6 +110,12 @@ fn compare_exchange_f32_atomics_sum_exactly() {
 }
 
 #[test]
+fn the_device_picks_native_float_atomics_where_it_has_them() {
+    let Some(ctx) = common::gpu() else { return };
+    assert_eq!(ctx.atomic_add_f32().native, ctx.summary.float32_atomics);
+}
+
+#[test]
 fn bad_jobs_are_typed_errors() {
     let Some(ctx) = common::gpu() else { return };
     let (grid, patterns, field) = scene(vec![8, 8], 4);
