@@ -255,6 +255,6 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     for (var j = 0u; j < walk.ray.steps; j++) {
         let sample = walk_sample(&walk, j);
         condenser_digest(&state, sample);
-        store_sweep_data(sample, condenser_emit(state, sample));
+        store_sweep_data(sample, condenser_emit(&state, sample));
     }
 }

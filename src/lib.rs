@@ -8,6 +8,7 @@ pub mod context;
 pub mod demos;
 pub mod error;
 pub mod executor;
+pub mod io;
 
 pub use context::{AdapterSummary, GpuContext};
 pub use error::RuntimeError;

@@ -278,7 +278,7 @@ fn condenser_sections(
     function(
         asm,
         format!("{who}: emit"),
-        "fn condenser_emit(state: CondenserState, sample: Sample) -> SweepData",
+        "fn condenser_emit(state: ptr<function, CondenserState>, sample: Sample) -> SweepData",
         &c.emit(),
     );
 }
