@@ -10,10 +10,10 @@ use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::{KIND_SNAP, KIND_UNIFORM, part_record, sweep_params};
 use linesweep_wgsl::{Access, Kernel, Mode, StructWriter};
 use serde::Serialize;
-use wgpu::util::DeviceExt;
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
+use crate::gpu::{Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, zeroed_buffer};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
 /// (bind group 1, in the kernel's binding order, as raw bytes).
@@ -94,19 +94,6 @@ impl RunOutput {
     /// The output as `f32` values.
     pub fn values_f32(&self) -> Vec<f32> {
         bytemuck::pod_collect_to_vec(&self.output)
-    }
-}
-
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
     }
 }
 
@@ -203,18 +190,6 @@ fn batch_tables(
         bytemuck::cast_slice(&rays).to_vec(),
         bytemuck::cast_slice(&table).to_vec(),
     ])
-}
-
-/// Dispatch size covering `threads` threads of `wg`-sized groups, split over y when x would
-/// exceed the device's per-dimension limit.
-fn dispatch_size(threads: u64, wg: u32, max_per_dim: u32) -> (u32, u32) {
-    let groups = threads.div_ceil(wg as u64).max(1);
-    if groups <= max_per_dim as u64 {
-        (groups as u32, 1)
-    } else {
-        let x = max_per_dim as u64;
-        (x as u32, groups.div_ceil(x) as u32)
-    }
 }
 
 /// Runs `job` with `kernel` on `ctx`; blocks until the output is read back.
@@ -360,110 +335,6 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
         frame_layout,
         user_layout,
     }
-}
-
-/// Timestamp queries of one submission, resolved into a mappable buffer.
-struct Timer {
-    set: wgpu::QuerySet,
-    resolve: wgpu::Buffer,
-    readback: wgpu::Buffer,
-    count: u32,
-}
-
-impl Timer {
-    fn new(ctx: &GpuContext, count: u32) -> Option<Self> {
-        if !ctx.summary.timestamps {
-            return None;
-        }
-        let device = &ctx.device;
-        let bytes = 8 * count as u64;
-        Some(Self {
-            set: device.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some("linesweep timestamps"),
-                ty: wgpu::QueryType::Timestamp,
-                count,
-            }),
-            resolve: device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("timestamp resolve"),
-                size: bytes,
-                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            }),
-            readback: device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("timestamp readback"),
-                size: bytes,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }),
-            count,
-        })
-    }
-
-    fn writes(&self, pass: u32) -> wgpu::ComputePassTimestampWrites<'_> {
-        wgpu::ComputePassTimestampWrites {
-            query_set: &self.set,
-            beginning_of_pass_write_index: Some(2 * pass),
-            end_of_pass_write_index: Some(2 * pass + 1),
-        }
-    }
-
-    fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
-        encoder.resolve_query_set(&self.set, 0..self.count, &self.resolve, 0);
-        encoder.copy_buffer_to_buffer(&self.resolve, 0, &self.readback, 0, 8 * self.count as u64);
-    }
-
-    /// Milliseconds of each pass.
-    fn read(&self, ctx: &GpuContext) -> Result<Vec<f64>, RuntimeError> {
-        let bytes = read_buffer(ctx, &self.readback)?;
-        let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
-        let period = ctx.queue.get_timestamp_period() as f64;
-        Ok(ticks
-            .chunks_exact(2)
-            .map(|t| t[1].saturating_sub(t[0]) as f64 * period * 1e-6)
-            .collect())
-    }
-}
-
-fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>, RuntimeError> {
-    let slice = buffer.slice(..);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    ctx.wait()?;
-    match rx.try_recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(RuntimeError::Gpu(format!("buffer mapping failed: {e}"))),
-        Err(_) => return Err(RuntimeError::Timeout(crate::context::GPU_TIMEOUT.as_secs())),
-    }
-    let data = slice
-        .get_mapped_range()
-        .map_err(|e| RuntimeError::Gpu(format!("buffer mapping failed: {e}")))?
-        .to_vec();
-    buffer.unmap();
-    Ok(data)
-}
-
-fn storage_buffer(ctx: &GpuContext, label: &str, contents: &[u8]) -> wgpu::Buffer {
-    ctx.device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents,
-            usage: wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST,
-        })
-}
-
-fn zeroed_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
-    ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: bytes.max(4).div_ceil(4) * 4,
-        usage: wgpu::BufferUsages::STORAGE
-            | wgpu::BufferUsages::COPY_SRC
-            | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
 }
 
 fn params_bytes(

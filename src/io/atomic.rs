@@ -27,7 +27,12 @@ where
         Some(parent) if !parent.as_os_str().is_empty() => parent,
         _ => Path::new("."),
     };
-    std::fs::create_dir_all(folder).map_err(write_error)?;
+    std::fs::create_dir_all(folder).map_err(|e| {
+        write_error(std::io::Error::new(
+            e.kind(),
+            format!("cannot create folder {}: {e}", folder.display()),
+        ))
+    })?;
 
     let mut prefix = OsString::from(".");
     prefix.push(name);

@@ -6,7 +6,9 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RasterError {
     /// Width, height or channel count is zero.
-    #[error("zero-sized raster: {width} x {height} pixels, {channels} channels (each must be at least 1)")]
+    #[error(
+        "zero-sized raster: {width} x {height} pixels, {channels} channels (each must be at least 1)"
+    )]
     ZeroSized {
         /// Width in pixels.
         width: u32,
@@ -26,7 +28,9 @@ pub enum RasterError {
         channels: u32,
     },
     /// The sample vector's length is not `width * height * channels`.
-    #[error("raster data has {actual} samples, but {width} x {height} pixels with {channels} channels need {expected}")]
+    #[error(
+        "raster data has {actual} samples, but {width} x {height} pixels with {channels} channels need {expected}"
+    )]
     DataLength {
         /// Width in pixels.
         width: u32,

@@ -10,7 +10,7 @@
 //! | `.png` | 8/16-bit L, LA, RGB, RGBA, scaled to `[0, 1]` | 16-bit (default) or 8-bit ([`PngDepth`]), clamped to `[0, 1]` |
 //! | `.jpg`, `.jpeg` | 8-bit L, RGB, scaled to `[0, 1]` | – |
 //! | `.exr` | all channels of the first layer as `f32`: R, G, B, A, then the rest | float32: `Y`; `R,G,B`; `R,G,B,A`; else `C0..Cn` |
-//! | `.npy` | little-endian `<f4`, `<f8`, `|u1`, `<u2` (integers scaled to `[0, 1]`); shape (H, W) or (H, W, C); C order | `<f4`, (H, W) for one channel, else (H, W, C) |
+//! | `.npy` | little-endian `<f4`, `<f8`, `\|u1`, `<u2` (integers scaled to `[0, 1]`); shape (H, W) or (H, W, C); C order | `<f4`, (H, W) for one channel, else (H, W, C) |
 //! | `.pfm` | `Pf` grey, `PF` RGB, either byte order, flipped to top-down | – |
 //!
 //! Every error is an [`IoError`] naming the file; no input makes these functions panic.

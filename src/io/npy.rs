@@ -99,8 +99,8 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
             bytes.len() - header_start
         )));
     };
-    let header = std::str::from_utf8(header)
-        .map_err(|_| corrupt("the header is not text".into()))?;
+    let header =
+        std::str::from_utf8(header).map_err(|_| corrupt("the header is not text".into()))?;
     let header = Header::parse(header).map_err(corrupt)?;
 
     let dtype = Dtype::parse(&header.descr).ok_or_else(|| IoError::NpyDtype {
@@ -259,7 +259,9 @@ impl Header {
                 ("fortran_order", Value::Bool(b)) => fortran_order = Some(b),
                 ("shape", Value::Tuple(t)) => shape = Some(t),
                 ("descr" | "fortran_order" | "shape", other) => {
-                    return Err(format!("header key {key:?} has an unexpected value {other:?}"));
+                    return Err(format!(
+                        "header key {key:?} has an unexpected value {other:?}"
+                    ));
                 }
                 _ => {}
             }
@@ -306,7 +308,10 @@ impl Parser<'_> {
         if self.eat(c) {
             Ok(())
         } else {
-            Err(format!("expected {c:?} in the header at {:?}", self.excerpt()))
+            Err(format!(
+                "expected {c:?} in the header at {:?}",
+                self.excerpt()
+            ))
         }
     }
 
@@ -320,7 +325,12 @@ impl Parser<'_> {
         self.rest = self.rest.trim_start();
         let quote = match self.rest.chars().next() {
             Some(q @ ('\'' | '"')) => q,
-            _ => return Err(format!("expected a quoted string in the header at {:?}", self.excerpt())),
+            _ => {
+                return Err(format!(
+                    "expected a quoted string in the header at {:?}",
+                    self.excerpt()
+                ));
+            }
         };
         let body = &self.rest[1..];
         let Some(end) = body.find(quote) else {
@@ -358,9 +368,16 @@ impl Parser<'_> {
     /// A non-negative decimal integer (Python 2 `L` suffix allowed).
     fn integer(&mut self) -> Result<u64, String> {
         self.rest = self.rest.trim_start();
-        let digits = self.rest.len() - self.rest.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+        let digits = self.rest.len()
+            - self
+                .rest
+                .trim_start_matches(|c: char| c.is_ascii_digit())
+                .len();
         if digits == 0 {
-            return Err(format!("expected an integer in the header shape at {:?}", self.excerpt()));
+            return Err(format!(
+                "expected an integer in the header shape at {:?}",
+                self.excerpt()
+            ));
         }
         let value = self.rest[..digits]
             .parse()

@@ -63,7 +63,11 @@ pub(crate) fn read_channel(path: &Path, names: &[&str]) -> Result<ExrChannel, Io
             channels
                 .iter()
                 .position(|(name, _)| name == wanted)
-                .or_else(|| channels.iter().position(|(name, _)| name.ends_with(&suffix)))
+                .or_else(|| {
+                    channels
+                        .iter()
+                        .position(|(name, _)| name.ends_with(&suffix))
+                })
         })
         .unwrap_or(0);
     let Some((name, samples)) = channels.into_iter().nth(chosen) else {
@@ -193,7 +197,11 @@ fn natural_order(a: &str, b: &str) -> Ordering {
                 let (da, ra) = split_digits(a);
                 let (db, rb) = split_digits(b);
                 let (ta, tb) = (trim_zeros(da), trim_zeros(db));
-                let order = ta.len().cmp(&tb.len()).then_with(|| ta.cmp(tb)).then_with(|| da.len().cmp(&db.len()));
+                let order = ta
+                    .len()
+                    .cmp(&tb.len())
+                    .then_with(|| ta.cmp(tb))
+                    .then_with(|| da.len().cmp(&db.len()));
                 if order != Ordering::Equal {
                     return order;
                 }

@@ -45,11 +45,11 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
                 corrupt("the file does not start with 'PF' or 'Pf'".into())
             });
         }
-        *token = std::str::from_utf8(&bytes[start..cursor])
-            .map_err(|_| corrupt("the header is not text".into()))?;
-        if i == 0 && !matches!(*token, "PF" | "Pf") {
+        let text = &bytes[start..cursor];
+        if i == 0 && text != b"PF" && text != b"Pf" {
             return Err(corrupt("the file does not start with 'PF' or 'Pf'".into()));
         }
+        *token = std::str::from_utf8(text).map_err(|_| corrupt("the header is not text".into()))?;
     }
     // The single whitespace byte that ends the header.
     cursor += 1;

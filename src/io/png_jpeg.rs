@@ -36,7 +36,11 @@ impl PngDepth {
 /// Reads a PNG (`format` [`ImageFormat::Png`]) or JPEG file: 8-bit samples become `v / 255`,
 /// 16-bit `v / 65535`; grey, grey+alpha, RGB and RGBA keep 1, 2, 3 and 4 channels.
 pub(crate) fn read(path: &Path, format: ImageFormat) -> Result<Raster, IoError> {
-    let name = if format == ImageFormat::Png { "PNG" } else { "JPEG" };
+    let name = if format == ImageFormat::Png {
+        "PNG"
+    } else {
+        "JPEG"
+    };
     let file = File::open(path).map_err(|source| IoError::Read {
         path: path.to_path_buf(),
         source,
@@ -87,7 +91,11 @@ pub(crate) fn write(path: &Path, raster: &Raster, depth: PngDepth) -> Result<(),
         }
     };
     let bytes: Vec<u8> = if eight {
-        raster.data.iter().map(|&v| quantize(v, 255.0) as u8).collect()
+        raster
+            .data
+            .iter()
+            .map(|&v| quantize(v, 255.0) as u8)
+            .collect()
     } else {
         // `write_image` takes 16-bit samples in native byte order.
         raster

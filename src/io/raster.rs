@@ -34,7 +34,12 @@ pub struct Raster {
 impl Raster {
     /// Builds a raster from its sizes (pixels, channels per pixel) and row-major samples, with
     /// `source_bits` `None`. Fails when a size is zero or `data` has the wrong length.
-    pub fn new(width: u32, height: u32, channels: u32, data: Vec<f32>) -> Result<Self, RasterError> {
+    pub fn new(
+        width: u32,
+        height: u32,
+        channels: u32,
+        data: Vec<f32>,
+    ) -> Result<Self, RasterError> {
         let raster = Self {
             width,
             height,

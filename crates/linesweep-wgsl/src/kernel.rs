@@ -5,7 +5,7 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 
 use crate::error::CodegenError;
 use crate::traits::{
-    Access, Accumulator, Binding, Condenser, DirectOutput, DirectStore, Parameter,
+    Access, Accumulator, Binding, Condenser, DirectOutput, DirectStore, Parameter, ParameterValue,
 };
 use crate::types::{StructDef, WgslType};
 use crate::vector::{helpers_used, to_vec, vector_types};
@@ -385,6 +385,20 @@ fn validate(
     Ok(module)
 }
 
+/// WGSL constants must be finite: a non-finite `f32` parameter is an error naming it.
+fn check_parameters(parameters: &[Parameter]) -> Result<(), CodegenError> {
+    match parameters
+        .iter()
+        .find(|p| matches!(p.value, ParameterValue::F32(x) if !x.is_finite()))
+    {
+        Some(p) => Err(CodegenError::Options(format!(
+            "parameter {} is not finite; WGSL constants must be finite numbers",
+            p.name
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn check_options(options: &KernelOptions) -> Result<(), CodegenError> {
     if options.dim == 0 {
         return Err(CodegenError::Options("dimension must be at least 1".into()));
@@ -406,6 +420,8 @@ pub fn two_pass(
     accumulator: &dyn Accumulator,
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
+    check_parameters(&condenser.parameters())?;
+    check_parameters(&accumulator.parameters())?;
     let mut asm = Assembler::default();
     asm.add("generated header", &header(&options));
     let (mut next, mut bindings) = (0, Vec::new());
@@ -464,6 +480,8 @@ pub fn direct(
     store: &dyn DirectStore,
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
+    check_parameters(&condenser.parameters())?;
+    check_parameters(&store.parameters())?;
     let mut asm = Assembler::default();
     asm.add("generated header", &header(&options));
     let (mut next, mut bindings) = (0, Vec::new());

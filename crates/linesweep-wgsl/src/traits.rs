@@ -62,13 +62,10 @@ impl Parameter {
     }
 }
 
-/// Exact WGSL spelling of an `f32` (bit pattern preserved; infinities and NaN via bitcast).
+/// Exact WGSL spelling of a finite `f32` (WGSL has no literal for infinities or NaN; the
+/// kernel builder rejects such parameters).
 pub fn format_f32(x: f32) -> String {
-    if x.is_finite() {
-        format!("{x:?}f")
-    } else {
-        format!("bitcast<f32>({}u)", x.to_bits())
-    }
+    format!("{x:?}f")
 }
 
 /// How a dynamic binding is accessed.

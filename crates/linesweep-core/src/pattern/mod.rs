@@ -333,8 +333,14 @@ impl SweepPattern {
     /// direction passes (thesis `get_intermediate_storage`). For SnapToGrid with spacing 1
     /// and `p` in a cell of the box, this is exactly the sample at that cell's centre.
     pub fn storage_index(&self, p: &[f64]) -> Option<u64> {
+        self.nearest_sample(p)
+            .map(|(ray, step)| self.storage_of(ray, step))
+    }
+
+    /// `(ray, step)` of the sample [`Self::storage_index`] returns for point `p`.
+    pub fn nearest_sample(&self, p: &[f64]) -> Option<(usize, u32)> {
         match &self.geometry {
-            PatternGeometry::Uniform(g) => self.storage_index_preprojected(&g.project(p)),
+            PatternGeometry::Uniform(g) => self.lookup_projected(&g.project(p)),
             PatternGeometry::Snap(g) => {
                 let (step, lattice) = g.nearest(p)?;
                 self.lookup(&lattice, step)
@@ -346,12 +352,17 @@ impl SweepPattern {
     /// nearest lattice point and clamped to the ray's samples (thesis
     /// `get_storage_preprojected`).
     pub fn storage_index_preprojected(&self, projected: &[f64]) -> Option<u64> {
+        self.lookup_projected(projected)
+            .map(|(ray, step)| self.storage_of(ray, step))
+    }
+
+    fn lookup_projected(&self, projected: &[f64]) -> Option<(usize, u32)> {
         let step = round_half_up(projected[0]);
         let lattice: Vec<i64> = projected[1..].iter().map(|&x| round_half_up(x)).collect();
         self.lookup(&lattice, step)
     }
 
-    fn lookup(&self, lattice: &[i64], step: i64) -> Option<u64> {
+    fn lookup(&self, lattice: &[i64], step: i64) -> Option<(usize, u32)> {
         let cell = self.lattice.index(lattice)?;
         let ray = self.cell_ray[cell];
         if ray == NO_RAY {
@@ -359,7 +370,7 @@ impl SweepPattern {
         }
         let r = &self.rays[ray as usize];
         let j = (step - r.first_step as i64).clamp(0, r.steps as i64 - 1);
-        Some(self.storage_of(ray as usize, j as u32))
+        Some((ray as usize, j as u32))
     }
 }
 

@@ -1,0 +1,101 @@
+//! The obscurance quantity, shared by every CPU implementation (the sweep's twin and the
+//! brute-force reference), so that all of them compute exactly the same thing.
+
+/// Which per-azimuth obscurance is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Estimator {
+    /// Walking outward, every new elevation maximum phi_j adds
+    /// `(sin phi_j - sin phi*) * W(d_j)`: the cosine-weighted obscurance integral of a height
+    /// field, exact up to the falloff cutoff.
+    Integral,
+    /// Only the largest falloff-weighted occluder, `max_j (sin phi_j - sin t)+ * W(d_j)`
+    /// (thesis eq. 3.4, Timonen 2013); with no falloff, the exact horizon.
+    Largest,
+}
+
+impl Estimator {
+    /// The tag the WGSL kernels use (0 = integral, 1 = largest).
+    pub fn tag(self) -> u32 {
+        match self {
+            Estimator::Integral => 0,
+            Estimator::Largest => 1,
+        }
+    }
+}
+
+/// Falloff `W(d) = R / (R + d^2)`, or 1 everywhere without falloff.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Falloff {
+    /// R in world units squared; `None` = no falloff.
+    pub radius_sq: Option<f64>,
+    /// Occluders whose weight is below this are dropped (the walk stops there).
+    pub cutoff: f64,
+}
+
+impl Falloff {
+    /// `W(d)` for a horizontal distance `d` in world units.
+    pub fn weight(&self, d: f64) -> f64 {
+        match self.radius_sq {
+            Some(r) => r / (r + d * d),
+            None => 1.0,
+        }
+    }
+
+    /// Whether an occluder at distance `d` (and so every farther one) is dropped.
+    pub fn beyond(&self, d: f64) -> bool {
+        self.weight(d) < self.cutoff
+    }
+}
+
+/// The outward walk from one pixel along one azimuth: feed occluders nearest first.
+#[derive(Debug, Clone, Copy)]
+pub struct Walk {
+    estimator: Estimator,
+    sin_star: f64,
+    occlusion: f64,
+}
+
+impl Walk {
+    /// A walk starting at tangent elevation 0 (no normal map).
+    pub fn new(estimator: Estimator) -> Self {
+        Self {
+            estimator,
+            sin_star: 0.0,
+            occlusion: 0.0,
+        }
+    }
+
+    /// Takes in an occluder `dh` above the pixel (world units) at horizontal distance `d`
+    /// with falloff weight `w`.
+    pub fn visit(&mut self, dh: f64, d: f64, w: f64) {
+        if dh <= 0.0 {
+            return;
+        }
+        let sin_phi = dh / (dh * dh + d * d).sqrt();
+        match self.estimator {
+            Estimator::Integral => {
+                if sin_phi > self.sin_star {
+                    self.occlusion += (sin_phi - self.sin_star) * w;
+                    self.sin_star = sin_phi;
+                }
+            }
+            Estimator::Largest => self.occlusion = self.occlusion.max(sin_phi * w),
+        }
+    }
+
+    /// The obscurance of this azimuth so far.
+    pub fn occlusion(&self) -> f64 {
+        self.occlusion
+    }
+}
+
+/// Whether a depth value is geometry: finite and not below `invalid_below`.
+pub fn depth_valid(z: f32, invalid_below: f32) -> bool {
+    z.is_finite() && z >= invalid_below
+}
+
+/// `clamp(1 - total / k, 0, 1)`.
+pub fn obscurance(total: f64, azimuths: usize) -> f64 {
+    (1.0 - total / azimuths as f64).clamp(0.0, 1.0)
+}

@@ -1,0 +1,287 @@
+//! Line-sweep ambient obscurance from depth maps (thesis ch. 3; Timonen 2013).
+//!
+//! Height-field mode (orthographic camera, `pixel_size` world units per pixel): the height is
+//! `H = -depth`. For pixel p and azimuth u the samples are `q_j = p + j s u` at horizontal
+//! distance `d_j = j s S`, elevation `phi_j = atan2(H(q_j) - H(p), d_j)`. Starting at
+//! `phi* = 0`, see [`Estimator`] for what each azimuth adds; the falloff is
+//! `W(d) = R / (R + d^2)`. The obscurance is `AO(p) = clamp(1 - (1/k) sum_u A_u, 0, 1)`, so a
+//! flat plane gives 1. Depth that is not finite or below `invalid_below` is "no geometry": it
+//! occludes nothing and its own output is NaN.
+//!
+//! [`sweep()`] runs the line sweep on the GPU (each sweep direction `d` yields the azimuth
+//! `u = -d`, since a ray meets the occluders of a pixel before the pixel); [`sweep_cpu`] is its
+//! CPU twin; [`brute::brute`] and [`brute::brute_cpu`] march every pixel (the reference).
+
+pub mod brute;
+pub mod estimator;
+pub mod scene;
+pub mod sweep;
+
+use linesweep_core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
+use linesweep_core::plan::{PlanLimits, SweepPlan};
+use linesweep_core::{CellGrid, DirectionSet, SpreadOptions, SweepError};
+use linesweep_wgsl::CodegenError;
+use linesweep_wgsl::kernel::{self, KernelOptions};
+use serde::Serialize;
+use thiserror::Error;
+
+pub use estimator::{Estimator, Falloff};
+use sweep::{ObscuranceAccumulator, ObscuranceCondenser};
+
+use crate::context::GpuContext;
+use crate::error::RuntimeError;
+use crate::executor::{RunReport, SweepJob, run};
+
+/// A depth map: `width * height` depths in world units, row-major, row 0 at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthMap {
+    /// Pixels per row.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Depth per pixel.
+    pub depth: Vec<f32>,
+}
+
+impl DepthMap {
+    /// A depth map, checked for size.
+    pub fn new(width: u32, height: u32, depth: Vec<f32>) -> Result<Self, AoError> {
+        if width == 0 || height == 0 || depth.len() as u64 != width as u64 * height as u64 {
+            return Err(AoError::Input(format!(
+                "a {width}x{height} depth map needs {} values, got {}",
+                width as u64 * height as u64,
+                depth.len()
+            )));
+        }
+        Ok(Self {
+            width,
+            height,
+            depth,
+        })
+    }
+
+    /// Depth at pixel `(x, y)`.
+    pub fn at(&self, x: u32, y: u32) -> f32 {
+        self.depth[(y * self.width + x) as usize]
+    }
+}
+
+/// Errors of the AO application.
+#[derive(Debug, Error)]
+pub enum AoError {
+    /// Bad parameters or input.
+    #[error("{0}")]
+    Input(String),
+    /// Pattern or plan error.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    /// Kernel generation error.
+    #[error(transparent)]
+    Codegen(#[from] CodegenError),
+    /// Device error.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeError),
+}
+
+/// The sweep pattern AO uses.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum AoPattern {
+    /// Samples on pixel centres, every `spacing`-th ray and pixel (default, spacing 1).
+    SnapToGrid {
+        /// Ray and step spacing in pixels (integer).
+        spacing: u32,
+    },
+    /// The thesis's rotated lattice with ray spacing and step `grid` pixels.
+    Uniform {
+        /// Ray spacing and step in pixels.
+        grid: f64,
+    },
+}
+
+/// Parameters of an AO run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AoParams {
+    /// Number of sweep directions (azimuths) k.
+    pub directions: usize,
+    /// Estimator.
+    pub estimator: Estimator,
+    /// World units per pixel of the orthographic camera (`--camera ortho:S`).
+    pub pixel_size: f64,
+    /// Falloff R (world units squared; `None` = no falloff) and cutoff.
+    #[serde(skip)]
+    pub falloff: Falloff,
+    /// Sweep pattern.
+    pub pattern: AoPattern,
+    /// Depth below this is "no geometry".
+    pub invalid_below: f32,
+    /// Seed of the direction set's rotation and jitter.
+    pub seed: u64,
+    /// Ring capacity of the occluder stack (a power of two, 2..=1024).
+    pub stack_capacity: u32,
+}
+
+impl Default for AoParams {
+    fn default() -> Self {
+        Self {
+            directions: 16,
+            estimator: Estimator::Integral,
+            pixel_size: 1.0,
+            falloff: Falloff {
+                radius_sq: Some(400.0),
+                cutoff: 0.01,
+            },
+            pattern: AoPattern::SnapToGrid { spacing: 1 },
+            invalid_below: f32::NEG_INFINITY,
+            seed: 7,
+            stack_capacity: 128,
+        }
+    }
+}
+
+impl AoParams {
+    /// Checks the parameters; the message says what to change.
+    pub fn validate(&self) -> Result<(), AoError> {
+        let bad = |m: String| Err(AoError::Input(m));
+        if self.directions == 0 {
+            return bad("at least one direction is needed".into());
+        }
+        if !(self.pixel_size.is_finite() && self.pixel_size > 0.0) {
+            return bad(format!(
+                "pixel size {} must be positive and finite",
+                self.pixel_size
+            ));
+        }
+        if let Some(r) = self.falloff.radius_sq {
+            if !(r.is_finite() && r > 0.0) {
+                return bad(format!(
+                    "falloff R {r} must be positive and finite (or `inf`)"
+                ));
+            }
+        }
+        if !(self.falloff.cutoff.is_finite() && (0.0..1.0).contains(&self.falloff.cutoff)) {
+            return bad(format!("cutoff {} must lie in [0, 1)", self.falloff.cutoff));
+        }
+        if !self.stack_capacity.is_power_of_two() || !(2..=1024).contains(&self.stack_capacity) {
+            return bad(format!(
+                "stack capacity {} must be a power of two in 2..=1024",
+                self.stack_capacity
+            ));
+        }
+        if self.invalid_below.is_nan() {
+            return bad("invalid-below must be a number".into());
+        }
+        Ok(())
+    }
+
+    fn pattern_kind(&self) -> PatternKind {
+        match self.pattern {
+            AoPattern::SnapToGrid { spacing } => PatternKind::SnapToGrid { spacing },
+            AoPattern::Uniform { grid } => PatternKind::Uniform { grid },
+        }
+    }
+}
+
+/// The sweep patterns of an AO run over `depth`.
+pub fn patterns(
+    depth: &DepthMap,
+    params: &AoParams,
+) -> Result<(CellGrid, Vec<SweepPattern>), AoError> {
+    params.validate()?;
+    let grid = CellGrid::new(vec![depth.width, depth.height])?;
+    let directions = DirectionSet::spread(
+        2,
+        params.directions,
+        &SpreadOptions {
+            seed: params.seed,
+            ..Default::default()
+        },
+    )?
+    .ordered_for_batches();
+    let patterns = build_patterns(
+        &grid,
+        &grid.space(),
+        &directions,
+        params.pattern_kind(),
+        StorageLayout::Contiguous,
+    )?;
+    Ok((grid, patterns))
+}
+
+/// The azimuths a set of patterns sweeps, as brute-force step vectors in pixels: the reverse
+/// of each pattern's step (one sample step of the pattern per brute-force step).
+pub fn pattern_azimuths(patterns: &[SweepPattern]) -> Vec<[f64; 2]> {
+    patterns
+        .iter()
+        .map(|p| {
+            let (d, len) = (p.direction(), p.step_length());
+            [-d[0] * len, -d[1] * len]
+        })
+        .collect()
+}
+
+/// The result of a GPU sweep.
+#[derive(Debug, Clone)]
+pub struct AoOutput {
+    /// Obscurance per pixel in [0, 1] (NaN where the depth is not geometry).
+    pub ao: Vec<f32>,
+    /// The run report.
+    pub report: RunReport,
+}
+
+fn parts<'a>(
+    depth: &'a DepthMap,
+    params: &AoParams,
+) -> (ObscuranceCondenser<'a>, ObscuranceAccumulator<'a>) {
+    (
+        ObscuranceCondenser {
+            depth: &depth.depth,
+            estimator: params.estimator,
+            pixel_size: params.pixel_size,
+            falloff: params.falloff,
+            invalid_below: params.invalid_below,
+            capacity: params.stack_capacity,
+        },
+        ObscuranceAccumulator {
+            depth: &depth.depth,
+            azimuths: params.directions,
+            invalid_below: params.invalid_below,
+        },
+    )
+}
+
+/// Line-sweep AO on the GPU.
+pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
+    let (grid, patterns) = patterns(depth, params)?;
+    let (condenser, accumulator) = parts(depth, params);
+    let k = kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?;
+    let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
+    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
+    let out = run(
+        ctx,
+        &k,
+        &SweepJob {
+            grid: &grid,
+            patterns: &patterns,
+            plan: &plan,
+            inputs: &inputs,
+        },
+    )?;
+    Ok(AoOutput {
+        ao: out.values_f32(),
+        report: out.report,
+    })
+}
+
+/// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
+pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoError> {
+    let (grid, patterns) = patterns(depth, params)?;
+    let (condenser, accumulator) = parts(depth, params);
+    let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
+    Ok(linesweep_core::cpu::run_two_pass(
+        &grid,
+        &patterns,
+        &plan,
+        &condenser,
+        &accumulator,
+    ))
+}

@@ -1,0 +1,264 @@
+//! The line-sweep AO kernel: a condenser holding a monotone occluder stack, and an
+//! accumulator averaging the azimuths. WGSL snippets and their Rust twins.
+//!
+//! The stack holds the samples already passed on the ray that can still occlude a later
+//! pixel: with tangent elevation 0, an older sample no higher than a newer one never can (the
+//! newer one is nearer and at least as high, so it shadows it for every later pixel), so it
+//! is popped when the newer one is pushed. Heights thus increase from the top (nearest) to
+//! the bottom (farthest). Each pixel walks the stack from the top, which meets occluders in
+//! the order of the outward walk, and stops at the first one whose falloff weight is below
+//! the cutoff, dropping it and everything beyond for good. The stack is a ring of
+//! `capacity` entries; when it is full the farthest entry is dropped.
+
+use std::collections::VecDeque;
+
+use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
+use linesweep_wgsl::{
+    Accumulator, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType,
+};
+
+use super::estimator::{Estimator, Falloff, Walk, depth_valid, obscurance};
+
+/// The AO condenser over a depth map of `width * height` pixels.
+#[derive(Debug, Clone)]
+pub struct ObscuranceCondenser<'a> {
+    /// Depth per pixel, row-major.
+    pub depth: &'a [f32],
+    /// Estimator.
+    pub estimator: Estimator,
+    /// World units per pixel (orthographic camera).
+    pub pixel_size: f64,
+    /// Falloff and cutoff.
+    pub falloff: Falloff,
+    /// Depth below this is "no geometry".
+    pub invalid_below: f32,
+    /// Ring capacity of the occluder stack (a power of two).
+    pub capacity: u32,
+}
+
+/// Averages the per-azimuth obscurance into `clamp(1 - sum / k, 0, 1)`; NaN where the
+/// pixel's own depth is not geometry.
+#[derive(Debug, Clone)]
+pub struct ObscuranceAccumulator<'a> {
+    /// Depth per pixel, row-major (to mark invalid pixels).
+    pub depth: &'a [f32],
+    /// Number of azimuths k.
+    pub azimuths: usize,
+    /// Depth below this is "no geometry".
+    pub invalid_below: f32,
+}
+
+const HELPERS: &str = r#"fn depth_valid(z: f32) -> bool {
+    return (bitcast<u32>(z) & 0x7f800000u) != 0x7f800000u && z >= INVALID_BELOW;
+}
+
+fn falloff_weight(d: f32) -> f32 {
+    if (FALLOFF_R <= 0.0) {
+        return 1.0;
+    }
+    return FALLOFF_R / (FALLOFF_R + d * d);
+}
+"#;
+
+const DIGEST: &str = r#"(*state).occlusion = 0.0;
+if (sample.cell == NO_CELL) { return; }
+let z = depth[sample.cell];
+if (!depth_valid(z)) { return; }
+let hp = -z;
+let step_world = sample.step_length * PIXEL_SIZE;
+let mask = STACK_CAPACITY - 1u;
+var sin_star = 0.0;
+var occlusion = 0.0;
+for (var i = 0u; i < (*state).len; i++) {
+    let slot = ((*state).base + (*state).len - 1u - i) & mask;
+    let d = f32(sample.step - (*state).at[slot]) * step_world;
+    let w = falloff_weight(d);
+    if (w < CUTOFF) {
+        (*state).base = ((*state).base + (*state).len - i) & mask;
+        (*state).len = i;
+        break;
+    }
+    let dh = (*state).h[slot] - hp;
+    if (dh > 0.0) {
+        let sin_phi = dh / sqrt(dh * dh + d * d);
+        if (ESTIMATOR == 0u) {
+            if (sin_phi > sin_star) {
+                occlusion += (sin_phi - sin_star) * w;
+                sin_star = sin_phi;
+            }
+        } else {
+            occlusion = max(occlusion, sin_phi * w);
+        }
+    }
+}
+(*state).occlusion = occlusion;
+loop {
+    if ((*state).len == 0u || (*state).h[((*state).base + (*state).len - 1u) & mask] > hp) { break; }
+    (*state).len -= 1u;
+}
+if ((*state).len == STACK_CAPACITY) {
+    (*state).base = ((*state).base + 1u) & mask;
+    (*state).len -= 1u;
+}
+let slot = ((*state).base + (*state).len) & mask;
+(*state).h[slot] = hp;
+(*state).at[slot] = sample.step;
+(*state).len += 1u;"#;
+
+impl Condenser for ObscuranceCondenser<'_> {
+    fn name(&self) -> &str {
+        "ObscuranceCondenser"
+    }
+    fn state(&self) -> StructDef {
+        StructDef::new("State")
+            .field("h", WgslType::Array(Box::new(WgslType::F32), self.capacity))
+            .field(
+                "at",
+                WgslType::Array(Box::new(WgslType::U32), self.capacity),
+            )
+            .field("base", WgslType::U32)
+            .field("len", WgslType::U32)
+            .field("occlusion", WgslType::F32)
+    }
+    fn sweep_data(&self) -> WgslType {
+        WgslType::F32
+    }
+    fn init(&self) -> String {
+        "var s: CondenserState;\nreturn s;".into()
+    }
+    fn digest(&self) -> String {
+        DIGEST.into()
+    }
+    fn emit(&self) -> String {
+        "return (*state).occlusion;".into()
+    }
+    fn parameters(&self) -> Vec<Parameter> {
+        vec![
+            Parameter::new("ESTIMATOR", ParameterValue::U32(self.estimator.tag())),
+            Parameter::new("PIXEL_SIZE", ParameterValue::F32(self.pixel_size as f32)),
+            Parameter::new(
+                "FALLOFF_R",
+                ParameterValue::F32(self.falloff.radius_sq.unwrap_or(0.0) as f32),
+            ),
+            Parameter::new("CUTOFF", ParameterValue::F32(self.falloff.cutoff as f32)),
+            // WGSL constants are finite; f32::MIN accepts every finite depth just as -inf does.
+            Parameter::new(
+                "INVALID_BELOW",
+                ParameterValue::F32(self.invalid_below.max(f32::MIN)),
+            ),
+            Parameter::new("STACK_CAPACITY", ParameterValue::U32(self.capacity)),
+        ]
+    }
+    fn bindings(&self) -> Vec<Binding> {
+        vec![Binding::read("depth", "array<f32>")]
+    }
+    fn helpers(&self) -> String {
+        HELPERS.into()
+    }
+}
+
+impl Accumulator for ObscuranceAccumulator<'_> {
+    fn name(&self) -> &str {
+        "ObscuranceAccumulator"
+    }
+    fn state(&self) -> WgslType {
+        WgslType::F32
+    }
+    fn output(&self) -> WgslType {
+        WgslType::F32
+    }
+    fn begin(&self) -> String {
+        "return 0.0;".into()
+    }
+    fn add(&self) -> String {
+        "*state += data;".into()
+    }
+    fn finish(&self) -> String {
+        "if (!depth_valid(depth[cell])) { return bitcast<f32>(0x7fc00000u); }\n\
+         return clamp(1.0 - state / f32(AZIMUTHS), 0.0, 1.0);"
+            .into()
+    }
+    fn parameters(&self) -> Vec<Parameter> {
+        vec![Parameter::new(
+            "AZIMUTHS",
+            ParameterValue::U32(self.azimuths as u32),
+        )]
+    }
+}
+
+/// CPU state of the condenser: the occluder stack (front = farthest) and the last result.
+#[derive(Debug, Clone)]
+pub struct StackState {
+    stack: VecDeque<(f64, u32)>,
+    occlusion: f64,
+}
+
+impl CpuCondenser for ObscuranceCondenser<'_> {
+    type State = StackState;
+    type Data = f64;
+
+    fn init(&self, _direction: usize) -> StackState {
+        StackState {
+            stack: VecDeque::with_capacity(self.capacity as usize),
+            occlusion: 0.0,
+        }
+    }
+
+    fn digest(&self, state: &mut StackState, sample: &Sample) {
+        state.occlusion = 0.0;
+        let Some(z) = sample.cell.map(|c| self.depth[c]) else {
+            return;
+        };
+        if !depth_valid(z, self.invalid_below) {
+            return;
+        }
+        let hp = -(z as f64);
+        let step_world = sample.step_length * self.pixel_size;
+        let mut walk = Walk::new(self.estimator);
+        let mut keep = state.stack.len();
+        for (i, &(h, at)) in state.stack.iter().rev().enumerate() {
+            let d = (sample.step - at) as f64 * step_world;
+            if self.falloff.beyond(d) {
+                keep = i;
+                break;
+            }
+            walk.visit(h - hp, d, self.falloff.weight(d));
+        }
+        let drop = state.stack.len() - keep;
+        state.stack.drain(..drop);
+        state.occlusion = walk.occlusion();
+        while state.stack.back().is_some_and(|&(h, _)| h <= hp) {
+            state.stack.pop_back();
+        }
+        if state.stack.len() == self.capacity as usize {
+            state.stack.pop_front();
+        }
+        state.stack.push_back((hp, sample.step));
+    }
+
+    fn emit(&self, state: &StackState, _sample: &Sample) -> f64 {
+        state.occlusion
+    }
+}
+
+impl CpuAccumulator for ObscuranceAccumulator<'_> {
+    type Data = f64;
+    type State = f64;
+    type Output = f32;
+
+    fn begin(&self, _cell: usize) -> f64 {
+        0.0
+    }
+
+    fn add(&self, state: &mut f64, data: &f64, _direction: usize) {
+        *state += data;
+    }
+
+    fn finish(&self, state: &f64, cell: usize) -> f32 {
+        if depth_valid(self.depth[cell], self.invalid_below) {
+            obscurance(*state, self.azimuths) as f32
+        } else {
+            f32::NAN
+        }
+    }
+}

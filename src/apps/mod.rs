@@ -1,0 +1,3 @@
+//! Applications built on the line-sweep framework, one module each.
+
+pub mod ao;
