@@ -1,5 +1,6 @@
 //! `lscli`: the linesweep command line.
 
+mod ao;
 mod demo;
 mod output;
 
@@ -24,6 +25,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Line-sweep ambient obscurance of a depth map.
+    Ao(Box<ao::AoArgs>),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
     /// reference and print the time of each pass.
     Demo {
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { json } => info(json),
+        Command::Ao(args) => ao::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
     match result {

@@ -1,0 +1,351 @@
+//! `lscli ao`: line-sweep ambient obscurance of a depth map.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, ValueEnum};
+use linesweep::GpuContext;
+use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
+use linesweep::apps::ao::scene::builtin_scene;
+use linesweep::apps::ao::{
+    AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, sweep, sweep_cpu,
+};
+use linesweep::io::{
+    Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster,
+};
+use serde_json::json;
+
+use crate::Failure;
+
+/// Line-sweep ambient obscurance from a depth map (height-field mode).
+#[derive(Debug, Args)]
+pub(crate) struct AoArgs {
+    /// Depth map: EXR (channel Z, Y or R, else the first), 16-bit PNG (with --depth-scale),
+    /// NPY float32 (H, W) or PFM. Without it, the built-in scene of --scene size is used.
+    input: Option<PathBuf>,
+    /// Output obscurance: .npy (float32), .exr (float) or .png (16-bit).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Camera: `ortho:S` with S world units per pixel (pinhole is not implemented yet).
+    #[arg(long, default_value = "ortho:1")]
+    camera: String,
+    /// Number of sweep directions (azimuths).
+    #[arg(long, default_value_t = 16)]
+    directions: usize,
+    /// Estimator: the exact obscurance integral, or the largest occluder only.
+    #[arg(long, value_enum, default_value_t = EstimatorArg::Integral)]
+    estimator: EstimatorArg,
+    /// Falloff R of W(d) = R / (R + d^2), world units squared, or `inf` for none.
+    #[arg(long, default_value = "400")]
+    falloff: String,
+    /// Occluders whose falloff weight is below this are dropped.
+    #[arg(long, default_value_t = 0.01)]
+    cutoff: f64,
+    /// Sweep pattern.
+    #[arg(long, value_enum, default_value_t = PatternArg::Snap)]
+    pattern: PatternArg,
+    /// Ray spacing and step in pixels (an integer for the snap pattern).
+    #[arg(long, default_value_t = 1.0)]
+    spacing: f64,
+    /// Depth below this is "no geometry" (as are non-finite depths).
+    #[arg(long)]
+    invalid_below: Option<f32>,
+    /// World depth per PNG code value (PNG input: depth = value * scale).
+    #[arg(long)]
+    depth_scale: Option<f32>,
+    /// Method: the line sweep, or the brute-force march (with --brute-azimuths azimuths).
+    #[arg(long, value_enum, default_value_t = MethodArg::Sweep)]
+    method: MethodArg,
+    /// Azimuths of `--method brute`.
+    #[arg(long, default_value_t = 256)]
+    brute_azimuths: usize,
+    /// Also run the brute-force `integral` with N azimuths and report RMSE and max error.
+    #[arg(long)]
+    compare_brute: Option<usize>,
+    /// Size of the built-in scene, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x512")]
+    scene: String,
+    /// Run on the CPU reference executor instead of the GPU.
+    #[arg(long)]
+    cpu: bool,
+    /// Print a JSON report.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum EstimatorArg {
+    Integral,
+    Largest,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum PatternArg {
+    Snap,
+    Uniform,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum MethodArg {
+    Sweep,
+    Brute,
+}
+
+fn usage(message: impl Into<String>) -> Failure {
+    Failure {
+        code: 2,
+        message: message.into(),
+    }
+}
+
+impl From<AoError> for Failure {
+    fn from(e: AoError) -> Self {
+        match e {
+            AoError::Runtime(r) => r.into(),
+            AoError::Input(_) | AoError::Sweep(_) => usage(e.to_string()),
+            AoError::Codegen(_) => Failure {
+                code: 1,
+                message: e.to_string(),
+            },
+        }
+    }
+}
+
+fn params(args: &AoArgs) -> Result<AoParams, Failure> {
+    let pixel_size = match args.camera.split_once(':') {
+        Some(("ortho", s)) => s
+            .parse::<f64>()
+            .map_err(|_| usage(format!("--camera ortho:S needs a number, got {s:?}")))?,
+        Some(("pinhole", _)) => {
+            return Err(usage(
+                "--camera pinhole is not implemented yet; use ortho:S",
+            ));
+        }
+        _ => {
+            return Err(usage(format!(
+                "--camera must be ortho:S, got {:?}",
+                args.camera
+            )));
+        }
+    };
+    let radius_sq = match args.falloff.as_str() {
+        "inf" => None,
+        r => Some(
+            r.parse::<f64>()
+                .map_err(|_| usage(format!("--falloff must be a number or inf, got {r:?}")))?,
+        ),
+    };
+    let pattern = match args.pattern {
+        PatternArg::Snap => {
+            if args.spacing.fract() != 0.0 || args.spacing < 1.0 || args.spacing > u32::MAX as f64 {
+                return Err(usage(format!(
+                    "--spacing {} must be a whole number >= 1 for the snap pattern",
+                    args.spacing
+                )));
+            }
+            AoPattern::SnapToGrid {
+                spacing: args.spacing as u32,
+            }
+        }
+        PatternArg::Uniform => AoPattern::Uniform { grid: args.spacing },
+    };
+    let p = AoParams {
+        directions: args.directions,
+        estimator: match args.estimator {
+            EstimatorArg::Integral => Estimator::Integral,
+            EstimatorArg::Largest => Estimator::Largest,
+        },
+        pixel_size,
+        falloff: Falloff {
+            radius_sq,
+            cutoff: args.cutoff,
+        },
+        pattern,
+        invalid_below: args.invalid_below.unwrap_or(f32::NEG_INFINITY),
+        ..Default::default()
+    };
+    p.validate()?;
+    Ok(p)
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
+    let parsed = s
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
+    match parsed {
+        Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
+        _ => Err(usage(format!("--scene must be WIDTHxHEIGHT, got {s:?}"))),
+    }
+}
+
+/// Reads a depth map from any supported file.
+fn read_depth(path: &Path, depth_scale: Option<f32>) -> Result<DepthMap, Failure> {
+    let io = |e: linesweep::io::IoError| usage(e.to_string());
+    let format = RasterFormat::from_path(path).map_err(io)?;
+    let raster = match format {
+        RasterFormat::Exr => read_exr_channel(path, &["Z", "Y", "R"]).map_err(io)?.raster,
+        _ => read_raster(path).map_err(io)?,
+    };
+    let Raster {
+        width,
+        height,
+        channels,
+        data,
+        source_bits,
+    } = raster;
+    if channels != 1 && format != RasterFormat::Exr {
+        return Err(usage(format!(
+            "{}: a depth map needs one channel, the file has {channels}",
+            path.display()
+        )));
+    }
+    let depth = match (source_bits, depth_scale) {
+        (Some(bits), Some(scale)) => {
+            let max = ((1u32 << bits) - 1) as f32;
+            data.iter().map(|v| v * max * scale).collect()
+        }
+        (Some(bits), None) => {
+            return Err(usage(format!(
+                "{}: {bits}-bit integer depth needs --depth-scale (world depth per code value)",
+                path.display()
+            )));
+        }
+        (None, _) => data,
+    };
+    Ok(DepthMap::new(width, height, depth)?)
+}
+
+fn write_output(path: &Path, depth: &DepthMap, ao: &[f32]) -> Result<(), Failure> {
+    let raster = Raster::new(depth.width, depth.height, 1, ao.to_vec()).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    write_raster(path, &raster, &WriteOptions::default()).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })
+}
+
+fn rmse_and_max(a: &[f32], b: &[f32]) -> (f64, f64) {
+    let (mut sum, mut n, mut max) = (0.0, 0usize, 0.0f64);
+    for (x, y) in a.iter().zip(b) {
+        if x.is_finite() && y.is_finite() {
+            let d = (*x as f64 - *y as f64).abs();
+            sum += d * d;
+            n += 1;
+            max = max.max(d);
+        }
+    }
+    ((sum / n.max(1) as f64).sqrt(), max)
+}
+
+/// Runs `lscli ao`.
+pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
+    let start = Instant::now();
+    if let Some(out) = &args.out {
+        RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
+    }
+    let p = params(args)?;
+    let depth = match &args.input {
+        Some(path) => read_depth(path, args.depth_scale)?,
+        None => {
+            let (w, h) = parse_size(&args.scene)?;
+            builtin_scene(w, h)
+        }
+    };
+    let ctx = if args.cpu {
+        None
+    } else {
+        Some(GpuContext::new()?)
+    };
+    let (ao, run_report, method_ms) = match (args.method, &ctx) {
+        (MethodArg::Sweep, Some(ctx)) => {
+            let out = sweep(ctx, &depth, &p)?;
+            let ms = out.report.gpu_ms;
+            (
+                out.ao,
+                Some(serde_json::to_value(&out.report).unwrap_or_default()),
+                ms,
+            )
+        }
+        (MethodArg::Sweep, None) => (sweep_cpu(&depth, &p)?, None, None),
+        (MethodArg::Brute, Some(ctx)) => {
+            let out = brute(ctx, &depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?;
+            (out.ao, None, out.gpu_ms)
+        }
+        (MethodArg::Brute, None) => (
+            brute_cpu(&depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?,
+            None,
+            None,
+        ),
+    };
+    let comparison = match args.compare_brute {
+        Some(n) => {
+            let reference_params = AoParams {
+                estimator: Estimator::Integral,
+                ..p.clone()
+            };
+            let azimuths = uniform_azimuths(n, 1.0);
+            let reference = match &ctx {
+                Some(ctx) => brute(ctx, &depth, &reference_params, &azimuths)?.ao,
+                None => brute_cpu(&depth, &reference_params, &azimuths)?,
+            };
+            let (rmse, max) = rmse_and_max(&ao, &reference);
+            Some(
+                json!({ "reference": format!("brute-force integral, {n} azimuths"), "rmse": rmse, "max_error": max }),
+            )
+        }
+        None => None,
+    };
+    if let Some(out) = &args.out {
+        write_output(out, &depth, &ao)?;
+    }
+    let report = json!({
+        "app": "ao",
+        "input": args.input.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| format!("built-in scene {}", args.scene)),
+        "size": [depth.width, depth.height],
+        "parameters": p,
+        "falloff": p.falloff.radius_sq,
+        "cutoff": p.falloff.cutoff,
+        "method": format!("{:?}", args.method).to_lowercase(),
+        "device": ctx.as_ref().map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU reference".into()),
+        "gpu_ms": method_ms,
+        "run": run_report,
+        "compare_brute": comparison,
+        "wall_ms": start.elapsed().as_secs_f64() * 1e3,
+        "output": args.out.as_ref().map(|p| p.display().to_string()),
+    });
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).unwrap_or_default()
+        );
+    } else {
+        let mean = ao
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|&v| v as f64)
+            .sum::<f64>()
+            / ao.iter().filter(|v| v.is_finite()).count().max(1) as f64;
+        println!(
+            "ao: {}x{} on {}, {} directions, {:?}: GPU {} ms, mean obscurance {mean:.4}",
+            depth.width,
+            depth.height,
+            report["device"].as_str().unwrap_or("?"),
+            p.directions,
+            p.estimator,
+            method_ms
+                .map(|m| format!("{m:.3}"))
+                .unwrap_or_else(|| "-".into()),
+        );
+        if let Some(c) = report["compare_brute"].as_object() {
+            println!(
+                "vs {}: RMSE {:.5}, max error {:.5}",
+                c["reference"].as_str().unwrap_or(""),
+                c["rmse"],
+                c["max_error"]
+            );
+        }
+    }
+    Ok(())
+}
