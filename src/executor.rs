@@ -8,7 +8,8 @@ use linesweep_core::pattern::{PatternGeometry, SweepPattern};
 use linesweep_core::plan::{Batch, SweepPlan};
 use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::{KIND_SNAP, KIND_UNIFORM, part_record, sweep_params};
-use linesweep_wgsl::{Access, Kernel, Mode, StructWriter};
+use linesweep_wgsl::types::stride_of;
+use linesweep_wgsl::{Access, Binding, Kernel, Mode, StructWriter};
 use serde::Serialize;
 
 use crate::context::GpuContext;
@@ -240,13 +241,38 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
             job.inputs.len()
         )));
     }
+    let limit = ctx.plan_limits().max_binding_bytes;
+    for (bytes, b) in job.inputs.iter().zip(&kernel.user_bindings) {
+        let capacity = match &b.chunking {
+            Some(c) => c.chunks as u64 * c.elements_per_chunk as u64 * stride_of(&c.element) as u64,
+            None => u64::MAX,
+        };
+        if bytes.len() as u64 > capacity {
+            return Err(RuntimeError::Input(format!(
+                "input `{}` has {} bytes, more than its {} chunks hold ({capacity} bytes)",
+                b.name,
+                bytes.len(),
+                b.buffers()
+            )));
+        }
+        if let Some(big) = split_input(bytes, b)
+            .iter()
+            .map(|p| p.len() as u64)
+            .find(|&n| n > limit)
+        {
+            return Err(RuntimeError::Input(format!(
+                "input `{}` needs a buffer of {big} bytes, more than one binding ({limit} bytes) holds; \
+                 declare it with Binding::read_chunked_for",
+                b.name
+            )));
+        }
+    }
     if kernel.mode == Mode::TwoPass && job.plan.bytes_per_sample != kernel.sweep_data_bytes {
         return Err(RuntimeError::Input(format!(
             "plan made for {} bytes per sample, kernel stores {}",
             job.plan.bytes_per_sample, kernel.sweep_data_bytes
         )));
     }
-    let limit = ctx.plan_limits().max_binding_bytes;
     let cells = job.grid.len() as u64;
     let (what, bytes, cap) = match kernel.mode {
         // Two-pass state and output are gathered in windows of one binding each.
@@ -277,6 +303,20 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
     Ok(())
 }
 
+/// The buffers' contents of one user binding: the whole input, or one slice per chunk of a
+/// chunked binding (empty slices for chunks past the end of the data).
+fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
+    match &binding.chunking {
+        None => vec![bytes],
+        Some(c) => {
+            let chunk = c.elements_per_chunk as usize * stride_of(&c.element) as usize;
+            (0..c.chunks as usize)
+                .map(|i| &bytes[(i * chunk).min(bytes.len())..((i + 1) * chunk).min(bytes.len())])
+                .collect()
+        }
+    }
+}
+
 struct Pipelines {
     sweep: wgpu::ComputePipeline,
     gather: Option<wgpu::ComputePipeline>,
@@ -305,8 +345,9 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
     let user_entries: Vec<_> = kernel
         .user_bindings
         .iter()
+        .flat_map(|b| std::iter::repeat_n(b.access == Access::Read, b.buffers() as usize))
         .enumerate()
-        .map(|(i, b)| storage_entry(i as u32, b.access == Access::Read))
+        .map(|(i, read_only)| storage_entry(i as u32, read_only))
         .collect();
     let user_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("linesweep user inputs"),
@@ -463,10 +504,11 @@ fn execute(
         .inputs
         .iter()
         .zip(&kernel.user_bindings)
-        .map(|(bytes, b)| {
-            let mut padded = bytes.to_vec();
-            padded.resize(bytes.len().max(4).div_ceil(4) * 4, 0);
-            storage_buffer(ctx, &b.name, &padded)
+        .flat_map(|(bytes, b)| split_input(bytes, b))
+        .map(|part| {
+            let mut padded = part.to_vec();
+            padded.resize(part.len().max(4).div_ceil(4) * 4, 0);
+            storage_buffer(ctx, "user input", &padded)
         })
         .collect();
     let user_entries: Vec<wgpu::BindGroupEntry> = user_buffers

@@ -13,9 +13,11 @@ use linesweep::wgsl::{
 };
 use linesweep::{RuntimeError, SweepJob, run};
 
-/// Emits `SCALE * field[cell] * (direction + 1)` at every sample.
+/// Emits `SCALE * field[cell] * (direction + 1)` at every sample; the field is one binding
+/// or, with `chunk`, split into buffers of `chunk` elements.
 struct ScaledField {
     scale: f32,
+    chunk: Option<(u32, u32)>,
 }
 
 impl Condenser for ScaledField {
@@ -35,13 +37,24 @@ impl Condenser for ScaledField {
         String::new()
     }
     fn emit(&self) -> String {
-        "return SCALE * field[sample.cell] * f32(sample.direction + 1u);".into()
+        match self.chunk {
+            None => "return SCALE * field[sample.cell] * f32(sample.direction + 1u);".into(),
+            Some(_) => "return SCALE * field_at(sample.cell) * f32(sample.direction + 1u);".into(),
+        }
     }
     fn parameters(&self) -> Vec<Parameter> {
         vec![Parameter::new("SCALE", ParameterValue::F32(self.scale))]
     }
     fn bindings(&self) -> Vec<Binding> {
-        vec![Binding::read("field", "array<f32>")]
+        match self.chunk {
+            None => vec![Binding::read("field", "array<f32>")],
+            Some((per_chunk, chunks)) => vec![Binding::read_chunked(
+                "field",
+                WgslType::F32,
+                per_chunk,
+                chunks,
+            )],
+        }
     }
 }
 
@@ -60,7 +73,7 @@ fn scene(
     (grid, patterns, field)
 }
 
-fn float_sum(native: bool) {
+fn float_sum(native: bool, chunk: Option<(u32, u32)>) {
     let Some(ctx) = common::gpu() else { return };
     if native && !ctx.summary.float32_atomics {
         assert!(
@@ -72,7 +85,7 @@ fn float_sum(native: bool) {
     }
     let directions = 12;
     let (grid, patterns, field) = scene(vec![37, 29], directions);
-    let condenser = ScaledField { scale: 2.5 };
+    let condenser = ScaledField { scale: 2.5, chunk };
     let k = kernel::direct(KernelOptions::new(2), &condenser, &AtomicAddF32 { native }).unwrap();
     assert_eq!(k.float_atomics, native);
     let plan = SweepPlan::new(&patterns, 0, PlanLimits::binding(4096)).unwrap();
@@ -101,12 +114,18 @@ fn float_sum(native: bool) {
 
 #[test]
 fn native_f32_atomics_sum_exactly() {
-    float_sum(true);
+    float_sum(true, None);
 }
 
 #[test]
 fn compare_exchange_f32_atomics_sum_exactly() {
-    float_sum(false);
+    float_sum(false, None);
+}
+
+#[test]
+fn chunked_inputs_read_like_one_array() {
+    // 37 x 29 = 1073 values in 12 buffers of 97 (the last one partly filled).
+    float_sum(false, Some((97, 12)));
 }
 
 #[test]
@@ -121,7 +140,10 @@ fn bad_jobs_are_typed_errors() {
     let (grid, patterns, field) = scene(vec![8, 8], 4);
     let k = kernel::direct(
         KernelOptions::new(2),
-        &ScaledField { scale: 1.0 },
+        &ScaledField {
+            scale: 1.0,
+            chunk: None,
+        },
         &AtomicAddF32 { native: false },
     )
     .unwrap();

@@ -212,16 +212,44 @@ fn parameters_and_bindings(
             Access::Read => "read",
             Access::ReadWrite => "read_write",
         };
-        code.push_str(&format!(
-            "@group(1) @binding({}) var<storage, {access}> {}: {};\n",
-            next_binding, b.name, b.ty
-        ));
-        *next_binding += 1;
+        match &b.chunking {
+            None => {
+                code.push_str(&format!(
+                    "@group(1) @binding({}) var<storage, {access}> {}: {};\n",
+                    next_binding, b.name, b.ty
+                ));
+                *next_binding += 1;
+            }
+            Some(c) => {
+                for i in 0..c.chunks {
+                    code.push_str(&format!(
+                        "@group(1) @binding({}) var<storage, read> {}_{i}: array<{}>;\n",
+                        *next_binding, b.name, c.element
+                    ));
+                    *next_binding += 1;
+                }
+                code.push_str(&chunk_accessor(&b.name, c));
+            }
+        }
         all.push(b.clone());
     }
     if !code.is_empty() {
         asm.add(format!("{owner}: parameters and bindings"), &code);
     }
+}
+
+/// `fn NAME_at(index: u32) -> T` selecting the buffer of a chunked binding.
+fn chunk_accessor(name: &str, c: &crate::traits::Chunking) -> String {
+    let mut cases = String::new();
+    for i in 0..c.chunks.saturating_sub(1) {
+        cases.push_str(&format!("        case {i}u: {{ return {name}_{i}[o]; }}\n"));
+    }
+    format!(
+        "fn {name}_at(index: u32) -> {t} {{\n    let c = index / {n}u;\n    let o = index - c * {n}u;\n    switch c {{\n{cases}        default: {{ return {name}_{last}[o]; }}\n    }}\n}}\n",
+        t = c.element,
+        n = c.elements_per_chunk,
+        last = c.chunks - 1,
+    )
 }
 
 fn function(asm: &mut Assembler, section: String, signature: &str, body: &str) {

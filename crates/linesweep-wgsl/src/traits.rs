@@ -87,6 +87,19 @@ pub struct Binding {
     pub ty: String,
     /// Access mode.
     pub access: Access,
+    /// Set for an array split over several buffers (see [`Binding::read_chunked`]).
+    pub chunking: Option<Chunking>,
+}
+
+/// How a read-only array larger than one binding is split over several.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Chunking {
+    /// Element type.
+    pub element: WgslType,
+    /// Elements per buffer (every buffer but the last is full).
+    pub elements_per_chunk: u32,
+    /// Number of buffers.
+    pub chunks: u32,
 }
 
 impl Binding {
@@ -96,6 +109,7 @@ impl Binding {
             name: name.into(),
             ty: ty.into(),
             access: Access::Read,
+            chunking: None,
         }
     }
 
@@ -105,7 +119,50 @@ impl Binding {
             name: name.into(),
             ty: ty.into(),
             access: Access::ReadWrite,
+            chunking: None,
         }
+    }
+
+    /// A read-only array of `element`s that may exceed one binding: it becomes the buffers
+    /// `NAME_0 .. NAME_{chunks-1}` of `elements_per_chunk` elements each and the accessor
+    /// `fn NAME_at(index: u32) -> T`, which kernels use instead of indexing. The host passes
+    /// the whole array; the runtime splits it.
+    pub fn read_chunked(
+        name: impl Into<String>,
+        element: WgslType,
+        elements_per_chunk: u32,
+        chunks: u32,
+    ) -> Self {
+        let ty = format!("array<{element}>");
+        Self {
+            name: name.into(),
+            ty,
+            access: Access::Read,
+            chunking: Some(Chunking {
+                element,
+                elements_per_chunk: elements_per_chunk.max(1),
+                chunks: chunks.max(1),
+            }),
+        }
+    }
+
+    /// How many buffers the binding takes.
+    pub fn buffers(&self) -> u32 {
+        self.chunking.as_ref().map_or(1, |c| c.chunks)
+    }
+
+    /// A chunked binding sized so that `elements` elements fit buffers of at most
+    /// `max_binding_bytes` bytes.
+    pub fn read_chunked_for(
+        name: impl Into<String>,
+        element: WgslType,
+        elements: u64,
+        max_binding_bytes: u64,
+    ) -> Self {
+        let stride = crate::types::stride_of(&element) as u64;
+        let per_chunk = (max_binding_bytes / stride).clamp(1, u32::MAX as u64);
+        let chunks = elements.div_ceil(per_chunk).max(1);
+        Self::read_chunked(name, element, per_chunk as u32, chunks as u32)
     }
 }
 

@@ -231,6 +231,7 @@ pub struct AoOutput {
 fn parts<'a>(
     depth: &'a DepthMap,
     params: &AoParams,
+    max_binding_bytes: u64,
 ) -> (ObscuranceCondenser<'a>, ObscuranceAccumulator<'a>) {
     (
         ObscuranceCondenser {
@@ -240,6 +241,7 @@ fn parts<'a>(
             falloff: params.falloff,
             invalid_below: params.invalid_below,
             capacity: params.stack_capacity,
+            max_binding_bytes,
         },
         ObscuranceAccumulator {
             depth: &depth.depth,
@@ -252,7 +254,7 @@ fn parts<'a>(
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params);
+    let (condenser, accumulator) = parts(depth, params, ctx.plan_limits().max_binding_bytes);
     let k = kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
@@ -275,7 +277,7 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
 pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params);
+    let (condenser, accumulator) = parts(depth, params, u64::MAX);
     let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
     Ok(linesweep_core::cpu::run_two_pass(
         &grid,

@@ -34,6 +34,8 @@ pub struct ObscuranceCondenser<'a> {
     pub invalid_below: f32,
     /// Ring capacity of the occluder stack (a power of two).
     pub capacity: u32,
+    /// Largest buffer binding of the device: the depth map is split into buffers of this size.
+    pub max_binding_bytes: u64,
 }
 
 /// Averages the per-azimuth obscurance into `clamp(1 - sum / k, 0, 1)`; NaN where the
@@ -62,7 +64,7 @@ fn falloff_weight(d: f32) -> f32 {
 
 const DIGEST: &str = r#"(*state).occlusion = 0.0;
 if (sample.cell == NO_CELL) { return; }
-let z = depth[sample.cell];
+let z = depth_at(sample.cell);
 if (!depth_valid(z)) { return; }
 let hp = -z;
 let step_world = sample.step_length * PIXEL_SIZE;
@@ -150,7 +152,12 @@ impl Condenser for ObscuranceCondenser<'_> {
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
-        vec![Binding::read("depth", "array<f32>")]
+        vec![Binding::read_chunked_for(
+            "depth",
+            WgslType::F32,
+            self.depth.len() as u64,
+            self.max_binding_bytes,
+        )]
     }
     fn helpers(&self) -> String {
         HELPERS.into()
@@ -174,7 +181,7 @@ impl Accumulator for ObscuranceAccumulator<'_> {
         "*state += data;".into()
     }
     fn finish(&self) -> String {
-        "if (!depth_valid(depth[cell])) { return bitcast<f32>(0x7fc00000u); }\n\
+        "if (!depth_valid(depth_at(cell))) { return bitcast<f32>(0x7fc00000u); }\n\
          return clamp(1.0 - state / f32(AZIMUTHS), 0.0, 1.0);"
             .into()
     }
