@@ -10,7 +10,7 @@ struct BruteParams {
     estimator: u32,     // 0 = integral, 1 = largest
     pixel_size: f32,    // world units per pixel
     falloff: f32,       // R of W(d) = R / (R + d^2); <= 0 means no falloff
-    cutoff: f32,        // stop once W(d) < cutoff
+    max_distance: f32,  // stop beyond this distance, where W(d) < cutoff
     invalid_below: f32, // depth below this is "no geometry"
 }
 
@@ -57,10 +57,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 break;
             }
             let d = f32(j) * step_world;
-            let w = falloff_weight(d);
-            if (w < params.cutoff) {
+            if (d > params.max_distance) {
                 break;
             }
+            let w = falloff_weight(d);
             let cell = vec2<u32>(floor(q));
             let zq = depth[cell.y * params.width + cell.x];
             if (!depth_valid(zq)) {

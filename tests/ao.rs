@@ -149,7 +149,7 @@ fn without_falloff_both_estimators_are_the_horizon() {
     };
     let integral = AoParams {
         falloff: no_falloff,
-        stack_capacity: 1024,
+        stack_capacity: Some(1024),
         ..params(Estimator::Integral, 16)
     };
     let largest = AoParams {

@@ -4,7 +4,7 @@
 use linesweep_core::pattern::SweepPattern;
 use rayon::prelude::*;
 
-use super::estimator::{Estimator, Walk, depth_valid, obscurance};
+use super::estimator::{Estimator, Walk, depth_valid, distance_f32, obscurance};
 use super::{AoError, AoParams, DepthMap};
 use crate::context::GpuContext;
 use crate::pointwise::run_pointwise;
@@ -67,7 +67,7 @@ pub fn brute(
     for x in [
         params.pixel_size as f32,
         params.falloff.radius_sq.unwrap_or(0.0) as f32,
-        params.falloff.cutoff as f32,
+        params.falloff.max_distance_f32(),
         params.invalid_below,
     ] {
         p.push(x.to_bits());
@@ -106,17 +106,18 @@ fn march(
 ) -> f64 {
     let hp = -(depth.at(x, y) as f64);
     let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-    let step_world = s[0].hypot(s[1]) * params.pixel_size;
+    let step_length = s[0].hypot(s[1]);
     let mut walk = Walk::new(estimator);
-    for j in 1.. {
+    for j in 1u32.. {
         let (qx, qy) = (px + j as f64 * s[0], py + j as f64 * s[1]);
         if qx < 0.0 || qy < 0.0 || qx >= depth.width as f64 || qy >= depth.height as f64 {
             break;
         }
-        let d = j as f64 * step_world;
+        let d = distance_f32(j, step_length, params.pixel_size);
         if params.falloff.beyond(d) {
             break;
         }
+        let d = d as f64;
         let zq = depth.at(qx as u32, qy as u32);
         if depth_valid(zq, params.invalid_below) {
             walk.visit(-(zq as f64) - hp, d, params.falloff.weight(d));
@@ -160,12 +161,32 @@ pub fn brute_along_patterns_cpu(
     params: &AoParams,
     patterns: &[SweepPattern],
 ) -> Result<Vec<f32>, AoError> {
+    let pixels: Vec<(u32, u32)> = (0..depth.height)
+        .flat_map(|y| (0..depth.width).map(move |x| (x, y)))
+        .collect();
+    brute_along_patterns_at(depth, params, patterns, &pixels)
+}
+
+/// [`brute_along_patterns_cpu`] at the given pixels only.
+pub fn brute_along_patterns_at(
+    depth: &DepthMap,
+    params: &AoParams,
+    patterns: &[SweepPattern],
+    pixels: &[(u32, u32)],
+) -> Result<Vec<f32>, AoError> {
     params.validate()?;
-    let width = depth.width as usize;
-    Ok((0..depth.depth.len())
-        .into_par_iter()
-        .map(|i| {
-            let (x, y) = ((i % width) as u32, (i / width) as u32);
+    if let Some(&(x, y)) = pixels
+        .iter()
+        .find(|&&(x, y)| x >= depth.width || y >= depth.height)
+    {
+        return Err(AoError::Input(format!(
+            "pixel ({x}, {y}) lies outside the {}x{} depth map",
+            depth.width, depth.height
+        )));
+    }
+    Ok(pixels
+        .par_iter()
+        .map(|&(x, y)| {
             if !depth_valid(depth.at(x, y), params.invalid_below) {
                 return f32::NAN;
             }
@@ -177,13 +198,13 @@ pub fn brute_along_patterns_cpu(
                     let Some((ray, step)) = pattern.nearest_sample(&centre) else {
                         return 0.0;
                     };
-                    let step_world = pattern.step_length() * params.pixel_size;
                     let mut walk = Walk::new(params.estimator);
                     for j in (0..step).rev() {
-                        let d = (step - j) as f64 * step_world;
+                        let d = distance_f32(step - j, pattern.step_length(), params.pixel_size);
                         if params.falloff.beyond(d) {
                             break;
                         }
+                        let d = d as f64;
                         let q = pattern.sample_position(ray, j);
                         let (qx, qy) = (q[0].floor(), q[1].floor());
                         if qx < 0.0

@@ -42,9 +42,25 @@ impl Falloff {
         }
     }
 
-    /// Whether an occluder at distance `d` (and so every farther one) is dropped.
-    pub fn beyond(&self, d: f64) -> bool {
-        self.weight(d) < self.cutoff
+    /// The distance beyond which `W(d) < cutoff`: `sqrt(R (1 / cutoff - 1))`, in world units;
+    /// `None` when nothing is dropped (no falloff or a zero cutoff).
+    pub fn max_distance(&self) -> Option<f64> {
+        match self.radius_sq {
+            Some(r) if self.cutoff > 0.0 => Some((r * (1.0 / self.cutoff - 1.0)).sqrt()),
+            _ => None,
+        }
+    }
+
+    /// [`Self::max_distance`] as the `f32` the kernels compare with (`f32::MAX` for none).
+    pub fn max_distance_f32(&self) -> f32 {
+        self.max_distance().map_or(f32::MAX, |d| d as f32)
+    }
+
+    /// Whether an occluder at distance `d` (and so every farther one) is dropped. `d` is the
+    /// `f32` distance the kernels compute (see [`distance_f32`]), so that CPU twins and GPU
+    /// kernels drop exactly the same occluders at the cutoff.
+    pub fn beyond(&self, d: f32) -> bool {
+        d > self.max_distance_f32()
     }
 }
 
@@ -88,6 +104,12 @@ impl Walk {
     pub fn occlusion(&self) -> f64 {
         self.occlusion
     }
+}
+
+/// Horizontal distance of `steps` steps of `step_length` pixels at `pixel_size` world units per
+/// pixel, rounded as the WGSL kernels round it (one f32 product per factor).
+pub fn distance_f32(steps: u32, step_length: f64, pixel_size: f64) -> f32 {
+    steps as f32 * (step_length as f32 * pixel_size as f32)
 }
 
 /// Whether a depth value is geometry: finite and not below `invalid_below`.

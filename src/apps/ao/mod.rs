@@ -32,6 +32,14 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{RunReport, SweepJob, run};
 
+/// Largest occluder stack the kernels hold (entries per ray).
+pub const MAX_STACK: u32 = 1024;
+
+/// Largest stack [`AoParams::capacity`] picks by itself. On lavapipe (Mesa 22.3.6) stacks of
+/// 256 entries or more gave wrong results on some long rays of a 3000x2000 scene, while 128
+/// matched the CPU twin everywhere tested; larger stacks must be asked for explicitly.
+pub const AUTO_STACK_LIMIT: u32 = 128;
+
 /// A depth map: `width * height` depths in world units, row-major, row 0 at the top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthMap {
@@ -116,8 +124,10 @@ pub struct AoParams {
     pub invalid_below: f32,
     /// Seed of the direction set's rotation and jitter.
     pub seed: u64,
-    /// Ring capacity of the occluder stack (a power of two, 2..=1024).
-    pub stack_capacity: u32,
+    /// Ring capacity of the occluder stack (a power of two, 2..=1024); `None` picks the
+    /// smallest power of two that holds every sample within the falloff cutoff, up to
+    /// [`AUTO_STACK_LIMIT`] (see [`AoParams::capacity`]).
+    pub stack_capacity: Option<u32>,
 }
 
 impl Default for AoParams {
@@ -133,7 +143,7 @@ impl Default for AoParams {
             pattern: AoPattern::SnapToGrid { spacing: 1 },
             invalid_below: f32::NEG_INFINITY,
             seed: 7,
-            stack_capacity: 128,
+            stack_capacity: None,
         }
     }
 }
@@ -161,16 +171,39 @@ impl AoParams {
         if !(self.falloff.cutoff.is_finite() && (0.0..1.0).contains(&self.falloff.cutoff)) {
             return bad(format!("cutoff {} must lie in [0, 1)", self.falloff.cutoff));
         }
-        if !self.stack_capacity.is_power_of_two() || !(2..=1024).contains(&self.stack_capacity) {
+        if let Some(c) = self
+            .stack_capacity
+            .filter(|c| !c.is_power_of_two() || !(2..=MAX_STACK).contains(c))
+        {
             return bad(format!(
-                "stack capacity {} must be a power of two in 2..=1024",
-                self.stack_capacity
+                "stack capacity {c} must be a power of two in 2..={MAX_STACK}"
             ));
         }
         if self.invalid_below.is_nan() {
             return bad("invalid-below must be a number".into());
         }
         Ok(())
+    }
+
+    /// The occluder stack's ring capacity: the one asked for, or the smallest power of two
+    /// above the number of samples within the falloff cutoff distance
+    /// `sqrt(R (1 / cutoff - 1))`, capped at [`AUTO_STACK_LIMIT`] (also used without falloff
+    /// or cutoff). Where the cap binds, a stack that fills up drops its farthest occluder, so
+    /// the sweep is exact up to the cutoff only when the cutoff reach fits the stack.
+    pub fn capacity(&self) -> u32 {
+        if let Some(c) = self.stack_capacity {
+            return c;
+        }
+        let reach = match self.falloff.radius_sq {
+            Some(r) if self.falloff.cutoff > 0.0 => (r * (1.0 / self.falloff.cutoff - 1.0)).sqrt(),
+            _ => f64::INFINITY,
+        };
+        let samples = reach / self.pixel_size + 2.0;
+        if samples >= AUTO_STACK_LIMIT as f64 {
+            AUTO_STACK_LIMIT
+        } else {
+            (samples.ceil() as u32).next_power_of_two().max(2)
+        }
     }
 
     fn pattern_kind(&self) -> PatternKind {
@@ -240,7 +273,7 @@ fn parts<'a>(
             pixel_size: params.pixel_size,
             falloff: params.falloff,
             invalid_below: params.invalid_below,
-            capacity: params.stack_capacity,
+            capacity: params.capacity(),
             max_binding_bytes,
         },
         ObscuranceAccumulator {

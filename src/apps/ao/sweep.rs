@@ -17,7 +17,7 @@ use linesweep_wgsl::{
     Accumulator, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType,
 };
 
-use super::estimator::{Estimator, Falloff, Walk, depth_valid, obscurance};
+use super::estimator::{Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
 
 /// The AO condenser over a depth map of `width * height` pixels.
 #[derive(Debug, Clone)]
@@ -74,12 +74,12 @@ var occlusion = 0.0;
 for (var i = 0u; i < (*state).len; i++) {
     let slot = ((*state).base + (*state).len - 1u - i) & mask;
     let d = f32(sample.step - (*state).at[slot]) * step_world;
-    let w = falloff_weight(d);
-    if (w < CUTOFF) {
+    if (d > MAX_DISTANCE) {
         (*state).base = ((*state).base + (*state).len - i) & mask;
         (*state).len = i;
         break;
     }
+    let w = falloff_weight(d);
     let dh = (*state).h[slot] - hp;
     if (dh > 0.0) {
         let sin_phi = dh / sqrt(dh * dh + d * d);
@@ -142,7 +142,10 @@ impl Condenser for ObscuranceCondenser<'_> {
                 "FALLOFF_R",
                 ParameterValue::F32(self.falloff.radius_sq.unwrap_or(0.0) as f32),
             ),
-            Parameter::new("CUTOFF", ParameterValue::F32(self.falloff.cutoff as f32)),
+            Parameter::new(
+                "MAX_DISTANCE",
+                ParameterValue::F32(self.falloff.max_distance_f32()),
+            ),
             // WGSL constants are finite; f32::MIN accepts every finite depth just as -inf does.
             Parameter::new(
                 "INVALID_BELOW",
@@ -220,15 +223,15 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
             return;
         }
         let hp = -(z as f64);
-        let step_world = sample.step_length * self.pixel_size;
         let mut walk = Walk::new(self.estimator);
         let mut keep = state.stack.len();
         for (i, &(h, at)) in state.stack.iter().rev().enumerate() {
-            let d = (sample.step - at) as f64 * step_world;
+            let d = distance_f32(sample.step - at, sample.step_length, self.pixel_size);
             if self.falloff.beyond(d) {
                 keep = i;
                 break;
             }
+            let d = d as f64;
             walk.visit(h - hp, d, self.falloff.weight(d));
         }
         let drop = state.stack.len() - keep;
