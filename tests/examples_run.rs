@@ -5,6 +5,9 @@ mod common;
 #[path = "../examples/custom_condenser.rs"]
 mod custom_condenser;
 
+#[path = "../examples/ambient_obscurance.rs"]
+mod ambient_obscurance;
+
 #[test]
 fn custom_condenser_example_runs_on_the_gpu() {
     let Some(ctx) = common::gpu() else { return };
@@ -22,4 +25,19 @@ fn custom_condenser_example_runs_on_the_gpu() {
         at(63, 47)
     );
     assert!(mean.iter().all(|v| v.is_finite() && *v >= 0.0));
+}
+
+#[test]
+fn ambient_obscurance_example_runs_on_the_gpu() {
+    let Some(ctx) = common::gpu() else { return };
+    let flat = linesweep::apps::ao::DepthMap::new(32, 24, vec![4.0; 32 * 24]).unwrap();
+    assert!(
+        ambient_obscurance::obscurance(&ctx, &flat)
+            .unwrap()
+            .iter()
+            .all(|&v| v == 1.0)
+    );
+    let scene = linesweep::apps::ao::scene::builtin_scene(64, 48);
+    let ao = ambient_obscurance::obscurance(&ctx, &scene).unwrap();
+    assert!(ao.iter().all(|v| (0.0..=1.0).contains(v)) && ao.iter().any(|&v| v < 0.9));
 }

@@ -4,12 +4,16 @@
 use std::path::Path;
 use std::time::Instant;
 
+use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
+use linesweep::apps::ao::scene::builtin_scene;
+use linesweep::apps::ao::{AoParams, sweep as ao_sweep, sweep_cpu};
 use linesweep::core::cpu::{run_direct, run_two_pass};
 use linesweep::core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
 use linesweep::core::plan::{PlanLimits, SweepPlan};
 use linesweep::core::{CellGrid, DirectionSet, SpreadOptions};
 use linesweep::demos::running_max::{MaxOverDirections, RunningMax};
 use linesweep::demos::sample_count::{AddU32, SampleCount};
+use linesweep::io::{Raster, WriteOptions, write_raster};
 use linesweep::wgsl::AtomicAddU32;
 use linesweep::wgsl::kernel::{self, KernelOptions};
 use linesweep::{GpuContext, RunReport, SweepJob, run};
@@ -31,6 +35,16 @@ struct DemoEntry {
     gpu_vs_cpu: Option<f64>,
     cpu_ms: f64,
     gpu: Option<RunReport>,
+    /// Accuracy against the application's independent reference, where it has one.
+    accuracy: Option<Accuracy>,
+}
+
+/// An application's error against its reference.
+#[derive(Debug, Serialize)]
+struct Accuracy {
+    reference: String,
+    rmse: f64,
+    picture: String,
 }
 
 /// The whole demo report.
@@ -124,6 +138,7 @@ fn running_max(
         None => (None, None),
     };
     Ok(DemoEntry {
+        accuracy: None,
         name: format!("running max {}-D", grid.dim()),
         pattern: "snap-to-grid",
         gpu_vs_cpu,
@@ -179,11 +194,68 @@ fn sample_count(
         None => (None, None),
     };
     Ok(DemoEntry {
+        accuracy: None,
         name: format!("sample count {}-D", grid.dim()),
         pattern: "snap-to-grid",
         gpu_vs_cpu,
         cpu_ms,
         gpu,
+    })
+}
+
+/// Line-sweep AO of the built-in depth scene: GPU vs CPU twin, error against the 64-azimuth
+/// brute-force integral, and the picture `ao.png` in `out`.
+fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry, Failure> {
+    let depth = builtin_scene(256, 256);
+    let params = AoParams::default();
+    let t = Instant::now();
+    let cpu = sweep_cpu(&depth, &params)?;
+    let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
+    let azimuths = uniform_azimuths(64, 1.0);
+    let (ao, gpu, gpu_vs_cpu, reference) = match ctx {
+        Some(ctx) => {
+            let run = ao_sweep(ctx, &depth, &params)?;
+            let diff = run
+                .ao
+                .iter()
+                .zip(&cpu)
+                .map(|(g, c)| (g - c).abs() as f64)
+                .fold(0.0, f64::max);
+            let reference = brute(ctx, &depth, &params, &azimuths)?.ao;
+            (run.ao, Some(run.report), Some(diff), reference)
+        }
+        None => {
+            let reference = brute_cpu(&depth, &params, &azimuths)?;
+            (cpu, None, None, reference)
+        }
+    };
+    let rmse = (ao
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| ((a - b) as f64).powi(2))
+        .sum::<f64>()
+        / ao.len() as f64)
+        .sqrt();
+    let picture = out.join("ao.png");
+    let raster = Raster::new(depth.width, depth.height, 1, ao).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    write_raster(&picture, &raster, &WriteOptions::default()).map_err(|e| Failure {
+        code: 1,
+        message: e.to_string(),
+    })?;
+    Ok(DemoEntry {
+        name: "ambient obscurance".into(),
+        pattern: "snap-to-grid",
+        gpu_vs_cpu,
+        cpu_ms,
+        gpu,
+        accuracy: Some(Accuracy {
+            reference: "brute-force integral, 64 azimuths".into(),
+            rmse,
+            picture: picture.display().to_string(),
+        }),
     })
 }
 
@@ -205,6 +277,7 @@ pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
         running_max(ctx, vec![256, 256], 32)?,
         running_max(ctx, vec![64, 64, 64], 16)?,
         sample_count(ctx, vec![64, 64, 64], 16)?,
+        ambient_obscurance(ctx, out)?,
     ];
     let device = ctx
         .map(|c| format!("{} ({})", c.summary.name, c.summary.backend))
@@ -245,11 +318,17 @@ fn print_table(report: &DemoReport) {
         let r = e.gpu.as_ref();
         let sweep = r.and_then(|r| r.batches.iter().map(|b| b.sweep_ms).sum::<Option<f64>>());
         let gather = r.and_then(|r| r.batches.iter().map(|b| b.gather_ms).sum::<Option<f64>>());
-        let check = match (e.gpu_vs_cpu, e.name.starts_with("sample count")) {
+        let mut check = match (e.gpu_vs_cpu, e.name.starts_with("sample count")) {
             (Some(d), true) => format!("{d} cells differ"),
             (Some(d), false) => format!("max |diff| {d:.1e}"),
             (None, _) => "no GPU".into(),
         };
+        if let Some(a) = &e.accuracy {
+            check.push_str(&format!(
+                "; RMSE {:.4} vs {} ({})",
+                a.rmse, a.reference, a.picture
+            ));
+        }
         println!(
             "{:<18} {:>5} {:>9} {:>8} {:>10} {:>10} {:>10} {:>10} {:>10.1}  {check}",
             e.name,
