@@ -9,9 +9,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use linesweep_core::{
-    CellGrid, DirectionSet, PatternKind, SpreadOptions, StorageLayout, build_patterns,
-};
+use linesweep_core::{CellGrid, DirectionSet, PatternKind, SpreadOptions, StorageLayout, build_patterns};
 
 /// Cells per axis of the grid.
 const SIZE: u32 = 256;
@@ -30,12 +28,7 @@ struct Measurement {
     samples: u64,
 }
 
-fn measure(
-    name: &'static str,
-    grid: &CellGrid,
-    directions: &DirectionSet,
-    kind: PatternKind,
-) -> Measurement {
+fn measure(name: &'static str, grid: &CellGrid, directions: &DirectionSet, kind: PatternKind) -> Measurement {
     let space = grid.space();
     let mut runs_ms = Vec::with_capacity(RUNS);
     let mut totals = (0, 0, 0);
@@ -45,24 +38,13 @@ fn measure(
             .expect("benchmark inputs are valid");
         runs_ms.push(start.elapsed().as_secs_f64() * 1e3);
         totals = patterns.iter().fold((0, 0, 0), |(r, c, s), p| {
-            (
-                r + p.rays().len() as u64,
-                c + p.lattice().len() as u64,
-                s + p.samples(),
-            )
+            (r + p.rays().len() as u64, c + p.lattice().len() as u64, s + p.samples())
         });
     }
     let mut sorted = runs_ms.clone();
     sorted.sort_by(f64::total_cmp);
     let (rays, lattice_cells, samples) = totals;
-    Measurement {
-        name,
-        median_ms: sorted[RUNS / 2],
-        runs_ms,
-        rays,
-        lattice_cells,
-        samples,
-    }
+    Measurement { name, median_ms: sorted[RUNS / 2], runs_ms, rays, lattice_cells, samples }
 }
 
 /// The measurements as a JSON document (all names are plain ASCII identifiers).
@@ -98,18 +80,8 @@ fn main() {
     let directions =
         DirectionSet::spread(3, DIRECTIONS, &SpreadOptions::default()).expect("valid directions");
     let results = [
-        measure(
-            "snap_to_grid_spacing_1",
-            &grid,
-            &directions,
-            PatternKind::SnapToGrid { spacing: 1 },
-        ),
-        measure(
-            "uniform_grid_1",
-            &grid,
-            &directions,
-            PatternKind::Uniform { grid: 1.0 },
-        ),
+        measure("snap_to_grid_spacing_1", &grid, &directions, PatternKind::SnapToGrid { spacing: 1 }),
+        measure("uniform_grid_1", &grid, &directions, PatternKind::Uniform { grid: 1.0 }),
     ];
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
@@ -122,8 +94,7 @@ fn main() {
         );
     }
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench/ray_generation.json");
-    std::fs::create_dir_all(path.parent().expect("a file path has a parent"))
-        .expect("create target/bench");
+    std::fs::create_dir_all(path.parent().expect("a file path has a parent")).expect("create target/bench");
     std::fs::write(&path, to_json(threads, &results)).expect("write the benchmark JSON");
     println!("wrote {}", path.display());
 }

@@ -7,15 +7,8 @@ use linesweep::apps::ao::{AoParams, DepthMap, Estimator, sweep};
 use linesweep::io::{Raster, WriteOptions, read_raster, write_raster};
 
 /// Obscurance of `depth` with 32 directions of the exact integral estimator.
-pub(crate) fn obscurance(
-    ctx: &GpuContext,
-    depth: &DepthMap,
-) -> Result<Vec<f32>, Box<dyn std::error::Error>> {
-    let params = AoParams {
-        directions: 32,
-        estimator: Estimator::Integral,
-        ..Default::default()
-    };
+pub(crate) fn obscurance(ctx: &GpuContext, depth: &DepthMap) -> Result<Vec<f32>, Box<dyn std::error::Error>> {
+    let params = AoParams { directions: 32, estimator: Estimator::Integral, ..Default::default() };
     let out = sweep(ctx, depth, &params)?;
     println!(
         "{}x{}: {:.2} ms GPU on {}",
@@ -27,10 +20,7 @@ pub(crate) fn obscurance(
     Ok(out.ao)
 }
 
-#[allow(
-    dead_code,
-    reason = "the test includes this file as a module and calls obscurance"
-)]
+#[allow(dead_code, reason = "the test includes this file as a module and calls obscurance")]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let depth = match std::env::args().nth(1) {
         Some(path) => {
@@ -40,11 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => builtin_scene(640, 480),
     };
     let ao = obscurance(&GpuContext::new()?, &depth)?;
-    write_raster(
-        "ao.png",
-        &Raster::new(depth.width, depth.height, 1, ao)?,
-        &WriteOptions::default(),
-    )?;
+    write_raster("ao.png", &Raster::new(depth.width, depth.height, 1, ao)?, &WriteOptions::default())?;
     println!("wrote ao.png");
     Ok(())
 }

@@ -35,36 +35,18 @@ impl Accumulator for MeanOverDirections {
 pub(crate) fn obstacle_distance(ctx: &GpuContext) -> Result<Vec<f32>, Box<dyn std::error::Error>> {
     let (w, h) = (64u32, 48u32);
     let grid = CellGrid::new(vec![w, h])?;
-    let walls: Vec<u32> = (0..w * h)
-        .map(|i| (i % w == 20 || i / w == 30) as u32)
-        .collect();
+    let walls: Vec<u32> = (0..w * h).map(|i| (i % w == 20 || i / w == 30) as u32).collect();
     let dirs = DirectionSet::spread(2, 16, &SpreadOptions::default())?;
     let kind = PatternKind::SnapToGrid { spacing: 1 };
     let patterns = build_patterns(&grid, &grid.space(), &dirs, kind, StorageLayout::Contiguous)?;
-    let k = kernel::two_pass(
-        kernel::KernelOptions::new(2),
-        &LastWall,
-        &MeanOverDirections,
-    )?;
+    let k = kernel::two_pass(kernel::KernelOptions::new(2), &LastWall, &MeanOverDirections)?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&walls)];
-    Ok(run(
-        ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &patterns,
-            plan: &plan,
-            inputs: &inputs,
-        },
-    )?
-    .values_f32())
+    Ok(run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?
+        .values_f32())
 }
 
-#[allow(
-    dead_code,
-    reason = "the test includes this file as a module and calls obstacle_distance"
-)]
+#[allow(dead_code, reason = "the test includes this file as a module and calls obstacle_distance")]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mean = obstacle_distance(&GpuContext::new()?)?;
     println!(

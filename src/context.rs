@@ -59,8 +59,7 @@ impl GpuContext {
     }
 
     async fn new_async() -> Result<Self, RuntimeError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let wanted = std::env::var("LINESWEEP_ADAPTER")
             .ok()
             .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
@@ -70,15 +69,9 @@ impl GpuContext {
                 let needle = name.to_lowercase();
                 let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
                 let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-                adapters
-                    .into_iter()
-                    .find(|a| a.get_info().name.to_lowercase().contains(&needle))
-                    .ok_or_else(|| {
-                        RuntimeError::NoAdapter(format!(
-                            " matching \"{name}\" (have: {})",
-                            names.join(", ")
-                        ))
-                    })?
+                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&needle)).ok_or_else(
+                    || RuntimeError::NoAdapter(format!(" matching \"{name}\" (have: {})", names.join(", "))),
+                )?
             }
             None => instance
                 .request_adapter(&wgpu::RequestAdapterOptions {
@@ -91,8 +84,8 @@ impl GpuContext {
                 .map_err(|e| RuntimeError::NoAdapter(format!(" ({e})")))?,
         };
         let info = adapter.get_info();
-        let features = adapter.features()
-            & (wgpu::Features::SHADER_FLOAT32_ATOMIC | wgpu::Features::TIMESTAMP_QUERY);
+        let features =
+            adapter.features() & (wgpu::Features::SHADER_FLOAT32_ATOMIC | wgpu::Features::TIMESTAMP_QUERY);
         let limits = adapter.limits();
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
@@ -120,11 +113,7 @@ impl GpuContext {
             float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
         };
-        Ok(Self {
-            device,
-            queue,
-            summary,
-        })
+        Ok(Self { device, queue, summary })
     }
 
     /// Plan limits of this device: one binding may hold at most
@@ -137,17 +126,12 @@ impl GpuContext {
     /// The f32 atomic-add store suited to this device: native float atomics where
     /// `SHADER_FLOAT32_ATOMIC` is enabled, the compare-exchange loop otherwise.
     pub fn atomic_add_f32(&self) -> linesweep_wgsl::AtomicAddF32 {
-        linesweep_wgsl::AtomicAddF32 {
-            native: self.summary.float32_atomics,
-        }
+        linesweep_wgsl::AtomicAddF32 { native: self.summary.float32_atomics }
     }
 
     /// Blocks until all submitted work is done, at most [`GPU_TIMEOUT`].
     pub fn wait(&self) -> Result<(), RuntimeError> {
-        match self.device.poll(wgpu::PollType::Wait {
-            submission_index: None,
-            timeout: Some(GPU_TIMEOUT),
-        }) {
+        match self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(GPU_TIMEOUT) }) {
             Ok(_) => Ok(()),
             Err(wgpu::PollError::Timeout) => Err(RuntimeError::Timeout(GPU_TIMEOUT.as_secs())),
             Err(e) => Err(RuntimeError::Gpu(e.to_string())),

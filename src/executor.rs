@@ -99,8 +99,7 @@ impl RunOutput {
 }
 
 fn to_i32(x: i64, what: &str) -> Result<i32, RuntimeError> {
-    i32::try_from(x)
-        .map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
+    i32::try_from(x).map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
 }
 
 /// Bytes of the batch's part records, ray records and lattice tables.
@@ -150,10 +149,7 @@ fn batch_tables(
                 let basis: Vec<f32> = g.basis.iter().flatten().map(|&x| x as f32).collect();
                 w.u32s("kind", &[KIND_UNIFORM])
                     .f32s("grid", &[g.grid as f32])
-                    .f32s(
-                        "anchor",
-                        &g.anchor.iter().map(|&x| x as f32).collect::<Vec<_>>(),
-                    )
+                    .f32s("anchor", &g.anchor.iter().map(|&x| x as f32).collect::<Vec<_>>())
                     .f32s("basis", &basis);
             }
             PatternGeometry::Snap(g) => {
@@ -162,18 +158,9 @@ fn batch_tables(
                     .u32s("forward", &[g.forward as u32])
                     .i32s("spacing", &[g.spacing as i32])
                     .i32s("layers", &[g.layers as i32])
-                    .i32s(
-                        "numer",
-                        &g.numerators.iter().map(|&x| x as i32).collect::<Vec<_>>(),
-                    )
-                    .i32s(
-                        "box_lo",
-                        &g.box_lo.iter().map(|&x| x as i32).collect::<Vec<_>>(),
-                    )
-                    .i32s(
-                        "box_size",
-                        &g.box_size.iter().map(|&x| x as i32).collect::<Vec<_>>(),
-                    );
+                    .i32s("numer", &g.numerators.iter().map(|&x| x as i32).collect::<Vec<_>>())
+                    .i32s("box_lo", &g.box_lo.iter().map(|&x| x as i32).collect::<Vec<_>>())
+                    .i32s("box_size", &g.box_size.iter().map(|&x| x as i32).collect::<Vec<_>>());
             }
         }
         debug_assert_eq!(pattern.dim(), n);
@@ -186,19 +173,11 @@ fn batch_tables(
     if table.is_empty() {
         table.push(u32::MAX);
     }
-    Ok([
-        parts,
-        bytemuck::cast_slice(&rays).to_vec(),
-        bytemuck::cast_slice(&table).to_vec(),
-    ])
+    Ok([parts, bytemuck::cast_slice(&rays).to_vec(), bytemuck::cast_slice(&table).to_vec()])
 }
 
 /// Runs `job` with `kernel` on `ctx`; blocks until the output is read back.
-pub fn run(
-    ctx: &GpuContext,
-    kernel: &Kernel,
-    job: &SweepJob<'_>,
-) -> Result<RunOutput, RuntimeError> {
+pub fn run(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<RunOutput, RuntimeError> {
     let start = Instant::now();
     validate_job(ctx, kernel, job)?;
     let device = &ctx.device;
@@ -232,12 +211,7 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
         return Err(RuntimeError::Input(format!(
             "kernel has {} user bindings ({}), got {} inputs",
             kernel.user_bindings.len(),
-            kernel
-                .user_bindings
-                .iter()
-                .map(|b| b.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
+            kernel.user_bindings.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
             job.inputs.len()
         )));
     }
@@ -255,11 +229,7 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
                 b.buffers()
             )));
         }
-        if let Some(big) = split_input(bytes, b)
-            .iter()
-            .map(|p| p.len() as u64)
-            .find(|&n| n > limit)
-        {
+        if let Some(big) = split_input(bytes, b).iter().map(|p| p.len() as u64).find(|&n| n > limit) {
             return Err(RuntimeError::Input(format!(
                 "input `{}` needs a buffer of {big} bytes, more than one binding ({limit} bytes) holds; \
                  declare it with Binding::read_chunked_for",
@@ -289,11 +259,8 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
             "the {what} of {cells} cells needs {bytes} bytes, more than this device allows ({cap} bytes)"
         )));
     }
-    if let Some(b) = job
-        .plan
-        .batches
-        .iter()
-        .find(|b| b.sweep_bytes.max(b.ray_bytes).max(b.table_bytes) > limit)
+    if let Some(b) =
+        job.plan.batches.iter().find(|b| b.sweep_bytes.max(b.ray_bytes).max(b.table_bytes) > limit)
     {
         return Err(RuntimeError::Input(format!(
             "the plan has a batch of {} bytes per binding, more than this device's {limit}; plan with GpuContext::plan_limits",
@@ -335,9 +302,7 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
         Mode::TwoPass => 7,
         Mode::Direct => 5,
     };
-    let frame_entries: Vec<_> = (0..frame_bindings)
-        .map(|b| storage_entry(b, b < 4))
-        .collect();
+    let frame_entries: Vec<_> = (0..frame_bindings).map(|b| storage_entry(b, b < 4)).collect();
     let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("linesweep frame"),
         entries: &frame_entries,
@@ -378,13 +343,7 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
     }
 }
 
-fn params_bytes(
-    kernel: &Kernel,
-    grid: &CellGrid,
-    batch: &Batch,
-    first: bool,
-    cells: &Range<u64>,
-) -> Vec<u8> {
+fn params_bytes(kernel: &Kernel, grid: &CellGrid, batch: &Batch, first: bool, cells: &Range<u64>) -> Vec<u8> {
     let layout = sweep_params(&kernel.options).layout();
     let mut w = StructWriter::new(&layout);
     w.u32s("dims", grid.dims())
@@ -401,17 +360,11 @@ fn params_bytes(
 fn cell_chunks(cells: u64, bytes_per_cell: u64, limit: u64, align: u64) -> Vec<Range<u64>> {
     let step = align.max(4).div_ceil(4);
     let per_chunk = (limit / bytes_per_cell.max(1) / step * step).max(step);
-    (0..cells.div_ceil(per_chunk))
-        .map(|i| i * per_chunk..((i + 1) * per_chunk).min(cells))
-        .collect()
+    (0..cells.div_ceil(per_chunk)).map(|i| i * per_chunk..((i + 1) * per_chunk).min(cells)).collect()
 }
 
 /// A window of `buffer` covering `cells` cells of `bytes` each.
-fn window<'a>(
-    buffer: &'a wgpu::Buffer,
-    cells: &Range<u64>,
-    bytes: u64,
-) -> wgpu::BindingResource<'a> {
+fn window<'a>(buffer: &'a wgpu::Buffer, cells: &Range<u64>, bytes: u64) -> wgpu::BindingResource<'a> {
     wgpu::BindingResource::Buffer(wgpu::BufferBinding {
         buffer,
         offset: cells.start * bytes,
@@ -428,10 +381,8 @@ fn encode_pass(
     dispatch: (u32, u32),
     timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
 ) {
-    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-        label: None,
-        timestamp_writes: timestamps,
-    });
+    let mut pass = encoder
+        .begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: timestamps });
     pass.set_pipeline(pipeline);
     pass.set_bind_group(0, groups[0], &[]);
     pass.set_bind_group(1, groups[1], &[]);
@@ -458,17 +409,11 @@ fn frame_group(
     let mut entries: Vec<wgpu::BindGroupEntry> = tables
         .iter()
         .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
         .collect();
     match kernel.mode {
         Mode::TwoPass => {
-            entries.push(wgpu::BindGroupEntry {
-                binding: 4,
-                resource: run.sweep_data.as_entire_binding(),
-            });
+            entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.sweep_data.as_entire_binding() });
             entries.push(wgpu::BindGroupEntry {
                 binding: 5,
                 resource: window(&run.acc_state, cells, kernel.state_bytes),
@@ -478,10 +423,9 @@ fn frame_group(
                 resource: window(&run.output, cells, kernel.output_bytes),
             });
         }
-        Mode::Direct => entries.push(wgpu::BindGroupEntry {
-            binding: 4,
-            resource: run.output.as_entire_binding(),
-        }),
+        Mode::Direct => {
+            entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.output.as_entire_binding() })
+        }
     }
     ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("linesweep frame"),
@@ -514,23 +458,14 @@ fn execute(
     let user_entries: Vec<wgpu::BindGroupEntry> = user_buffers
         .iter()
         .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
         .collect();
     let user_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("linesweep user inputs"),
         layout: &p.user_layout,
         entries: &user_entries,
     });
-    let max_sweep = job
-        .plan
-        .batches
-        .iter()
-        .map(|b| b.sweep_bytes)
-        .max()
-        .unwrap_or(0);
+    let max_sweep = job.plan.batches.iter().map(|b| b.sweep_bytes).max().unwrap_or(0);
     let run = RunBuffers {
         sweep_data: zeroed_buffer(ctx, "sweep data", max_sweep),
         acc_state: zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes),
@@ -538,23 +473,12 @@ fn execute(
     };
     let chunks = if two_pass {
         let align = device.limits().min_storage_buffer_offset_alignment as u64;
-        let limit = ctx
-            .plan_limits()
-            .max_binding_bytes
-            .min(job.plan.limits.max_binding_bytes);
-        cell_chunks(
-            cells,
-            kernel.state_bytes.max(kernel.output_bytes),
-            limit,
-            align,
-        )
+        let limit = ctx.plan_limits().max_binding_bytes.min(job.plan.limits.max_binding_bytes);
+        cell_chunks(cells, kernel.state_bytes.max(kernel.output_bytes), limit, align)
     } else {
         std::iter::once(0..cells).collect()
     };
-    let dispatch = (
-        kernel.options.workgroup_size,
-        ctx.summary.max_compute_workgroups_per_dimension,
-    );
+    let dispatch = (kernel.options.workgroup_size, ctx.summary.max_compute_workgroups_per_dimension);
     let mut batches = Vec::new();
     let mut finish_ms = None;
     for (index, batch) in job.plan.batches.iter().enumerate() {
@@ -567,50 +491,21 @@ fn execute(
         let groups: Vec<wgpu::BindGroup> = chunks
             .iter()
             .map(|c| {
-                let params = storage_buffer(
-                    ctx,
-                    "params",
-                    &params_bytes(kernel, job.grid, batch, index == 0, c),
-                );
-                frame_group(
-                    ctx,
-                    &p,
-                    kernel,
-                    &[params, parts.clone(), rays.clone(), table.clone()],
-                    &run,
-                    c,
-                )
+                let params =
+                    storage_buffer(ctx, "params", &params_bytes(kernel, job.grid, batch, index == 0, c));
+                frame_group(ctx, &p, kernel, &[params, parts.clone(), rays.clone(), table.clone()], &run, c)
             })
             .collect();
         let last = index + 1 == job.plan.batches.len();
-        let passes = 1 + if two_pass {
-            chunks.len() * (1 + last as usize)
-        } else {
-            0
-        };
+        let passes = 1 + if two_pass { chunks.len() * (1 + last as usize) } else { 0 };
         let timer = Timer::new(ctx, 2 * passes as u32);
         let slot = |i: usize| timer.as_ref().map(|t| t.writes(i as u32));
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("batch"),
-        });
-        encode_pass(
-            &mut encoder,
-            &p.sweep,
-            [&groups[0], &user_group],
-            batch.rays(),
-            dispatch,
-            slot(0),
-        );
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
+        encode_pass(&mut encoder, &p.sweep, [&groups[0], &user_group], batch.rays(), dispatch, slot(0));
         if let (Some(gather), Some(finish)) = (&p.gather, &p.finish) {
             for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
-                encode_pass(
-                    &mut encoder,
-                    gather,
-                    [g, &user_group],
-                    c.end - c.start,
-                    dispatch,
-                    slot(1 + i),
-                );
+                encode_pass(&mut encoder, gather, [g, &user_group], c.end - c.start, dispatch, slot(1 + i));
             }
             if last {
                 for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
@@ -645,22 +540,10 @@ fn execute(
             rays: batch.rays(),
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
-            gather_ms: if two_pass {
-                span(1..1 + chunks.len())
-            } else {
-                None
-            },
+            gather_ms: if two_pass { span(1..1 + chunks.len()) } else { None },
         });
     }
-    finalize(
-        ctx,
-        kernel,
-        job,
-        &run.output,
-        (batches, chunks.len()),
-        finish_ms,
-        start,
-    )
+    finalize(ctx, kernel, job, &run.output, (batches, chunks.len()), finish_ms, start)
 }
 
 fn finalize(
@@ -679,11 +562,8 @@ fn finalize(
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let mut encoder = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("readback"),
-        });
+    let mut encoder =
+        ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
     encoder.copy_buffer_to_buffer(output, 0, &readback, 0, output.size());
     ctx.queue.submit([encoder.finish()]);
     let mut data = read_buffer(ctx, &readback)?;
@@ -691,11 +571,7 @@ fn finalize(
     let gpu_ms = batches
         .iter()
         .map(|b| b.sweep_ms.map(|s| s + b.gather_ms.unwrap_or(0.0)))
-        .chain([finish_ms.or(if kernel.mode == Mode::Direct {
-            Some(0.0)
-        } else {
-            None
-        })])
+        .chain([finish_ms.or(if kernel.mode == Mode::Direct { Some(0.0) } else { None })])
         .sum::<Option<f64>>();
     let report = RunReport {
         adapter: ctx.summary.name.clone(),
@@ -715,8 +591,5 @@ fn finalize(
         gpu_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };
-    Ok(RunOutput {
-        output: data,
-        report,
-    })
+    Ok(RunOutput { output: data, report })
 }

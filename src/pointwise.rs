@@ -52,12 +52,7 @@ pub fn run_pointwise(
     let start = Instant::now();
     validate_wgsl(what, source)?;
     let limit = ctx.plan_limits().max_binding_bytes;
-    if let Some(big) = inputs
-        .iter()
-        .map(|i| i.len() as u64)
-        .chain([output_bytes])
-        .find(|&b| b > limit)
-    {
+    if let Some(big) = inputs.iter().map(|i| i.len() as u64).chain([output_bytes]).find(|&b| b > limit) {
         return Err(RuntimeError::Input(format!(
             "{what}: a buffer of {big} bytes exceeds this device's binding limit of {limit} bytes"
         )));
@@ -69,13 +64,9 @@ pub fn run_pointwise(
         source: wgpu::ShaderSource::Wgsl(source.into()),
     });
     let count = inputs.len() as u32 + 2;
-    let entries: Vec<_> = (0..count)
-        .map(|b| storage_entry(b, b + 1 < count))
-        .collect();
-    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some(what),
-        entries: &entries,
-    });
+    let entries: Vec<_> = (0..count).map(|b| storage_entry(b, b + 1 < count)).collect();
+    let layout = device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(what), entries: &entries });
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(what),
         bind_group_layouts: &[Some(&layout)],
@@ -100,10 +91,7 @@ pub fn run_pointwise(
     let group_entries: Vec<_> = buffers
         .iter()
         .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
         .collect();
     let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(what),
@@ -117,8 +105,7 @@ pub fn run_pointwise(
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let mut encoder =
-        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(what) });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(what) });
     {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(what),
@@ -126,23 +113,14 @@ pub fn run_pointwise(
         });
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &group, &[]);
-        let (x, y) = dispatch_size(
-            threads,
-            POINTWISE_WORKGROUP,
-            ctx.summary.max_compute_workgroups_per_dimension,
-        );
+        let (x, y) =
+            dispatch_size(threads, POINTWISE_WORKGROUP, ctx.summary.max_compute_workgroups_per_dimension);
         pass.dispatch_workgroups(x, y, 1);
     }
     if let Some(t) = &timer {
         t.resolve(&mut encoder);
     }
-    encoder.copy_buffer_to_buffer(
-        &buffers[buffers.len() - 1],
-        0,
-        &readback,
-        0,
-        readback.size(),
-    );
+    encoder.copy_buffer_to_buffer(&buffers[buffers.len() - 1], 0, &readback, 0, readback.size());
     ctx.queue.submit([encoder.finish()]);
     let gpu_ms = match &timer {
         Some(t) => t.read(ctx)?.first().copied(),
@@ -153,9 +131,5 @@ pub fn run_pointwise(
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(RuntimeError::Gpu(format!("{what}: {e}")));
     }
-    Ok(PointwiseOutput {
-        output,
-        gpu_ms,
-        wall_ms: start.elapsed().as_secs_f64() * 1e3,
-    })
+    Ok(PointwiseOutput { output, gpu_ms, wall_ms: start.elapsed().as_secs_f64() * 1e3 })
 }

@@ -14,31 +14,19 @@ fn rmse(a: &[f32], b: &[f32]) -> f64 {
         .iter()
         .zip(b)
         .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .fold((0.0, 0usize), |(s, n), (x, y)| {
-            (s + ((x - y) as f64).powi(2), n + 1)
-        });
+        .fold((0.0, 0usize), |(s, n), (x, y)| (s + ((x - y) as f64).powi(2), n + 1));
     (sum / n.max(1) as f64).sqrt()
 }
 
 fn max_error(a: &[f32], b: &[f32]) -> f64 {
     a.iter()
         .zip(b)
-        .map(|(x, y)| {
-            if x.is_nan() && y.is_nan() {
-                0.0
-            } else {
-                ((x - y) as f64).abs()
-            }
-        })
+        .map(|(x, y)| if x.is_nan() && y.is_nan() { 0.0 } else { ((x - y) as f64).abs() })
         .fold(0.0, f64::max)
 }
 
 fn params(estimator: Estimator, directions: usize) -> AoParams {
-    AoParams {
-        estimator,
-        directions,
-        ..Default::default()
-    }
+    AoParams { estimator, directions, ..Default::default() }
 }
 
 #[test]
@@ -47,26 +35,11 @@ fn flat_plane_is_unoccluded() {
     for estimator in [Estimator::Integral, Estimator::Largest] {
         let p = params(estimator, 16);
         assert!(sweep_cpu(&depth, &p).unwrap().iter().all(|&v| v == 1.0));
-        assert!(
-            brute_cpu(&depth, &p, &uniform_azimuths(16, 1.0))
-                .unwrap()
-                .iter()
-                .all(|&v| v == 1.0)
-        );
+        assert!(brute_cpu(&depth, &p, &uniform_azimuths(16, 1.0)).unwrap().iter().all(|&v| v == 1.0));
         if let Some(ctx) = common::gpu() {
+            assert!(sweep(&ctx, &depth, &p).unwrap().ao.iter().all(|&v| v == 1.0));
             assert!(
-                sweep(&ctx, &depth, &p)
-                    .unwrap()
-                    .ao
-                    .iter()
-                    .all(|&v| v == 1.0)
-            );
-            assert!(
-                brute(&ctx, &depth, &p, &uniform_azimuths(16, 1.0))
-                    .unwrap()
-                    .ao
-                    .iter()
-                    .all(|&v| v == 1.0)
+                brute(&ctx, &depth, &p, &uniform_azimuths(16, 1.0)).unwrap().ao.iter().all(|&v| v == 1.0)
             );
         }
     }
@@ -81,10 +54,7 @@ fn gpu_sweep_matches_cpu_twin() {
         (Estimator::Largest, AoPattern::SnapToGrid { spacing: 1 }),
         (Estimator::Integral, AoPattern::Uniform { grid: 1.0 }),
     ] {
-        let p = AoParams {
-            pattern,
-            ..params(estimator, 12)
-        };
+        let p = AoParams { pattern, ..params(estimator, 12) };
         let gpu = sweep(&ctx, &depth, &p).unwrap().ao;
         let cpu = sweep_cpu(&depth, &p).unwrap();
         // Uniform lookups and sample cells may round differently in f32 at ties, which picks a
@@ -93,10 +63,7 @@ fn gpu_sweep_matches_cpu_twin() {
             AoPattern::SnapToGrid { .. } => (max_error(&gpu, &cpu), 1e-5),
             AoPattern::Uniform { .. } => (rmse(&gpu, &cpu), 1e-3),
         };
-        assert!(
-            err <= tolerance,
-            "{estimator:?} {pattern:?}: |gpu - cpu| = {err}"
-        );
+        assert!(err <= tolerance, "{estimator:?} {pattern:?}: |gpu - cpu| = {err}");
     }
 }
 
@@ -107,10 +74,7 @@ fn gpu_brute_matches_cpu_brute() {
     for estimator in [Estimator::Integral, Estimator::Largest] {
         let p = params(estimator, 16);
         let az = uniform_azimuths(16, 1.0);
-        let err = max_error(
-            &brute(&ctx, &depth, &p, &az).unwrap().ao,
-            &brute_cpu(&depth, &p, &az).unwrap(),
-        );
+        let err = max_error(&brute(&ctx, &depth, &p, &az).unwrap().ao, &brute_cpu(&depth, &p, &az).unwrap());
         assert!(err <= 1e-5, "{estimator:?}: {err}");
     }
 }
@@ -122,73 +86,38 @@ fn sweep_matches_its_own_brute_force() {
         let p = params(estimator, 16);
         let (_, pats) = patterns(&depth, &p).unwrap();
         let swept = sweep_cpu(&depth, &p).unwrap();
-        let same_samples = rmse(
-            &swept,
-            &brute_along_patterns_cpu(&depth, &p, &pats).unwrap(),
-        );
-        let straight = rmse(
-            &swept,
-            &brute_cpu(&depth, &p, &pattern_azimuths(&pats)).unwrap(),
-        );
+        let same_samples = rmse(&swept, &brute_along_patterns_cpu(&depth, &p, &pats).unwrap());
+        let straight = rmse(&swept, &brute_cpu(&depth, &p, &pattern_azimuths(&pats)).unwrap());
         println!(
             "{estimator:?}: RMSE vs brute force on the same samples {same_samples:.2e}, on straight lines {straight:.4}"
         );
-        assert!(
-            same_samples <= bound,
-            "{estimator:?}: RMSE {same_samples} > {bound}"
-        );
+        assert!(same_samples <= bound, "{estimator:?}: RMSE {same_samples} > {bound}");
     }
 }
 
 #[test]
 fn without_falloff_both_estimators_are_the_horizon() {
     let depth = builtin_scene(120, 90);
-    let no_falloff = Falloff {
-        radius_sq: None,
-        cutoff: 0.0,
-    };
-    let integral = AoParams {
-        falloff: no_falloff,
-        stack_capacity: Some(1024),
-        ..params(Estimator::Integral, 16)
-    };
-    let largest = AoParams {
-        estimator: Estimator::Largest,
-        ..integral.clone()
-    };
+    let no_falloff = Falloff { radius_sq: None, cutoff: 0.0 };
+    let integral =
+        AoParams { falloff: no_falloff, stack_capacity: Some(1024), ..params(Estimator::Integral, 16) };
+    let largest = AoParams { estimator: Estimator::Largest, ..integral.clone() };
     let a = sweep_cpu(&depth, &integral).unwrap();
     let b = sweep_cpu(&depth, &largest).unwrap();
-    assert!(
-        max_error(&a, &b) <= 1e-6,
-        "integral and largest differ by {}",
-        max_error(&a, &b)
-    );
+    assert!(max_error(&a, &b) <= 1e-6, "integral and largest differ by {}", max_error(&a, &b));
     let (_, pats) = patterns(&depth, &integral).unwrap();
     let horizon = brute_along_patterns_cpu(&depth, &largest, &pats).unwrap();
-    assert!(
-        max_error(&a, &horizon) <= 1e-5,
-        "sweep vs exact horizon: {}",
-        max_error(&a, &horizon)
-    );
+    assert!(max_error(&a, &horizon) <= 1e-5, "sweep vs exact horizon: {}", max_error(&a, &horizon));
 }
 
 #[test]
 fn error_falls_as_directions_grow() {
     let depth = builtin_scene(128, 96);
-    let reference = brute_cpu(
-        &depth,
-        &params(Estimator::Integral, 256),
-        &uniform_azimuths(256, 1.0),
-    )
-    .unwrap();
+    let reference =
+        brute_cpu(&depth, &params(Estimator::Integral, 256), &uniform_azimuths(256, 1.0)).unwrap();
     let errors: Vec<f64> = [8, 16, 32, 64]
         .iter()
-        .map(|&k| {
-            rmse(
-                &sweep_cpu(&depth, &params(Estimator::Integral, k)).unwrap(),
-                &reference,
-            )
-        })
+        .map(|&k| rmse(&sweep_cpu(&depth, &params(Estimator::Integral, k)).unwrap(), &reference))
         .collect();
     println!("RMSE vs 256-azimuth brute force at 8/16/32/64 directions: {errors:?}");
     assert!(errors.windows(2).all(|w| w[1] < w[0]), "{errors:?}");

@@ -17,10 +17,7 @@ fn check_against_reference(depth: &DepthMap, p: &AoParams) {
         for (name, v) in [("cpu", Some(cpu[i])), ("gpu", gpu.as_ref().map(|g| g[i]))] {
             let Some(v) = v else { continue };
             if valid {
-                assert!(
-                    v.is_finite() && (0.0..=1.0).contains(&v),
-                    "{name} pixel {i}: {v}"
-                );
+                assert!(v.is_finite() && (0.0..=1.0).contains(&v), "{name} pixel {i}: {v}");
                 assert!(
                     (v - reference[i]).abs() <= 1e-5,
                     "{name} pixel {i}: {v} vs reference {}",
@@ -40,14 +37,7 @@ fn depth_discontinuities_and_thin_spikes() {
         depth.depth[(y * 90 + x) as usize] -= h;
     }
     for estimator in [Estimator::Integral, Estimator::Largest] {
-        check_against_reference(
-            &depth,
-            &AoParams {
-                estimator,
-                directions: 12,
-                ..Default::default()
-            },
-        );
+        check_against_reference(&depth, &AoParams { estimator, directions: 12, ..Default::default() });
     }
 }
 
@@ -62,11 +52,7 @@ fn nan_holes_and_invalid_depth_occlude_nothing() {
     depth.depth[5 * 80 + 70] = f32::INFINITY;
     depth.depth[6 * 80 + 70] = f32::NEG_INFINITY;
     depth.depth[50 * 80 + 5] = -1e6;
-    let p = AoParams {
-        directions: 12,
-        invalid_below: -1e5,
-        ..Default::default()
-    };
+    let p = AoParams { directions: 12, invalid_below: -1e5, ..Default::default() };
     check_against_reference(&depth, &p);
     // A tall wall of invalid depth must not shadow anything: the map equals the flat plane's.
     let mut wall = DepthMap::new(40, 30, vec![10.0; 1200]).unwrap();
@@ -74,28 +60,17 @@ fn nan_holes_and_invalid_depth_occlude_nothing() {
         wall.depth[y * 40 + 20] = -1e6;
     }
     let ao = sweep_cpu(&wall, &p).unwrap();
-    assert!(
-        ao.iter()
-            .enumerate()
-            .all(|(i, v)| if i % 40 == 20 { v.is_nan() } else { *v == 1.0 })
-    );
+    assert!(ao.iter().enumerate().all(|(i, v)| if i % 40 == 20 { v.is_nan() } else { *v == 1.0 }));
 }
 
 #[test]
 fn degenerate_sizes() {
     for (w, h) in [(1u32, 1u32), (1, 17), (23, 1), (2, 2)] {
-        let mut depth =
-            DepthMap::new(w, h, (0..w * h).map(|i| 5.0 - (i % 3) as f32).collect()).unwrap();
+        let mut depth = DepthMap::new(w, h, (0..w * h).map(|i| 5.0 - (i % 3) as f32).collect()).unwrap();
         if w * h == 1 {
             depth.depth[0] = 3.0;
         }
-        check_against_reference(
-            &depth,
-            &AoParams {
-                directions: 8,
-                ..Default::default()
-            },
-        );
+        check_against_reference(&depth, &AoParams { directions: 8, ..Default::default() });
     }
     let single = DepthMap::new(1, 1, vec![3.0]).unwrap();
     assert_eq!(sweep_cpu(&single, &AoParams::default()).unwrap(), vec![1.0]);
@@ -110,15 +85,8 @@ fn huge_maps_are_batched_not_refused() {
     let depth = builtin_scene(n, n);
     // Falloff reach sqrt(100 * 99) ~ 99.5 px fits the automatic 128-entry stack, so the sweep
     // is exact up to the cutoff and must equal the brute force on the same samples.
-    let falloff = Falloff {
-        radius_sq: Some(100.0),
-        cutoff: 0.01,
-    };
-    let p = AoParams {
-        directions: 2,
-        falloff,
-        ..Default::default()
-    };
+    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.01 };
+    let p = AoParams { directions: 2, falloff, ..Default::default() };
     assert_eq!(p.capacity(), 128);
     let out = sweep(&ctx, &depth, &p).unwrap();
     let limit = ctx.plan_limits().max_binding_bytes;
@@ -129,15 +97,9 @@ fn huge_maps_are_batched_not_refused() {
             n * n * 4
         );
     }
-    assert!(
-        out.ao
-            .iter()
-            .all(|v| v.is_finite() && (0.0..=1.0).contains(v))
-    );
+    assert!(out.ao.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
     let (_, pats) = patterns(&depth, &p).unwrap();
-    let pixels: Vec<(u32, u32)> = (0..64)
-        .map(|i| ((i * 977) % n, (i * 1663 + 11) % n))
-        .collect();
+    let pixels: Vec<(u32, u32)> = (0..64).map(|i| ((i * 977) % n, (i * 1663 + 11) % n)).collect();
     let reference = brute_along_patterns_at(&depth, &p, &pats, &pixels).unwrap();
     for (&(x, y), r) in pixels.iter().zip(reference) {
         let v = out.ao[(y * n + x) as usize];

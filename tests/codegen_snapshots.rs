@@ -9,17 +9,8 @@ use linesweep::wgsl::{AtomicAddF32, AtomicAddU32, CodegenError, Condenser, Struc
 fn running_max_source(dims: Vec<u32>) -> String {
     let grid = CellGrid::new(dims).unwrap();
     let field = vec![0.0; grid.len()];
-    let condenser = RunningMax {
-        grid: &grid,
-        field: &field,
-    };
-    kernel::two_pass(
-        KernelOptions::new(grid.dim()),
-        &condenser,
-        &MaxOverDirections,
-    )
-    .unwrap()
-    .source
+    let condenser = RunningMax { grid: &grid, field: &field };
+    kernel::two_pass(KernelOptions::new(grid.dim()), &condenser, &MaxOverDirections).unwrap().source
 }
 
 #[test]
@@ -41,38 +32,18 @@ fn two_pass_5d_kernel() {
 fn direct_kernels_validate_in_every_dimension() {
     for dim in 1..=6 {
         let grid = CellGrid::new(vec![3; dim]).unwrap();
-        let condenser = SampleCount {
-            grid: &grid,
-            patterns: &[],
-        };
+        let condenser = SampleCount { grid: &grid, patterns: &[] };
         kernel::direct(KernelOptions::new(dim), &condenser, &AtomicAddU32).unwrap();
-        kernel::direct(
-            KernelOptions::new(dim),
-            &Broken(""),
-            &AtomicAddF32 { native: false },
-        )
-        .unwrap();
-        kernel::direct(
-            KernelOptions::new(dim),
-            &Broken(""),
-            &AtomicAddF32 { native: true },
-        )
-        .unwrap();
+        kernel::direct(KernelOptions::new(dim), &Broken(""), &AtomicAddF32 { native: false }).unwrap();
+        kernel::direct(KernelOptions::new(dim), &Broken(""), &AtomicAddF32 { native: true }).unwrap();
     }
 }
 
 #[test]
 fn direct_3d_kernel() {
     let grid = CellGrid::new(vec![4, 4, 4]).unwrap();
-    let condenser = SampleCount {
-        grid: &grid,
-        patterns: &[],
-    };
-    insta::assert_snapshot!(
-        kernel::direct(KernelOptions::new(3), &condenser, &AtomicAddU32)
-            .unwrap()
-            .source
-    );
+    let condenser = SampleCount { grid: &grid, patterns: &[] };
+    insta::assert_snapshot!(kernel::direct(KernelOptions::new(3), &condenser, &AtomicAddU32).unwrap().source);
 }
 
 struct Broken(&'static str);
@@ -107,25 +78,15 @@ fn a_bad_snippet_names_itself_and_its_line() {
     )
     .unwrap_err();
     match &err {
-        CodegenError::Parse { snippet, line, .. }
-        | CodegenError::Validation { snippet, line, .. } => {
+        CodegenError::Parse { snippet, line, .. } | CodegenError::Validation { snippet, line, .. } => {
             assert_eq!(snippet, "condenser Broken: digest", "{err}");
             assert_eq!(*line, 2, "{err}");
         }
         other => panic!("unexpected {other:?}"),
     }
-    let type_error = kernel::two_pass(
-        KernelOptions::new(3),
-        &Broken("(*state).x = 1u;"),
-        &MaxOverDirections,
-    )
-    .unwrap_err();
-    assert!(
-        type_error
-            .to_string()
-            .contains("condenser Broken: digest, line 1"),
-        "{type_error}"
-    );
+    let type_error =
+        kernel::two_pass(KernelOptions::new(3), &Broken("(*state).x = 1u;"), &MaxOverDirections).unwrap_err();
+    assert!(type_error.to_string().contains("condenser Broken: digest, line 1"), "{type_error}");
 }
 
 #[test]
@@ -135,10 +96,7 @@ fn bad_options_are_errors() {
         kernel::two_pass(options, &Broken(""), &MaxOverDirections),
         Err(CodegenError::Options(_))
     ));
-    options = KernelOptions {
-        workgroup_size: 0,
-        ..KernelOptions::new(2)
-    };
+    options = KernelOptions { workgroup_size: 0, ..KernelOptions::new(2) };
     assert!(matches!(
         kernel::two_pass(options, &Broken(""), &MaxOverDirections),
         Err(CodegenError::Options(_))
@@ -152,25 +110,16 @@ fn vector_helpers_are_generated_on_request() {
                 let r = vec_from_ivec(vec_round(q));\n\
                 (*state).x = vec_dot(q, r) + vec_length(p) + vec_get(p, 0u);";
     for dim in [1, 2, 3, 4, 5, 7] {
-        let k =
-            kernel::two_pass(KernelOptions::new(dim), &Broken(body), &MaxOverDirections).unwrap();
+        let k = kernel::two_pass(KernelOptions::new(dim), &Broken(body), &MaxOverDirections).unwrap();
         assert!(k.source.contains("fn vec_normalize("), "{dim}-D");
         if dim > 4 {
             assert!(
-                k.source
-                    .contains(&format!("a[{}] + b[{}]", dim - 1, dim - 1)),
+                k.source.contains(&format!("a[{}] + b[{}]", dim - 1, dim - 1)),
                 "{dim}-D add is unrolled"
             );
         }
     }
-    let plain = kernel::two_pass(
-        KernelOptions::new(5),
-        &Broken("(*state).x = 1.0;"),
-        &MaxOverDirections,
-    )
-    .unwrap();
-    assert!(
-        !plain.source.contains("fn vec_add("),
-        "helpers nobody calls are left out"
-    );
+    let plain =
+        kernel::two_pass(KernelOptions::new(5), &Broken("(*state).x = 1.0;"), &MaxOverDirections).unwrap();
+    assert!(!plain.source.contains("fn vec_add("), "helpers nobody calls are left out");
 }

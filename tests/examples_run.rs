@@ -13,17 +13,8 @@ fn custom_condenser_example_runs_on_the_gpu() {
     let Some(ctx) = common::gpu() else { return };
     let mean = custom_condenser::obstacle_distance(&ctx).unwrap();
     let at = |x: usize, y: usize| mean[y * 64 + x];
-    assert_eq!(
-        at(20, 10),
-        0.0,
-        "a wall pixel is at distance 0 in every direction"
-    );
-    assert!(
-        at(21, 10) > 0.0 && at(21, 10) < at(63, 47),
-        "{} vs {}",
-        at(21, 10),
-        at(63, 47)
-    );
+    assert_eq!(at(20, 10), 0.0, "a wall pixel is at distance 0 in every direction");
+    assert!(at(21, 10) > 0.0 && at(21, 10) < at(63, 47), "{} vs {}", at(21, 10), at(63, 47));
     assert!(mean.iter().all(|v| v.is_finite() && *v >= 0.0));
 }
 
@@ -31,12 +22,7 @@ fn custom_condenser_example_runs_on_the_gpu() {
 fn ambient_obscurance_example_runs_on_the_gpu() {
     let Some(ctx) = common::gpu() else { return };
     let flat = linesweep::apps::ao::DepthMap::new(32, 24, vec![4.0; 32 * 24]).unwrap();
-    assert!(
-        ambient_obscurance::obscurance(&ctx, &flat)
-            .unwrap()
-            .iter()
-            .all(|&v| v == 1.0)
-    );
+    assert!(ambient_obscurance::obscurance(&ctx, &flat).unwrap().iter().all(|&v| v == 1.0));
     let scene = linesweep::apps::ao::scene::builtin_scene(64, 48);
     let ao = ambient_obscurance::obscurance(&ctx, &scene).unwrap();
     assert!(ao.iter().all(|v| (0.0..=1.0).contains(v)) && ao.iter().any(|&v| v < 0.9));

@@ -8,9 +8,7 @@ use linesweep::core::pattern::{PatternKind, StorageLayout, build_patterns};
 use linesweep::core::plan::{PlanLimits, SweepPlan};
 use linesweep::core::{CellGrid, DirectionSet, SpreadOptions};
 use linesweep::wgsl::kernel::{self, KernelOptions};
-use linesweep::wgsl::{
-    AtomicAddF32, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType,
-};
+use linesweep::wgsl::{AtomicAddF32, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType};
 use linesweep::{RuntimeError, SweepJob, run};
 
 /// Emits `SCALE * field[cell] * (direction + 1)` at every sample; the field is one binding
@@ -48,28 +46,19 @@ impl Condenser for ScaledField {
     fn bindings(&self) -> Vec<Binding> {
         match self.chunk {
             None => vec![Binding::read("field", "array<f32>")],
-            Some((per_chunk, chunks)) => vec![Binding::read_chunked(
-                "field",
-                WgslType::F32,
-                per_chunk,
-                chunks,
-            )],
+            Some((per_chunk, chunks)) => {
+                vec![Binding::read_chunked("field", WgslType::F32, per_chunk, chunks)]
+            }
         }
     }
 }
 
-fn scene(
-    dims: Vec<u32>,
-    directions: usize,
-) -> (CellGrid, Vec<linesweep::core::SweepPattern>, Vec<f32>) {
+fn scene(dims: Vec<u32>, directions: usize) -> (CellGrid, Vec<linesweep::core::SweepPattern>, Vec<f32>) {
     let grid = CellGrid::new(dims).unwrap();
     let dirs = DirectionSet::spread(grid.dim(), directions, &SpreadOptions::default()).unwrap();
     let kind = PatternKind::SnapToGrid { spacing: 1 };
-    let patterns =
-        build_patterns(&grid, &grid.space(), &dirs, kind, StorageLayout::Contiguous).unwrap();
-    let field = (0..grid.len())
-        .map(|i| ((i * 37) % 101) as f32 / 101.0)
-        .collect();
+    let patterns = build_patterns(&grid, &grid.space(), &dirs, kind, StorageLayout::Contiguous).unwrap();
+    let field = (0..grid.len()).map(|i| ((i * 37) % 101) as f32 / 101.0).collect();
     (grid, patterns, field)
 }
 
@@ -91,24 +80,12 @@ fn float_sum(native: bool, chunk: Option<(u32, u32)>) {
     let plan = SweepPlan::new(&patterns, 0, PlanLimits::binding(4096)).unwrap();
     assert!(plan.batches.len() > 1);
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&field)];
-    let out = run(
-        &ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &patterns,
-            plan: &plan,
-            inputs: &inputs,
-        },
-    )
-    .unwrap();
+    let out =
+        run(&ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs }).unwrap();
     let weight = (directions * (directions + 1) / 2) as f32;
     for (cell, (&got, &f)) in out.values_f32().iter().zip(&field).enumerate() {
         let want = 2.5 * f * weight;
-        assert!(
-            (got - want).abs() <= 1e-5 * want.abs().max(1.0),
-            "cell {cell}: {got} vs {want}"
-        );
+        assert!((got - want).abs() <= 1e-5 * want.abs().max(1.0), "cell {cell}: {got} vs {want}");
     }
 }
 
@@ -140,67 +117,22 @@ fn bad_jobs_are_typed_errors() {
     let (grid, patterns, field) = scene(vec![8, 8], 4);
     let k = kernel::direct(
         KernelOptions::new(2),
-        &ScaledField {
-            scale: 1.0,
-            chunk: None,
-        },
+        &ScaledField { scale: 1.0, chunk: None },
         &AtomicAddF32 { native: false },
     )
     .unwrap();
     let plan = SweepPlan::new(&patterns, 0, ctx.plan_limits()).unwrap();
-    let missing = run(
-        &ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &patterns,
-            plan: &plan,
-            inputs: &[],
-        },
-    );
-    assert!(
-        matches!(missing, Err(RuntimeError::Input(_))),
-        "{missing:?}"
-    );
+    let missing = run(&ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &[] });
+    assert!(matches!(missing, Err(RuntimeError::Input(_))), "{missing:?}");
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&field)];
     let grid3 = CellGrid::new(vec![8, 8, 1]).unwrap();
-    let wrong_dim = run(
-        &ctx,
-        &k,
-        &SweepJob {
-            grid: &grid3,
-            patterns: &patterns,
-            plan: &plan,
-            inputs: &inputs,
-        },
-    );
-    assert!(
-        matches!(wrong_dim, Err(RuntimeError::Input(_))),
-        "{wrong_dim:?}"
-    );
+    let wrong_dim =
+        run(&ctx, &k, &SweepJob { grid: &grid3, patterns: &patterns, plan: &plan, inputs: &inputs });
+    assert!(matches!(wrong_dim, Err(RuntimeError::Input(_))), "{wrong_dim:?}");
     let huge = SweepPlan::new(&patterns, 0, PlanLimits::binding(u64::MAX)).unwrap();
     let mut too_big = huge.clone();
     too_big.batches[0].ray_bytes = ctx.plan_limits().max_binding_bytes + 4;
-    let over = run(
-        &ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &patterns,
-            plan: &too_big,
-            inputs: &inputs,
-        },
-    );
+    let over = run(&ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &too_big, inputs: &inputs });
     assert!(matches!(over, Err(RuntimeError::Input(_))), "{over:?}");
-    run(
-        &ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &patterns,
-            plan: &huge,
-            inputs: &inputs,
-        },
-    )
-    .unwrap();
+    run(&ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &huge, inputs: &inputs }).unwrap();
 }

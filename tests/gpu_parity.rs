@@ -17,32 +17,17 @@ fn field(grid: &CellGrid) -> Vec<f32> {
     (0..grid.len())
         .map(|i| {
             let c = grid.coords(i);
-            let s: f64 = c
-                .iter()
-                .enumerate()
-                .map(|(a, &x)| ((x as f64) * (0.37 + 0.11 * a as f64)).sin())
-                .sum();
+            let s: f64 =
+                c.iter().enumerate().map(|(a, &x)| ((x as f64) * (0.37 + 0.11 * a as f64)).sin()).sum();
             (s / grid.dim() as f64) as f32
         })
         .collect()
 }
 
-fn patterns(
-    grid: &CellGrid,
-    count: usize,
-    kind: PatternKind,
-    layout: StorageLayout,
-) -> Vec<SweepPattern> {
-    let dirs = DirectionSet::spread(
-        grid.dim(),
-        count,
-        &SpreadOptions {
-            jitter: 0.5,
-            ..Default::default()
-        },
-    )
-    .unwrap()
-    .ordered_for_batches();
+fn patterns(grid: &CellGrid, count: usize, kind: PatternKind, layout: StorageLayout) -> Vec<SweepPattern> {
+    let dirs = DirectionSet::spread(grid.dim(), count, &SpreadOptions { jitter: 0.5, ..Default::default() })
+        .unwrap()
+        .ordered_for_batches();
     build_patterns(grid, &grid.space(), &dirs, kind, layout).unwrap()
 }
 
@@ -52,11 +37,9 @@ fn ambiguous_cells(grid: &CellGrid, patterns: &[SweepPattern], eps: f64) -> Vec<
     (0..grid.len())
         .map(|cell| {
             let centre: Vec<f64> = grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
-            patterns.iter().any(|p| {
-                p.project(&centre)
-                    .iter()
-                    .any(|x| ((x + 0.5) - (x + 0.5).round()).abs() < eps)
-            })
+            patterns
+                .iter()
+                .any(|p| p.project(&centre).iter().any(|x| ((x + 0.5) - (x + 0.5).round()).abs() < eps))
         })
         .collect()
 }
@@ -71,33 +54,18 @@ fn check_running_max(
     let Some(ctx) = common::gpu() else { return };
     let grid = CellGrid::new(dims).unwrap();
     let pats = patterns(&grid, count, kind, layout);
-    let limits = budget
-        .map(PlanLimits::binding)
-        .unwrap_or_else(|| ctx.plan_limits());
+    let limits = budget.map(PlanLimits::binding).unwrap_or_else(|| ctx.plan_limits());
     let plan = SweepPlan::new(&pats, 4, limits).unwrap();
     if budget.is_some() {
         assert!(plan.batches.len() > 1, "budget must force several batches");
     }
     let values = field(&grid);
-    let condenser = RunningMax {
-        grid: &grid,
-        field: &values,
-    };
-    let k = kernel::two_pass(
-        KernelOptions::new(grid.dim()),
-        &condenser,
-        &MaxOverDirections,
-    )
-    .unwrap();
+    let condenser = RunningMax { grid: &grid, field: &values };
+    let k = kernel::two_pass(KernelOptions::new(grid.dim()), &condenser, &MaxOverDirections).unwrap();
     let out = run(
         &ctx,
         &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &pats,
-            plan: &plan,
-            inputs: &[bytemuck::cast_slice(&values)],
-        },
+        &SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[bytemuck::cast_slice(&values)] },
     )
     .unwrap();
     if budget.is_some_and(|b| grid.len() as u64 * 4 > b) {
@@ -122,11 +90,7 @@ fn check_running_max(
             cpu[cell]
         );
     }
-    assert!(
-        compared * 100 >= grid.len() * 95,
-        "only {compared} of {} cells compared",
-        grid.len()
-    );
+    assert!(compared * 100 >= grid.len() * 95, "only {compared} of {} cells compared", grid.len());
 }
 
 #[test]
@@ -175,13 +139,7 @@ fn running_max_5d_snap() {
 
 #[test]
 fn running_max_2d_uniform() {
-    check_running_max(
-        vec![50, 37],
-        16,
-        PatternKind::Uniform { grid: 0.8 },
-        StorageLayout::Contiguous,
-        None,
-    );
+    check_running_max(vec![50, 37], 16, PatternKind::Uniform { grid: 0.8 }, StorageLayout::Contiguous, None);
 }
 
 #[test]
@@ -209,43 +167,21 @@ fn running_max_5d_uniform() {
 fn check_sample_count(dims: Vec<u32>, count: usize, budget: Option<u64>) {
     let Some(ctx) = common::gpu() else { return };
     let grid = CellGrid::new(dims).unwrap();
-    let pats = patterns(
-        &grid,
-        count,
-        PatternKind::SnapToGrid { spacing: 1 },
-        StorageLayout::Contiguous,
-    );
-    let limits = budget
-        .map(PlanLimits::binding)
-        .unwrap_or_else(|| ctx.plan_limits());
+    let pats = patterns(&grid, count, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
+    let limits = budget.map(PlanLimits::binding).unwrap_or_else(|| ctx.plan_limits());
     let plan = SweepPlan::new(&pats, 0, limits).unwrap();
     if budget.is_some() {
         assert!(plan.batches.len() > 1, "budget must force several batches");
     }
-    let condenser = SampleCount {
-        grid: &grid,
-        patterns: &pats,
-    };
+    let condenser = SampleCount { grid: &grid, patterns: &pats };
     let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).unwrap();
-    let gpu = run(
-        &ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &pats,
-            plan: &plan,
-            inputs: &[],
-        },
-    )
-    .unwrap()
-    .words_u32();
+    let gpu = run(&ctx, &k, &SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[] })
+        .unwrap()
+        .words_u32();
     let mut cpu = vec![0u32; grid.len()];
     run_direct(&grid, &pats, &plan, &condenser, &AddU32, &mut cpu);
     let expected = ((count as u32) << 16) | count as u32;
-    assert!(
-        cpu.iter().all(|&c| c == expected),
-        "CPU coverage is not exact"
-    );
+    assert!(cpu.iter().all(|&c| c == expected), "CPU coverage is not exact");
     assert_eq!(gpu, cpu);
 }
 

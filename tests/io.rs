@@ -4,12 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use exr::prelude::{
-    AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, SmallVec,
-    WritableImage, f16,
+    AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, SmallVec, WritableImage,
+    f16,
 };
 use linesweep::io::{
-    IoError, PngDepth, Raster, RasterError, RasterFormat, WriteOptions, read_exr_channel,
-    read_raster, write_raster,
+    IoError, PngDepth, Raster, RasterError, RasterFormat, WriteOptions, read_exr_channel, read_raster,
+    write_raster,
 };
 
 /// A fresh, empty folder for one test, unique to this process and test, removed when dropped.
@@ -40,12 +40,7 @@ fn scratch(name: &str) -> Scratch {
 fn listing(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .expect("list the folder")
-        .map(|e| {
-            e.expect("folder entry")
-                .file_name()
-                .to_string_lossy()
-                .into_owned()
-        })
+        .map(|e| e.expect("folder entry").file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
     names
@@ -73,10 +68,7 @@ fn unit_ramp(width: u32, height: u32, channels: u32) -> Raster {
 
 /// Asserts that two rasters have the same sizes and bit-identical samples.
 fn assert_bit_identical(a: &Raster, b: &Raster) {
-    assert_eq!(
-        (a.width, a.height, a.channels),
-        (b.width, b.height, b.channels)
-    );
+    assert_eq!((a.width, a.height, a.channels), (b.width, b.height, b.channels));
     let bits = |r: &Raster| r.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(a), bits(b));
 }
@@ -84,8 +76,7 @@ fn assert_bit_identical(a: &Raster, b: &Raster) {
 /// An NPY file (format version 1.0) with the given header fields and raw data.
 fn npy_file(descr: &str, fortran: bool, shape: &str, data: &[u8]) -> Vec<u8> {
     let fortran = if fortran { "True" } else { "False" };
-    let mut header =
-        format!("{{'descr': '{descr}', 'fortran_order': {fortran}, 'shape': {shape}, }}");
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': {fortran}, 'shape': {shape}, }}");
     while (10 + header.len() + 1) % 64 != 0 {
         header.push(' ');
     }
@@ -112,10 +103,7 @@ fn write_exr(path: &Path, width: usize, height: usize, channels: Vec<AnyChannel<
         Encoding::UNCOMPRESSED,
         AnyChannels::sort(SmallVec::from_vec(channels)),
     );
-    Image::from_layer(layer)
-        .write()
-        .to_file(path)
-        .expect("write the EXR test file");
+    Image::from_layer(layer).write().to_file(path).expect("write the EXR test file");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -123,26 +111,13 @@ fn write_exr(path: &Path, width: usize, height: usize, channels: Vec<AnyChannel<
 
 #[test]
 fn raster_constructors_validate_sizes() {
-    assert!(matches!(
-        Raster::new(0, 2, 1, vec![]),
-        Err(RasterError::ZeroSized { width: 0, .. })
-    ));
-    assert!(matches!(
-        Raster::new(2, 2, 0, vec![]),
-        Err(RasterError::ZeroSized { channels: 0, .. })
-    ));
+    assert!(matches!(Raster::new(0, 2, 1, vec![]), Err(RasterError::ZeroSized { width: 0, .. })));
+    assert!(matches!(Raster::new(2, 2, 0, vec![]), Err(RasterError::ZeroSized { channels: 0, .. })));
     assert!(matches!(
         Raster::new(2, 2, 3, vec![0.0; 11]),
-        Err(RasterError::DataLength {
-            expected: 12,
-            actual: 11,
-            ..
-        })
+        Err(RasterError::DataLength { expected: 12, actual: 11, .. })
     ));
-    assert!(matches!(
-        Raster::filled(u32::MAX, u32::MAX, u32::MAX, 0.0),
-        Err(RasterError::TooLarge { .. })
-    ));
+    assert!(matches!(Raster::filled(u32::MAX, u32::MAX, u32::MAX, 0.0), Err(RasterError::TooLarge { .. })));
     let mut raster = Raster::filled(3, 2, 2, 0.5).expect("valid");
     assert_eq!(raster.data.len(), 12);
     assert_eq!(raster.source_bits, None);
@@ -168,18 +143,11 @@ fn formats_are_chosen_by_extension_case_insensitively() {
         ("a.pfm", RasterFormat::Pfm),
     ];
     for (name, format) in cases {
-        assert_eq!(
-            RasterFormat::from_path(Path::new(name)).ok(),
-            Some(format),
-            "{name}"
-        );
+        assert_eq!(RasterFormat::from_path(Path::new(name)).ok(), Some(format), "{name}");
     }
     for name in ["a.bmp", "a", "a.png.bak", ".npy"] {
         assert!(
-            matches!(
-                RasterFormat::from_path(Path::new(name)),
-                Err(IoError::UnknownExtension { .. })
-            ),
+            matches!(RasterFormat::from_path(Path::new(name)), Err(IoError::UnknownExtension { .. })),
             "{name}"
         );
     }
@@ -209,11 +177,7 @@ fn npy_round_trip_is_exact() {
         let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
         assert_eq!((10 + header_len) % 64, 0, "data is 64-byte aligned");
         let header = std::str::from_utf8(&bytes[10..10 + header_len]).expect("text");
-        let shape = if channels == 1 {
-            "(3, 5)".to_string()
-        } else {
-            format!("(3, 5, {channels})")
-        };
+        let shape = if channels == 1 { "(3, 5)".to_string() } else { format!("(3, 5, {channels})") };
         assert!(header.contains(&format!("'shape': {shape}")), "{header}");
         assert!(header.contains("'descr': '<f4'"), "{header}");
         assert!(header.ends_with('\n'));
@@ -243,24 +207,17 @@ fn npy_hand_made_integers_and_channels() {
     let dir = scratch("npy-ints");
     // uint8, (H, W, C) = (2, 1, 3): pixel (0, 1) channel 2 is the last byte.
     let raw = [0u8, 51, 255, 102, 153, 204];
-    let raster =
-        read_bytes(&dir, "u1.npy", &npy_file("|u1", false, "(2, 1, 3)", &raw)).expect("u1");
+    let raster = read_bytes(&dir, "u1.npy", &npy_file("|u1", false, "(2, 1, 3)", &raw)).expect("u1");
     assert_eq!((raster.width, raster.height, raster.channels), (1, 2, 3));
     assert_eq!(raster.source_bits, Some(8));
     let expected: Vec<f32> = raw.iter().map(|&v| f32::from(v) / 255.0).collect();
     assert_eq!(raster.data, expected);
     assert_eq!(raster.get(0, 1, 2), Some(204.0 / 255.0));
 
-    let raw: Vec<u8> = [0u16, 65535, 1000, 40000]
-        .iter()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
+    let raw: Vec<u8> = [0u16, 65535, 1000, 40000].iter().flat_map(|v| v.to_le_bytes()).collect();
     let raster = read_bytes(&dir, "u2.npy", &npy_file("<u2", false, "(2, 2)", &raw)).expect("u2");
     assert_eq!(raster.source_bits, Some(16));
-    assert_eq!(
-        raster.data,
-        vec![0.0, 1.0, 1000.0 / 65535.0, 40000.0 / 65535.0]
-    );
+    assert_eq!(raster.data, vec![0.0, 1.0, 1000.0 / 65535.0, 40000.0 / 65535.0]);
 
     // Format version 2.0 (u32 header length), double quotes, trailing 'L' of Python 2.
     let header = "{\"descr\": \"<f4\", \"fortran_order\": False, \"shape\": (1L, 2L)}\n";
@@ -278,10 +235,7 @@ fn npy_bad_headers_are_typed_errors() {
     let dir = scratch("npy-bad");
     let four = [0u8; 16];
     let fortran = read_bytes(&dir, "f.npy", &npy_file("<f4", true, "(2, 2)", &four));
-    assert!(
-        matches!(fortran, Err(IoError::NpyFortranOrder { .. })),
-        "{fortran:?}"
-    );
+    assert!(matches!(fortran, Err(IoError::NpyFortranOrder { .. })), "{fortran:?}");
     for descr in [">f4", "<i4", "<f2", "|b1", "<c8"] {
         let result = read_bytes(&dir, "d.npy", &npy_file(descr, false, "(2, 2)", &four));
         assert!(
@@ -291,23 +245,13 @@ fn npy_bad_headers_are_typed_errors() {
     }
     for shape in ["(4,)", "()", "(1, 1, 2, 2)"] {
         let result = read_bytes(&dir, "s.npy", &npy_file("<f4", false, shape, &four));
-        assert!(
-            matches!(result, Err(IoError::NpyShape { .. })),
-            "{shape}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::NpyShape { .. })), "{shape}: {result:?}");
     }
-    let huge = read_bytes(
-        &dir,
-        "h.npy",
-        &npy_file("<f4", false, "(99999999999, 2)", &four),
-    );
+    let huge = read_bytes(&dir, "h.npy", &npy_file("<f4", false, "(99999999999, 2)", &four));
     assert!(matches!(huge, Err(IoError::NpyShape { .. })), "{huge:?}");
     for shape in ["(0, 3)", "(3, 0)", "(2, 2, 0)"] {
         let result = read_bytes(&dir, "z.npy", &npy_file("<f4", false, shape, &four));
-        assert!(
-            matches!(result, Err(IoError::ZeroSized { .. })),
-            "{shape}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::ZeroSized { .. })), "{shape}: {result:?}");
     }
     let short = read_bytes(&dir, "t.npy", &npy_file("<f4", false, "(2, 3)", &[0u8; 20]));
     assert!(matches!(short, Err(IoError::Truncated { .. })), "{short:?}");
@@ -331,17 +275,11 @@ fn npy_bad_headers_are_typed_errors() {
         }),
     ] {
         let result = read_bytes(&dir, name, &bytes);
-        assert!(
-            matches!(result, Err(IoError::Corrupt { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Corrupt { .. })), "{name}: {result:?}");
     }
     for bytes in [&b""[..], b"\x93NUM", b"\x93NUMPY\x01\x00\x40"] {
         let result = read_bytes(&dir, "short.npy", bytes);
-        assert!(
-            matches!(result, Err(IoError::Truncated { .. })),
-            "{bytes:?}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Truncated { .. })), "{bytes:?}: {result:?}");
     }
 }
 
@@ -396,15 +334,9 @@ fn pfm_bad_files_are_typed_errors() {
     let cut = read_bytes(&dir, "t.pfm", &full[..full.len() - 1]);
     assert!(matches!(cut, Err(IoError::Truncated { .. })), "{cut:?}");
     let header_only = read_bytes(&dir, "h.pfm", b"PF\n4 4");
-    assert!(
-        matches!(header_only, Err(IoError::Truncated { .. })),
-        "{header_only:?}"
-    );
+    assert!(matches!(header_only, Err(IoError::Truncated { .. })), "{header_only:?}");
     let zero = read_bytes(&dir, "z.pfm", b"Pf\n0 4\n-1\n");
-    assert!(
-        matches!(zero, Err(IoError::ZeroSized { width: 0, .. })),
-        "{zero:?}"
-    );
+    assert!(matches!(zero, Err(IoError::ZeroSized { width: 0, .. })), "{zero:?}");
     for (name, bytes) in [
         ("magic.pfm", &b"P6\n2 2\n255\n............"[..]),
         ("size.pfm", b"Pf\n2 x\n-1\n................"),
@@ -414,10 +346,7 @@ fn pfm_bad_files_are_typed_errors() {
         ("binary.pfm", b"\x00\x01\x02\x03\xff\xfe"),
     ] {
         let result = read_bytes(&dir, name, bytes);
-        assert!(
-            matches!(result, Err(IoError::Corrupt { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Corrupt { .. })), "{name}: {result:?}");
     }
 }
 
@@ -433,12 +362,7 @@ fn exr_round_trip_is_exact_with_named_channels() {
         (3, &["R", "G", "B"]),
         (4, &["R", "G", "B", "A"]),
         (5, &["C0", "C1", "C2", "C3", "C4"]),
-        (
-            12,
-            &[
-                "C0", "C1", "C2", "C3", "C4", "C5", "C6", "C7", "C8", "C9", "C10", "C11",
-            ],
-        ),
+        (12, &["C0", "C1", "C2", "C3", "C4", "C5", "C6", "C7", "C8", "C9", "C10", "C11"]),
     ];
     for (channels, names) in cases {
         let raster = ramp(7, 5, channels, true);
@@ -455,10 +379,7 @@ fn exr_round_trip_is_exact_with_named_channels() {
             .list
             .iter()
             .map(|c| {
-                assert!(
-                    matches!(c.sample_data, FlatSamples::F32(_)),
-                    "float32 samples"
-                );
+                assert!(matches!(c.sample_data, FlatSamples::F32(_)), "float32 samples");
                 c.name.to_string()
             })
             .collect();
@@ -484,17 +405,9 @@ fn exr_channels_are_ordered_and_converted() {
             AnyChannel::new("id", FlatSamples::U32((0..6).map(|i| i * 1000).collect())),
             AnyChannel::new(
                 "A",
-                FlatSamples::F16(
-                    ramp(0.0)
-                        .into_iter()
-                        .map(|v| f16::from_f32(v / 8.0))
-                        .collect(),
-                ),
+                FlatSamples::F16(ramp(0.0).into_iter().map(|v| f16::from_f32(v / 8.0)).collect()),
             ),
-            AnyChannel::new(
-                "B",
-                FlatSamples::F16(ramp(0.5).into_iter().map(f16::from_f32).collect()),
-            ),
+            AnyChannel::new("B", FlatSamples::F16(ramp(0.5).into_iter().map(f16::from_f32).collect())),
             AnyChannel::new("G", FlatSamples::F32(ramp(10.0))),
             AnyChannel::new("R", FlatSamples::F32(ramp(20.0))),
         ],
@@ -502,9 +415,7 @@ fn exr_channels_are_ordered_and_converted() {
     let raster = read_raster(&path).expect("read");
     assert_eq!((raster.width, raster.height, raster.channels), (3, 2, 6));
     // Pixel (2, 1) is sample 5 of each channel; order R, G, B, A, Z, id.
-    let pixel: Vec<f32> = (0..6)
-        .map(|c| raster.get(2, 1, c).expect("inside"))
-        .collect();
+    let pixel: Vec<f32> = (0..6).map(|c| raster.get(2, 1, c).expect("inside")).collect();
     assert_eq!(pixel, vec![25.0, 15.0, 5.5, 5.0 / 8.0, 105.0, 5000.0]);
 }
 
@@ -526,18 +437,12 @@ fn exr_depth_channel_is_chosen_by_name() {
     );
     let z = read_exr_channel(&plain, &["Z", "Y", "R"]).expect("Z");
     assert_eq!(z.name, "Z");
-    assert_eq!(
-        (z.raster.width, z.raster.height, z.raster.channels),
-        (2, 2, 1)
-    );
+    assert_eq!((z.raster.width, z.raster.height, z.raster.channels), (2, 2, 1));
     assert_eq!(z.raster.data, vec![42.0; 4]);
     let g = read_exr_channel(&plain, &["depth", "G", "Z"]).expect("G");
     assert_eq!((g.name.as_str(), g.raster.data[0]), ("G", 2.0));
     let fallback = read_exr_channel(&plain, &["depth"]).expect("fallback");
-    assert_eq!(
-        (fallback.name.as_str(), fallback.raster.data[0]),
-        ("R", 1.0)
-    );
+    assert_eq!((fallback.name.as_str(), fallback.raster.data[0]), ("R", 1.0));
     let no_names = read_exr_channel(&plain, &[]).expect("fallback");
     assert_eq!(no_names.name, "R");
 
@@ -554,10 +459,7 @@ fn exr_depth_channel_is_chosen_by_name() {
         ],
     );
     let z = read_exr_channel(&layered, &["Z"]).expect("suffix");
-    assert_eq!(
-        (z.name.as_str(), z.raster.data[0]),
-        ("ViewLayer.Depth.Z", 7.0)
-    );
+    assert_eq!((z.name.as_str(), z.raster.data[0]), ("ViewLayer.Depth.Z", 7.0));
     let exact = read_exr_channel(&layered, &["NotZ", "Z"]).expect("exact");
     assert_eq!(exact.name, "NotZ");
 
@@ -594,9 +496,7 @@ fn png16_round_trip_within_one_step() {
 #[test]
 fn png8_round_trip_within_one_step() {
     let dir = scratch("png8");
-    let options = WriteOptions {
-        png_depth: PngDepth::Eight,
-    };
+    let options = WriteOptions { png_depth: PngDepth::Eight };
     for channels in 1..=4 {
         let raster = unit_ramp(6, 5, channels);
         let path = dir.join(format!("r{channels}.Png"));
@@ -626,10 +526,7 @@ fn png_clamps_and_zeroes_non_finite_values() {
 
     let five = ramp(2, 2, 5, false);
     let result = write_raster(dir.join("five.png"), &five, &WriteOptions::default());
-    assert!(
-        matches!(result, Err(IoError::UnsupportedPixelFormat { .. })),
-        "{result:?}"
-    );
+    assert!(matches!(result, Err(IoError::UnsupportedPixelFormat { .. })), "{result:?}");
     assert_eq!(listing(&dir), vec!["c.png"]);
 }
 
@@ -642,26 +539,16 @@ fn jpeg_is_read_as_8_bit() {
     let raster = read_raster(&grey_path).expect("read grey JPEG");
     assert_eq!((raster.width, raster.height, raster.channels), (16, 8, 1));
     assert_eq!(raster.source_bits, Some(8));
-    assert!(
-        raster
-            .data
-            .iter()
-            .all(|v| (v - 128.0 / 255.0).abs() <= 2.0 / 255.0)
-    );
+    assert!(raster.data.iter().all(|v| (v - 128.0 / 255.0).abs() <= 2.0 / 255.0));
 
     let rgb = image::RgbImage::from_pixel(8, 8, image::Rgb([200, 100, 50]));
     let rgb_path = dir.join("rgb.JPEG");
     image::DynamicImage::ImageRgb8(rgb)
-        .write_to(
-            &mut std::fs::File::create(&rgb_path).expect("create"),
-            image::ImageFormat::Jpeg,
-        )
+        .write_to(&mut std::fs::File::create(&rgb_path).expect("create"), image::ImageFormat::Jpeg)
         .expect("save JPEG");
     let raster = read_raster(&rgb_path).expect("read RGB JPEG");
     assert_eq!(raster.channels, 3);
-    let pixel: Vec<f32> = (0..3)
-        .map(|c| raster.get(4, 4, c).expect("inside") * 255.0)
-        .collect();
+    let pixel: Vec<f32> = (0..3).map(|c| raster.get(4, 4, c).expect("inside") * 255.0).collect();
     for (got, want) in pixel.iter().zip([200.0, 100.0, 50.0]) {
         assert!((got - want).abs() <= 4.0, "{pixel:?}");
     }
@@ -675,46 +562,29 @@ fn missing_files_and_folders_are_read_errors() {
     let dir = scratch("missing");
     for name in ["a.png", "a.jpg", "a.exr", "a.npy", "a.pfm"] {
         let result = read_raster(dir.join(name));
-        assert!(
-            matches!(result, Err(IoError::Read { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Read { .. })), "{name}: {result:?}");
         let message = result.expect_err("missing").to_string();
         assert!(message.contains(name), "{message}");
         let folder = dir.join(format!("folder-{name}"));
         std::fs::create_dir(&folder).expect("mkdir");
         let result = read_raster(&folder);
-        assert!(
-            matches!(result, Err(IoError::Read { .. })),
-            "{name} folder: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Read { .. })), "{name} folder: {result:?}");
     }
     let result = read_exr_channel(dir.join("none.exr"), &["Z"]);
     assert!(matches!(result, Err(IoError::Read { .. })), "{result:?}");
     let result = read_raster(dir.join("a.bmp"));
-    assert!(
-        matches!(result, Err(IoError::UnknownExtension { .. })),
-        "{result:?}"
-    );
+    assert!(matches!(result, Err(IoError::UnknownExtension { .. })), "{result:?}");
     let message = result.expect_err("unknown").to_string();
-    assert!(
-        message.contains("a.bmp") && message.contains("\"bmp\""),
-        "{message}"
-    );
+    assert!(message.contains("a.bmp") && message.contains("\"bmp\""), "{message}");
 }
 
 #[test]
 fn garbage_files_are_corrupt() {
     let dir = scratch("garbage");
-    let garbage: Vec<u8> = (0..2000u32)
-        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
-        .collect();
+    let garbage: Vec<u8> = (0..2000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
     for name in ["g.png", "g.jpg", "g.exr", "g.npy", "g.pfm"] {
         let result = read_bytes(&dir, name, &garbage);
-        assert!(
-            matches!(result, Err(IoError::Corrupt { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Corrupt { .. })), "{name}: {result:?}");
         assert!(result.expect_err("garbage").to_string().contains(name));
     }
     // A PNG named .exr is not an EXR file.
@@ -736,10 +606,7 @@ fn truncated_files_are_truncated_errors() {
         write_raster(&path, &unit_ramp(8, 8, 3), &options).expect("write");
         let bytes = std::fs::read(&path).expect("read");
         let result = read_bytes(&dir, name, &bytes[..bytes.len() * 2 / 3]);
-        assert!(
-            matches!(result, Err(IoError::Truncated { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Truncated { .. })), "{name}: {result:?}");
     }
 }
 
@@ -764,10 +631,7 @@ fn every_prefix_and_corruption_fails_cleanly() {
                 Ok(raster) if name.ends_with(".png") && len >= bytes.len() - 12 => {
                     assert_eq!(raster, whole, "{name} cut to {len} bytes");
                 }
-                result => assert!(
-                    result.is_err(),
-                    "{name} cut to {len} bytes read as {result:?}"
-                ),
+                result => assert!(result.is_err(), "{name} cut to {len} bytes read as {result:?}"),
             }
         }
         let mut state = 0x2545_f491_u32;
@@ -794,10 +658,7 @@ fn failed_writes_leave_nothing_behind() {
     for name in ["out.npy", "out.exr", "out.png"] {
         let target = blocker.join(name);
         let result = write_raster(&target, &raster, &WriteOptions::default());
-        assert!(
-            matches!(result, Err(IoError::Write { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::Write { .. })), "{name}: {result:?}");
         assert!(result.expect_err("fails").to_string().contains(name));
         assert!(!target.exists());
     }
@@ -808,22 +669,13 @@ fn failed_writes_leave_nothing_behind() {
     // Not writable formats and invalid rasters fail before touching the disk.
     for name in ["out.jpg", "out.pfm", "out.txt"] {
         let result = write_raster(dir.join(name), &raster, &WriteOptions::default());
-        assert!(
-            matches!(result, Err(IoError::UnknownExtension { .. })),
-            "{name}: {result:?}"
-        );
+        assert!(matches!(result, Err(IoError::UnknownExtension { .. })), "{name}: {result:?}");
     }
     let mut broken = raster.clone();
     broken.data.pop();
     let result = write_raster(dir.join("broken.npy"), &broken, &WriteOptions::default());
     assert!(
-        matches!(
-            result,
-            Err(IoError::InvalidRaster {
-                source: RasterError::DataLength { .. },
-                ..
-            })
-        ),
+        matches!(result, Err(IoError::InvalidRaster { source: RasterError::DataLength { .. }, .. })),
         "{result:?}"
     );
     assert_eq!(listing(&dir), vec!["blocker", "taken.npy"]);
@@ -839,10 +691,7 @@ fn a_failed_write_keeps_the_old_file() {
     let before = std::fs::read(&target).expect("read");
     let six = ramp(4, 4, 6, false);
     let result = write_raster(&target, &six, &WriteOptions::default());
-    assert!(
-        matches!(result, Err(IoError::UnsupportedPixelFormat { .. })),
-        "{result:?}"
-    );
+    assert!(matches!(result, Err(IoError::UnsupportedPixelFormat { .. })), "{result:?}");
     assert_eq!(std::fs::read(&target).expect("read"), before);
     assert_eq!(listing(&dir), vec!["keep.png"]);
 }

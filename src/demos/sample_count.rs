@@ -49,12 +49,7 @@ impl CpuCondenser for SampleCount<'_> {
     fn digest(&self, _state: &mut (), _sample: &Sample) {}
     fn emit(&self, _state: &(), sample: &Sample) -> u32 {
         let Some(cell) = sample.cell else { return 0 };
-        let centre: Vec<f64> = self
-            .grid
-            .coords(cell)
-            .iter()
-            .map(|&c| c as f64 + 0.5)
-            .collect();
+        let centre: Vec<f64> = self.grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
         let hit = self.patterns[sample.direction].storage_index(&centre) == Some(sample.storage);
         (1 << 16) | hit as u32
     }

@@ -13,10 +13,7 @@ pub(crate) fn write_atomically<F>(path: &Path, write: F) -> Result<(), IoError>
 where
     F: FnOnce(&mut File) -> Result<(), IoError>,
 {
-    let write_error = |source| IoError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
+    let write_error = |source| IoError::Write { path: path.to_path_buf(), source };
     let Some(name) = path.file_name() else {
         return Err(write_error(std::io::Error::new(
             std::io::ErrorKind::InvalidInput,
@@ -28,10 +25,7 @@ where
         _ => Path::new("."),
     };
     std::fs::create_dir_all(folder).map_err(|e| {
-        write_error(std::io::Error::new(
-            e.kind(),
-            format!("cannot create folder {}: {e}", folder.display()),
-        ))
+        write_error(std::io::Error::new(e.kind(), format!("cannot create folder {}: {e}", folder.display())))
     })?;
 
     let mut prefix = OsString::from(".");
@@ -48,8 +42,6 @@ where
     let mut temporary = builder.tempfile_in(folder).map_err(write_error)?;
     write(temporary.as_file_mut())?;
     temporary.as_file().sync_all().map_err(write_error)?;
-    temporary
-        .persist(path)
-        .map_err(|error| write_error(error.error))?;
+    temporary.persist(path).map_err(|error| write_error(error.error))?;
     Ok(())
 }

@@ -6,9 +6,7 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RasterError {
     /// Width, height or channel count is zero.
-    #[error(
-        "zero-sized raster: {width} x {height} pixels, {channels} channels (each must be at least 1)"
-    )]
+    #[error("zero-sized raster: {width} x {height} pixels, {channels} channels (each must be at least 1)")]
     ZeroSized {
         /// Width in pixels.
         width: u32,

@@ -28,10 +28,8 @@ impl RasterFormat {
     /// The format that `path`'s extension names, for reading. Fails with
     /// [`IoError::UnknownExtension`] for any other extension or none.
     pub fn from_path(path: &Path) -> Result<Self, IoError> {
-        let extension = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase())
-            .unwrap_or_default();
+        let extension =
+            path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
         match extension.as_str() {
             "png" => Ok(Self::Png),
             "jpg" | "jpeg" => Ok(Self::Jpeg),
@@ -73,10 +71,7 @@ impl RasterFormat {
 fn unknown(path: &Path, expected: &'static str) -> IoError {
     IoError::UnknownExtension {
         path: path.to_path_buf(),
-        extension: path
-            .extension()
-            .map(|e| e.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        extension: path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default(),
         expected,
     }
 }

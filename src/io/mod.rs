@@ -46,9 +46,7 @@ impl WriteOptions {
     /// Options that keep `raster`'s source bit depth in PNG output: 8-bit for a raster read
     /// from an 8-bit file, else 16-bit (see [`PngDepth::for_source_bits`]).
     pub fn matching(raster: &Raster) -> Self {
-        Self {
-            png_depth: PngDepth::for_source_bits(raster.source_bits),
-        }
+        Self { png_depth: PngDepth::for_source_bits(raster.source_bits) }
     }
 }
 
@@ -79,17 +77,10 @@ pub fn read_exr_channel(path: impl AsRef<Path>, names: &[&str]) -> Result<ExrCha
 /// a temporary file that is renamed into place. Fails before touching the disk when the
 /// extension is not writable, the raster breaks its size rules, or a PNG is asked for with
 /// more than 4 channels.
-pub fn write_raster(
-    path: impl AsRef<Path>,
-    raster: &Raster,
-    options: &WriteOptions,
-) -> Result<(), IoError> {
+pub fn write_raster(path: impl AsRef<Path>, raster: &Raster, options: &WriteOptions) -> Result<(), IoError> {
     let path = path.as_ref();
     let format = RasterFormat::for_writing(path)?;
-    raster.validate().map_err(|source| IoError::InvalidRaster {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    raster.validate().map_err(|source| IoError::InvalidRaster { path: path.to_path_buf(), source })?;
     match format {
         RasterFormat::Png => png_jpeg::write(path, raster, options.png_depth),
         RasterFormat::Exr => openexr::write(path, raster),

@@ -52,20 +52,9 @@ impl Dtype {
 /// Reads an NPY file into a [`Raster`]; uint8 and uint16 arrays are scaled to `[0, 1]` and
 /// record their bit depth in `source_bits`.
 pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
-    let bytes = std::fs::read(path).map_err(|source| IoError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let corrupt = |detail: String| IoError::Corrupt {
-        path: path.to_path_buf(),
-        format: FORMAT,
-        detail,
-    };
-    let truncated = |detail: String| IoError::Truncated {
-        path: path.to_path_buf(),
-        format: FORMAT,
-        detail,
-    };
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
+    let corrupt = |detail: String| IoError::Corrupt { path: path.to_path_buf(), format: FORMAT, detail };
+    let truncated = |detail: String| IoError::Truncated { path: path.to_path_buf(), format: FORMAT, detail };
 
     if !bytes.starts_with(MAGIC) {
         return Err(if MAGIC.starts_with(&bytes) {
@@ -86,54 +75,35 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
         return Err(truncated("the header length is cut off".into()));
     };
     // Little-endian u16 (version 1) or u32 (versions 2 and 3).
-    let header_len = length_field
-        .iter()
-        .rev()
-        .fold(0usize, |acc, &b| (acc << 8) | usize::from(b));
-    let data_start = header_start
-        .checked_add(header_len)
-        .ok_or_else(|| corrupt("header length overflows".into()))?;
+    let header_len = length_field.iter().rev().fold(0usize, |acc, &b| (acc << 8) | usize::from(b));
+    let data_start =
+        header_start.checked_add(header_len).ok_or_else(|| corrupt("header length overflows".into()))?;
     let Some(header) = bytes.get(header_start..data_start) else {
         return Err(truncated(format!(
             "the header announces {header_len} bytes but the file has {}",
             bytes.len() - header_start
         )));
     };
-    let header =
-        std::str::from_utf8(header).map_err(|_| corrupt("the header is not text".into()))?;
+    let header = std::str::from_utf8(header).map_err(|_| corrupt("the header is not text".into()))?;
     let header = Header::parse(header).map_err(corrupt)?;
 
-    let dtype = Dtype::parse(&header.descr).ok_or_else(|| IoError::NpyDtype {
-        path: path.to_path_buf(),
-        dtype: header.descr.clone(),
-    })?;
+    let dtype = Dtype::parse(&header.descr)
+        .ok_or_else(|| IoError::NpyDtype { path: path.to_path_buf(), dtype: header.descr.clone() })?;
     if header.fortran_order {
-        return Err(IoError::NpyFortranOrder {
-            path: path.to_path_buf(),
-        });
+        return Err(IoError::NpyFortranOrder { path: path.to_path_buf() });
     }
-    let shape_error = || IoError::NpyShape {
-        path: path.to_path_buf(),
-        shape: format_shape(&header.shape),
-    };
+    let shape_error = || IoError::NpyShape { path: path.to_path_buf(), shape: format_shape(&header.shape) };
     let (height, width, channels) = match header.shape[..] {
         [h, w] => (h, w, 1),
         [h, w, c] => (h, w, c),
         _ => return Err(shape_error()),
     };
     if height == 0 || width == 0 || channels == 0 {
-        return Err(IoError::ZeroSized {
-            path: path.to_path_buf(),
-            width,
-            height,
-            channels,
-        });
+        return Err(IoError::ZeroSized { path: path.to_path_buf(), width, height, channels });
     }
-    let (Ok(width), Ok(height), Ok(channels)) = (
-        u32::try_from(width),
-        u32::try_from(height),
-        u32::try_from(channels),
-    ) else {
+    let (Ok(width), Ok(height), Ok(channels)) =
+        (u32::try_from(width), u32::try_from(height), u32::try_from(channels))
+    else {
         return Err(shape_error());
     };
     let count = super::raster::sample_count(width, height, channels).map_err(|_| shape_error())?;
@@ -147,25 +117,18 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
         )));
     };
     let (data, source_bits) = match dtype {
-        Dtype::F32 => (
-            raw.chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect(),
-            None,
-        ),
+        Dtype::F32 => {
+            (raw.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(), None)
+        }
         Dtype::F64 => (
             raw.chunks_exact(8)
-                .map(|b| {
-                    f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32
-                })
+                .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32)
                 .collect(),
             None,
         ),
         Dtype::U8 => (raw.iter().map(|&v| f32::from(v) / 255.0).collect(), Some(8)),
         Dtype::U16 => (
-            raw.chunks_exact(2)
-                .map(|b| f32::from(u16::from_le_bytes([b[0], b[1]])) / 65535.0)
-                .collect(),
+            raw.chunks_exact(2).map(|b| f32::from(u16::from_le_bytes([b[0], b[1]])) / 65535.0).collect(),
             Some(16),
         ),
     };
@@ -186,10 +149,8 @@ pub(crate) fn write(path: &Path, raster: &Raster) -> Result<(), IoError> {
     let unpadded = MAGIC.len() + 4 + header.len() + 1;
     header.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
     header.push('\n');
-    let header_len = u16::try_from(header.len()).map_err(|_| IoError::Encode {
-        path: path.to_path_buf(),
-        detail: "NPY header too long".into(),
-    })?;
+    let header_len = u16::try_from(header.len())
+        .map_err(|_| IoError::Encode { path: path.to_path_buf(), detail: "NPY header too long".into() })?;
 
     let mut bytes = Vec::with_capacity(MAGIC.len() + 4 + header.len() + raster.data.len() * 4);
     bytes.extend_from_slice(MAGIC);
@@ -200,10 +161,7 @@ pub(crate) fn write(path: &Path, raster: &Raster) -> Result<(), IoError> {
         bytes.extend_from_slice(&value.to_le_bytes());
     }
     write_atomically(path, |file| {
-        file.write_all(&bytes).map_err(|source| IoError::Write {
-            path: path.to_path_buf(),
-            source,
-        })
+        file.write_all(&bytes).map_err(|source| IoError::Write { path: path.to_path_buf(), source })
     })
 }
 
@@ -245,9 +203,7 @@ impl Header {
     /// `{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }`. The error is a
     /// description for [`IoError::Corrupt`].
     fn parse(text: &str) -> Result<Self, String> {
-        let mut parser = Parser {
-            rest: text.trim_end_matches(['\n', ' ', '\0']),
-        };
+        let mut parser = Parser { rest: text.trim_end_matches(['\n', ' ', '\0']) };
         let (mut descr, mut fortran_order, mut shape) = (None, None, None);
         parser.expect('{')?;
         while !parser.eat('}') {
@@ -259,9 +215,7 @@ impl Header {
                 ("fortran_order", Value::Bool(b)) => fortran_order = Some(b),
                 ("shape", Value::Tuple(t)) => shape = Some(t),
                 ("descr" | "fortran_order" | "shape", other) => {
-                    return Err(format!(
-                        "header key {key:?} has an unexpected value {other:?}"
-                    ));
+                    return Err(format!("header key {key:?} has an unexpected value {other:?}"));
                 }
                 _ => {}
             }
@@ -274,11 +228,7 @@ impl Header {
             return Err("unexpected text after the header dictionary".into());
         }
         match (descr, fortran_order, shape) {
-            (Some(descr), Some(fortran_order), Some(shape)) => Ok(Self {
-                descr,
-                fortran_order,
-                shape,
-            }),
+            (Some(descr), Some(fortran_order), Some(shape)) => Ok(Self { descr, fortran_order, shape }),
             _ => Err("the header lacks 'descr', 'fortran_order' or 'shape'".into()),
         }
     }
@@ -308,10 +258,7 @@ impl Parser<'_> {
         if self.eat(c) {
             Ok(())
         } else {
-            Err(format!(
-                "expected {c:?} in the header at {:?}",
-                self.excerpt()
-            ))
+            Err(format!("expected {c:?} in the header at {:?}", self.excerpt()))
         }
     }
 
@@ -326,10 +273,7 @@ impl Parser<'_> {
         let quote = match self.rest.chars().next() {
             Some(q @ ('\'' | '"')) => q,
             _ => {
-                return Err(format!(
-                    "expected a quoted string in the header at {:?}",
-                    self.excerpt()
-                ));
+                return Err(format!("expected a quoted string in the header at {:?}", self.excerpt()));
             }
         };
         let body = &self.rest[1..];
@@ -368,16 +312,9 @@ impl Parser<'_> {
     /// A non-negative decimal integer (Python 2 `L` suffix allowed).
     fn integer(&mut self) -> Result<u64, String> {
         self.rest = self.rest.trim_start();
-        let digits = self.rest.len()
-            - self
-                .rest
-                .trim_start_matches(|c: char| c.is_ascii_digit())
-                .len();
+        let digits = self.rest.len() - self.rest.trim_start_matches(|c: char| c.is_ascii_digit()).len();
         if digits == 0 {
-            return Err(format!(
-                "expected an integer in the header shape at {:?}",
-                self.excerpt()
-            ));
+            return Err(format!("expected an integer in the header shape at {:?}", self.excerpt()));
         }
         let value = self.rest[..digits]
             .parse()

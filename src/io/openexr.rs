@@ -7,8 +7,8 @@ use std::io::{BufReader, BufWriter, Write};
 use std::path::Path;
 
 use exr::prelude::{
-    AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, ReadChannels,
-    ReadLayers, SmallVec, WritableImage,
+    AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, ReadChannels, ReadLayers,
+    SmallVec, WritableImage,
 };
 
 use super::atomic::write_atomically;
@@ -63,11 +63,7 @@ pub(crate) fn read_channel(path: &Path, names: &[&str]) -> Result<ExrChannel, Io
             channels
                 .iter()
                 .position(|(name, _)| name == wanted)
-                .or_else(|| {
-                    channels
-                        .iter()
-                        .position(|(name, _)| name.ends_with(&suffix))
-                })
+                .or_else(|| channels.iter().position(|(name, _)| name.ends_with(&suffix)))
         })
         .unwrap_or(0);
     let Some((name, samples)) = channels.into_iter().nth(chosen) else {
@@ -76,10 +72,7 @@ pub(crate) fn read_channel(path: &Path, names: &[&str]) -> Result<ExrChannel, Io
             wanted: names.iter().map(|n| n.to_string()).collect(),
         });
     };
-    Ok(ExrChannel {
-        name,
-        raster: build(path, width, height, 1, samples)?,
-    })
+    Ok(ExrChannel { name, raster: build(path, width, height, 1, samples)? })
 }
 
 /// Writes `raster` as float32 channels named `Y` (1 channel), `R,G,B` (3), `R,G,B,A` (4), or
@@ -109,33 +102,18 @@ pub(crate) fn write(path: &Path, raster: &Raster) -> Result<(), IoError> {
     let image = Image::from_layer(layer);
     write_atomically(path, |file| {
         let mut writer = BufWriter::new(file);
-        image
-            .write()
-            .to_buffered(&mut writer)
-            .map_err(|error| match error {
-                exr::error::Error::Io(source) => IoError::Write {
-                    path: path.to_path_buf(),
-                    source,
-                },
-                other => IoError::Encode {
-                    path: path.to_path_buf(),
-                    detail: other.to_string(),
-                },
-            })?;
-        writer.flush().map_err(|source| IoError::Write {
-            path: path.to_path_buf(),
-            source,
-        })
+        image.write().to_buffered(&mut writer).map_err(|error| match error {
+            exr::error::Error::Io(source) => IoError::Write { path: path.to_path_buf(), source },
+            other => IoError::Encode { path: path.to_path_buf(), detail: other.to_string() },
+        })?;
+        writer.flush().map_err(|source| IoError::Write { path: path.to_path_buf(), source })
     })
 }
 
 /// Reads the first flat layer's channels, converted to `f32` and sorted by
 /// [`channel_order`], with the layer's size.
 fn read_channels(path: &Path) -> Result<Channels, IoError> {
-    let file = File::open(path).map_err(|source| IoError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let file = File::open(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
     let image = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level()
@@ -175,12 +153,7 @@ fn read_channels(path: &Path) -> Result<Channels, IoError> {
 /// The order channels are returned in: `R`, `G`, `B`, `A` first, then the others
 /// alphabetically, with runs of digits compared as numbers (`C2` before `C10`).
 fn channel_order(a: &str, b: &str) -> Ordering {
-    let rank = |name: &str| {
-        ["R", "G", "B", "A"]
-            .iter()
-            .position(|c| *c == name)
-            .unwrap_or(4)
-    };
+    let rank = |name: &str| ["R", "G", "B", "A"].iter().position(|c| *c == name).unwrap_or(4);
     rank(a).cmp(&rank(b)).then_with(|| natural_order(a, b))
 }
 
@@ -197,11 +170,8 @@ fn natural_order(a: &str, b: &str) -> Ordering {
                 let (da, ra) = split_digits(a);
                 let (db, rb) = split_digits(b);
                 let (ta, tb) = (trim_zeros(da), trim_zeros(db));
-                let order = ta
-                    .len()
-                    .cmp(&tb.len())
-                    .then_with(|| ta.cmp(tb))
-                    .then_with(|| da.len().cmp(&db.len()));
+                let order =
+                    ta.len().cmp(&tb.len()).then_with(|| ta.cmp(tb)).then_with(|| da.len().cmp(&db.len()));
                 if order != Ordering::Equal {
                     return order;
                 }
@@ -236,25 +206,16 @@ fn exr_error(path: &Path, error: exr::error::Error) -> IoError {
         exr::error::Error::Io(source) => IoError::Read { path, source },
         // exr reports an unexpected end of file as this message.
         exr::error::Error::Invalid(message) if message == "reference to missing bytes" => {
-            IoError::Truncated {
-                path,
-                format: FORMAT,
-                detail: "the file ends before its pixel data".into(),
-            }
+            IoError::Truncated { path, format: FORMAT, detail: "the file ends before its pixel data".into() }
         }
-        exr::error::Error::Invalid(message) => IoError::Corrupt {
-            path,
-            format: FORMAT,
-            detail: message.into_owned(),
-        },
-        exr::error::Error::NotSupported(message) => IoError::UnsupportedPixelFormat {
-            path,
-            detail: message.into_owned(),
-        },
-        exr::error::Error::Aborted => IoError::Corrupt {
-            path,
-            format: FORMAT,
-            detail: "reading was aborted".into(),
-        },
+        exr::error::Error::Invalid(message) => {
+            IoError::Corrupt { path, format: FORMAT, detail: message.into_owned() }
+        }
+        exr::error::Error::NotSupported(message) => {
+            IoError::UnsupportedPixelFormat { path, detail: message.into_owned() }
+        }
+        exr::error::Error::Aborted => {
+            IoError::Corrupt { path, format: FORMAT, detail: "reading was aborted".into() }
+        }
     }
 }

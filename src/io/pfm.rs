@@ -13,20 +13,9 @@ const FORMAT: &str = "PFM";
 /// by a single whitespace byte; the rows are stored bottom to top and are flipped here so that
 /// row 0 is the top. The scale's magnitude is ignored.
 pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
-    let bytes = std::fs::read(path).map_err(|source| IoError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let corrupt = |detail: String| IoError::Corrupt {
-        path: path.to_path_buf(),
-        format: FORMAT,
-        detail,
-    };
-    let truncated = |detail: String| IoError::Truncated {
-        path: path.to_path_buf(),
-        format: FORMAT,
-        detail,
-    };
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
+    let corrupt = |detail: String| IoError::Corrupt { path: path.to_path_buf(), format: FORMAT, detail };
+    let truncated = |detail: String| IoError::Truncated { path: path.to_path_buf(), format: FORMAT, detail };
 
     let mut cursor = 0;
     let mut tokens = [""; 4];
@@ -57,18 +46,12 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
     let [magic, width, height, scale] = tokens;
     let channels: u32 = if magic == "PF" { 3 } else { 1 };
     let size = |token: &str, what: &str| {
-        token
-            .parse::<u32>()
-            .map_err(|_| corrupt(format!("{what} {token:?} is not a whole number")))
+        token.parse::<u32>().map_err(|_| corrupt(format!("{what} {token:?} is not a whole number")))
     };
     let (width, height) = (size(width, "width")?, size(height, "height")?);
-    let scale: f32 = scale
-        .parse()
-        .map_err(|_| corrupt(format!("scale {scale:?} is not a number")))?;
+    let scale: f32 = scale.parse().map_err(|_| corrupt(format!("scale {scale:?} is not a number")))?;
     if scale == 0.0 || !scale.is_finite() {
-        return Err(corrupt(format!(
-            "scale {scale} gives no byte order (it must be negative or positive)"
-        )));
+        return Err(corrupt(format!("scale {scale} gives no byte order (it must be negative or positive)")));
     }
     let little_endian = scale < 0.0;
     if width == 0 || height == 0 {
@@ -79,12 +62,8 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
             channels: channels.into(),
         });
     }
-    let count = super::raster::sample_count(width, height, channels).map_err(|source| {
-        IoError::InvalidRaster {
-            path: path.to_path_buf(),
-            source,
-        }
-    })?;
+    let count = super::raster::sample_count(width, height, channels)
+        .map_err(|source| IoError::InvalidRaster { path: path.to_path_buf(), source })?;
     let needed = count.saturating_mul(4);
     let available = bytes.len().saturating_sub(cursor);
     let Some(raw) = bytes.get(cursor..cursor.saturating_add(needed)) else {
@@ -99,11 +78,7 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
     for row in raw.chunks_exact(row_len * 4).rev() {
         data.extend(row.chunks_exact(4).map(|b| {
             let b = [b[0], b[1], b[2], b[3]];
-            if little_endian {
-                f32::from_le_bytes(b)
-            } else {
-                f32::from_be_bytes(b)
-            }
+            if little_endian { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
         }));
     }
     build(path, width, height, channels, data)

@@ -25,26 +25,15 @@ impl PngDepth {
     /// The depth that keeps an input's bit depth: [`PngDepth::Eight`] for
     /// `source_bits == Some(8)` (see [`Raster::source_bits`]), else [`PngDepth::Sixteen`].
     pub fn for_source_bits(source_bits: Option<u8>) -> Self {
-        if source_bits == Some(8) {
-            Self::Eight
-        } else {
-            Self::Sixteen
-        }
+        if source_bits == Some(8) { Self::Eight } else { Self::Sixteen }
     }
 }
 
 /// Reads a PNG (`format` [`ImageFormat::Png`]) or JPEG file: 8-bit samples become `v / 255`,
 /// 16-bit `v / 65535`; grey, grey+alpha, RGB and RGBA keep 1, 2, 3 and 4 channels.
 pub(crate) fn read(path: &Path, format: ImageFormat) -> Result<Raster, IoError> {
-    let name = if format == ImageFormat::Png {
-        "PNG"
-    } else {
-        "JPEG"
-    };
-    let file = File::open(path).map_err(|source| IoError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let name = if format == ImageFormat::Png { "PNG" } else { "JPEG" };
+    let file = File::open(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
     let image = ImageReader::with_format(BufReader::new(file), format)
         .decode()
         .map_err(|error| image_error(path, name, error))?;
@@ -91,47 +80,26 @@ pub(crate) fn write(path: &Path, raster: &Raster, depth: PngDepth) -> Result<(),
         }
     };
     let bytes: Vec<u8> = if eight {
-        raster
-            .data
-            .iter()
-            .map(|&v| quantize(v, 255.0) as u8)
-            .collect()
+        raster.data.iter().map(|&v| quantize(v, 255.0) as u8).collect()
     } else {
         // `write_image` takes 16-bit samples in native byte order.
-        raster
-            .data
-            .iter()
-            .flat_map(|&v| (quantize(v, 65535.0) as u16).to_ne_bytes())
-            .collect()
+        raster.data.iter().flat_map(|&v| (quantize(v, 65535.0) as u16).to_ne_bytes()).collect()
     };
     write_atomically(path, |file| {
         let mut writer = BufWriter::new(file);
         PngEncoder::new_with_quality(&mut writer, CompressionType::Default, FilterType::Adaptive)
             .write_image(&bytes, raster.width, raster.height, color)
             .map_err(|error| match error {
-                ImageError::IoError(source) => IoError::Write {
-                    path: path.to_path_buf(),
-                    source,
-                },
-                other => IoError::Encode {
-                    path: path.to_path_buf(),
-                    detail: other.to_string(),
-                },
+                ImageError::IoError(source) => IoError::Write { path: path.to_path_buf(), source },
+                other => IoError::Encode { path: path.to_path_buf(), detail: other.to_string() },
             })?;
-        writer.flush().map_err(|source| IoError::Write {
-            path: path.to_path_buf(),
-            source,
-        })
+        writer.flush().map_err(|source| IoError::Write { path: path.to_path_buf(), source })
     })
 }
 
 /// `round(clamp(v, 0, 1) * max)`, with non-finite `v` as 0.
 fn quantize(v: f32, max: f32) -> f32 {
-    if v.is_finite() {
-        (v.clamp(0.0, 1.0) * max).round()
-    } else {
-        0.0
-    }
+    if v.is_finite() { (v.clamp(0.0, 1.0) * max).round() } else { 0.0 }
 }
 
 /// 8-bit samples as `v / 255`.
@@ -149,25 +117,11 @@ fn image_error(path: &Path, format: &'static str, error: ImageError) -> IoError 
     let path = path.to_path_buf();
     match error {
         ImageError::IoError(source) if source.kind() == std::io::ErrorKind::UnexpectedEof => {
-            IoError::Truncated {
-                path,
-                format,
-                detail: source.to_string(),
-            }
+            IoError::Truncated { path, format, detail: source.to_string() }
         }
         ImageError::IoError(source) => IoError::Read { path, source },
-        ImageError::Unsupported(e) => IoError::UnsupportedPixelFormat {
-            path,
-            detail: e.to_string(),
-        },
-        ImageError::Limits(e) => IoError::UnsupportedPixelFormat {
-            path,
-            detail: e.to_string(),
-        },
-        other => IoError::Corrupt {
-            path,
-            format,
-            detail: other.to_string(),
-        },
+        ImageError::Unsupported(e) => IoError::UnsupportedPixelFormat { path, detail: e.to_string() },
+        ImageError::Limits(e) => IoError::UnsupportedPixelFormat { path, detail: e.to_string() },
+        other => IoError::Corrupt { path, format, detail: other.to_string() },
     }
 }

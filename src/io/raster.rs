@@ -34,19 +34,8 @@ pub struct Raster {
 impl Raster {
     /// Builds a raster from its sizes (pixels, channels per pixel) and row-major samples, with
     /// `source_bits` `None`. Fails when a size is zero or `data` has the wrong length.
-    pub fn new(
-        width: u32,
-        height: u32,
-        channels: u32,
-        data: Vec<f32>,
-    ) -> Result<Self, RasterError> {
-        let raster = Self {
-            width,
-            height,
-            channels,
-            data,
-            source_bits: None,
-        };
+    pub fn new(width: u32, height: u32, channels: u32, data: Vec<f32>) -> Result<Self, RasterError> {
+        let raster = Self { width, height, channels, data, source_bits: None };
         raster.validate()?;
         Ok(raster)
     }
@@ -96,20 +85,12 @@ impl Raster {
 /// `width * height * channels`, checked for zero sizes and overflow.
 pub(crate) fn sample_count(width: u32, height: u32, channels: u32) -> Result<usize, RasterError> {
     if width == 0 || height == 0 || channels == 0 {
-        return Err(RasterError::ZeroSized {
-            width,
-            height,
-            channels,
-        });
+        return Err(RasterError::ZeroSized { width, height, channels });
     }
     (width as usize)
         .checked_mul(height as usize)
         .and_then(|n| n.checked_mul(channels as usize))
-        .ok_or(RasterError::TooLarge {
-            width,
-            height,
-            channels,
-        })
+        .ok_or(RasterError::TooLarge { width, height, channels })
 }
 
 /// [`Raster::new`] for a reader of `path`: a zero size becomes [`IoError::ZeroSized`], any
@@ -122,19 +103,12 @@ pub(crate) fn build(
     data: Vec<f32>,
 ) -> Result<Raster, IoError> {
     Raster::new(width, height, channels, data).map_err(|source| match source {
-        RasterError::ZeroSized {
-            width,
-            height,
-            channels,
-        } => IoError::ZeroSized {
+        RasterError::ZeroSized { width, height, channels } => IoError::ZeroSized {
             path: path.to_path_buf(),
             width: width.into(),
             height: height.into(),
             channels: channels.into(),
         },
-        source => IoError::InvalidRaster {
-            path: path.to_path_buf(),
-            source,
-        },
+        source => IoError::InvalidRaster { path: path.to_path_buf(), source },
     })
 }

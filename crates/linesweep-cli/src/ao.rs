@@ -7,12 +7,8 @@ use clap::{Args, ValueEnum};
 use linesweep::GpuContext;
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
-use linesweep::apps::ao::{
-    AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, sweep, sweep_cpu,
-};
-use linesweep::io::{
-    Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster,
-};
+use linesweep::apps::ao::{AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, sweep, sweep_cpu};
+use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde_json::json;
 
 use crate::Failure;
@@ -92,10 +88,7 @@ enum MethodArg {
 }
 
 fn usage(message: impl Into<String>) -> Failure {
-    Failure {
-        code: 2,
-        message: message.into(),
-    }
+    Failure { code: 2, message: message.into() }
 }
 
 impl From<AoError> for Failure {
@@ -103,36 +96,27 @@ impl From<AoError> for Failure {
         match e {
             AoError::Runtime(r) => r.into(),
             AoError::Input(_) | AoError::Sweep(_) => usage(e.to_string()),
-            AoError::Codegen(_) => Failure {
-                code: 1,
-                message: e.to_string(),
-            },
+            AoError::Codegen(_) => Failure { code: 1, message: e.to_string() },
         }
     }
 }
 
 fn params(args: &AoArgs) -> Result<AoParams, Failure> {
     let pixel_size = match args.camera.split_once(':') {
-        Some(("ortho", s)) => s
-            .parse::<f64>()
-            .map_err(|_| usage(format!("--camera ortho:S needs a number, got {s:?}")))?,
+        Some(("ortho", s)) => {
+            s.parse::<f64>().map_err(|_| usage(format!("--camera ortho:S needs a number, got {s:?}")))?
+        }
         Some(("pinhole", _)) => {
-            return Err(usage(
-                "--camera pinhole is not implemented yet; use ortho:S",
-            ));
+            return Err(usage("--camera pinhole is not implemented yet; use ortho:S"));
         }
         _ => {
-            return Err(usage(format!(
-                "--camera must be ortho:S, got {:?}",
-                args.camera
-            )));
+            return Err(usage(format!("--camera must be ortho:S, got {:?}", args.camera)));
         }
     };
     let radius_sq = match args.falloff.as_str() {
         "inf" => None,
         r => Some(
-            r.parse::<f64>()
-                .map_err(|_| usage(format!("--falloff must be a number or inf, got {r:?}")))?,
+            r.parse::<f64>().map_err(|_| usage(format!("--falloff must be a number or inf, got {r:?}")))?,
         ),
     };
     let pattern = match args.pattern {
@@ -143,9 +127,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
                     args.spacing
                 )));
             }
-            AoPattern::SnapToGrid {
-                spacing: args.spacing as u32,
-            }
+            AoPattern::SnapToGrid { spacing: args.spacing as u32 }
         }
         PatternArg::Uniform => AoPattern::Uniform { grid: args.spacing },
     };
@@ -156,10 +138,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             EstimatorArg::Largest => Estimator::Largest,
         },
         pixel_size,
-        falloff: Falloff {
-            radius_sq,
-            cutoff: args.cutoff,
-        },
+        falloff: Falloff { radius_sq, cutoff: args.cutoff },
         pattern,
         invalid_below: args.invalid_below.unwrap_or(f32::NEG_INFINITY),
         ..Default::default()
@@ -169,9 +148,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
-    let parsed = s
-        .split_once('x')
-        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
+    let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
     match parsed {
         Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
         _ => Err(usage(format!("--scene must be WIDTHxHEIGHT, got {s:?}"))),
@@ -186,13 +163,7 @@ fn read_depth(path: &Path, depth_scale: Option<f32>) -> Result<DepthMap, Failure
         RasterFormat::Exr => read_exr_channel(path, &["Z", "Y", "R"]).map_err(io)?.raster,
         _ => read_raster(path).map_err(io)?,
     };
-    let Raster {
-        width,
-        height,
-        channels,
-        data,
-        source_bits,
-    } = raster;
+    let Raster { width, height, channels, data, source_bits } = raster;
     if channels != 1 && format != RasterFormat::Exr {
         return Err(usage(format!(
             "{}: a depth map needs one channel, the file has {channels}",
@@ -216,14 +187,10 @@ fn read_depth(path: &Path, depth_scale: Option<f32>) -> Result<DepthMap, Failure
 }
 
 fn write_output(path: &Path, depth: &DepthMap, ao: &[f32]) -> Result<(), Failure> {
-    let raster = Raster::new(depth.width, depth.height, 1, ao.to_vec()).map_err(|e| Failure {
-        code: 1,
-        message: e.to_string(),
-    })?;
-    write_raster(path, &raster, &WriteOptions::default()).map_err(|e| Failure {
-        code: 1,
-        message: e.to_string(),
-    })
+    let raster = Raster::new(depth.width, depth.height, 1, ao.to_vec())
+        .map_err(|e| Failure { code: 1, message: e.to_string() })?;
+    write_raster(path, &raster, &WriteOptions::default())
+        .map_err(|e| Failure { code: 1, message: e.to_string() })
 }
 
 fn rmse_and_max(a: &[f32], b: &[f32]) -> (f64, f64) {
@@ -253,38 +220,25 @@ pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
             builtin_scene(w, h)
         }
     };
-    let ctx = if args.cpu {
-        None
-    } else {
-        Some(GpuContext::new()?)
-    };
+    let ctx = if args.cpu { None } else { Some(GpuContext::new()?) };
     let (ao, run_report, method_ms) = match (args.method, &ctx) {
         (MethodArg::Sweep, Some(ctx)) => {
             let out = sweep(ctx, &depth, &p)?;
             let ms = out.report.gpu_ms;
-            (
-                out.ao,
-                Some(serde_json::to_value(&out.report).unwrap_or_default()),
-                ms,
-            )
+            (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms)
         }
         (MethodArg::Sweep, None) => (sweep_cpu(&depth, &p)?, None, None),
         (MethodArg::Brute, Some(ctx)) => {
             let out = brute(ctx, &depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?;
             (out.ao, None, out.gpu_ms)
         }
-        (MethodArg::Brute, None) => (
-            brute_cpu(&depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?,
-            None,
-            None,
-        ),
+        (MethodArg::Brute, None) => {
+            (brute_cpu(&depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?, None, None)
+        }
     };
     let comparison = match args.compare_brute {
         Some(n) => {
-            let reference_params = AoParams {
-                estimator: Estimator::Integral,
-                ..p.clone()
-            };
+            let reference_params = AoParams { estimator: Estimator::Integral, ..p.clone() };
             let azimuths = uniform_azimuths(n, 1.0);
             let reference = match &ctx {
                 Some(ctx) => brute(ctx, &depth, &reference_params, &azimuths)?.ao,
@@ -316,16 +270,9 @@ pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
         "output": args.out.as_ref().map(|p| p.display().to_string()),
     });
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).unwrap_or_default()
-        );
+        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
     } else {
-        let mean = ao
-            .iter()
-            .filter(|v| v.is_finite())
-            .map(|&v| v as f64)
-            .sum::<f64>()
+        let mean = ao.iter().filter(|v| v.is_finite()).map(|&v| v as f64).sum::<f64>()
             / ao.iter().filter(|v| v.is_finite()).count().max(1) as f64;
         println!(
             "ao: {}x{} on {}, {} directions, {:?}: GPU {} ms, mean obscurance {mean:.4}",
@@ -334,9 +281,7 @@ pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
             report["device"].as_str().unwrap_or("?"),
             p.directions,
             p.estimator,
-            method_ms
-                .map(|m| format!("{m:.3}"))
-                .unwrap_or_else(|| "-".into()),
+            method_ms.map(|m| format!("{m:.3}")).unwrap_or_else(|| "-".into()),
         );
         if let Some(c) = report["compare_brute"].as_object() {
             println!(

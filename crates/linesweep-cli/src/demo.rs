@@ -55,10 +55,7 @@ struct DemoReport {
 }
 
 fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure {
-        code: 2,
-        message: e.to_string(),
-    }
+    Failure { code: 2, message: e.to_string() }
 }
 
 /// A smooth test field: a sum of sines over the cell coordinates.
@@ -66,11 +63,8 @@ fn scene(grid: &CellGrid) -> Vec<f32> {
     (0..grid.len())
         .map(|i| {
             let c = grid.coords(i);
-            let s: f64 = c
-                .iter()
-                .enumerate()
-                .map(|(a, &x)| (x as f64 * (0.05 + 0.02 * a as f64)).sin())
-                .sum();
+            let s: f64 =
+                c.iter().enumerate().map(|(a, &x)| (x as f64 * (0.05 + 0.02 * a as f64)).sin()).sum();
             (s / grid.dim() as f64) as f32
         })
         .collect()
@@ -83,56 +77,32 @@ fn setup(dims: Vec<u32>, directions: usize) -> Result<(CellGrid, Vec<SweepPatter
         .map_err(bad)?
         .ordered_for_batches();
     let kind = PatternKind::SnapToGrid { spacing: 1 };
-    let patterns = build_patterns(&grid, &grid.space(), &dirs, kind, StorageLayout::Contiguous)
-        .map_err(bad)?;
+    let patterns =
+        build_patterns(&grid, &grid.space(), &dirs, kind, StorageLayout::Contiguous).map_err(bad)?;
     Ok((grid, patterns))
 }
 
 fn limits(ctx: Option<&GpuContext>) -> PlanLimits {
-    ctx.map(GpuContext::plan_limits)
-        .unwrap_or(PlanLimits::binding(CPU_BUDGET))
+    ctx.map(GpuContext::plan_limits).unwrap_or(PlanLimits::binding(CPU_BUDGET))
 }
 
-fn running_max(
-    ctx: Option<&GpuContext>,
-    dims: Vec<u32>,
-    directions: usize,
-) -> Result<DemoEntry, Failure> {
+fn running_max(ctx: Option<&GpuContext>, dims: Vec<u32>, directions: usize) -> Result<DemoEntry, Failure> {
     let (grid, patterns) = setup(dims, directions)?;
     let plan = SweepPlan::new(&patterns, 4, limits(ctx)).map_err(bad)?;
     let field = scene(&grid);
-    let condenser = RunningMax {
-        grid: &grid,
-        field: &field,
-    };
+    let condenser = RunningMax { grid: &grid, field: &field };
     let t = Instant::now();
     let cpu = run_two_pass(&grid, &patterns, &plan, &condenser, &MaxOverDirections);
     let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
     let (gpu, gpu_vs_cpu) = match ctx {
         Some(ctx) => {
-            let k = kernel::two_pass(
-                KernelOptions::new(grid.dim()),
-                &condenser,
-                &MaxOverDirections,
-            )
-            .map_err(bad)?;
+            let k = kernel::two_pass(KernelOptions::new(grid.dim()), &condenser, &MaxOverDirections)
+                .map_err(bad)?;
             let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&field)];
-            let out = run(
-                ctx,
-                &k,
-                &SweepJob {
-                    grid: &grid,
-                    patterns: &patterns,
-                    plan: &plan,
-                    inputs: &inputs,
-                },
-            )?;
-            let err = out
-                .values_f32()
-                .iter()
-                .zip(&cpu)
-                .map(|(g, c)| (*g as f64 - c).abs())
-                .fold(0.0, f64::max);
+            let out =
+                run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+            let err =
+                out.values_f32().iter().zip(&cpu).map(|(g, c)| (*g as f64 - c).abs()).fold(0.0, f64::max);
             (Some(out.report), Some(err))
         }
         None => (None, None),
@@ -147,48 +117,23 @@ fn running_max(
     })
 }
 
-fn sample_count(
-    ctx: Option<&GpuContext>,
-    dims: Vec<u32>,
-    directions: usize,
-) -> Result<DemoEntry, Failure> {
+fn sample_count(ctx: Option<&GpuContext>, dims: Vec<u32>, directions: usize) -> Result<DemoEntry, Failure> {
     let (grid, patterns) = setup(dims, directions)?;
     let plan = SweepPlan::new(&patterns, 0, limits(ctx)).map_err(bad)?;
-    let condenser = SampleCount {
-        grid: &grid,
-        patterns: &patterns,
-    };
+    let condenser = SampleCount { grid: &grid, patterns: &patterns };
     let t = Instant::now();
     let mut cpu = vec![0u32; grid.len()];
     run_direct(&grid, &patterns, &plan, &condenser, &AddU32, &mut cpu);
     let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
     let expected = ((directions as u32) << 16) | directions as u32;
     if let Some(cell) = cpu.iter().position(|&c| c != expected) {
-        return Err(Failure {
-            code: 1,
-            message: format!("CPU coverage check failed at cell {cell}"),
-        });
+        return Err(Failure { code: 1, message: format!("CPU coverage check failed at cell {cell}") });
     }
     let (gpu, gpu_vs_cpu) = match ctx {
         Some(ctx) => {
-            let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32)
-                .map_err(bad)?;
-            let out = run(
-                ctx,
-                &k,
-                &SweepJob {
-                    grid: &grid,
-                    patterns: &patterns,
-                    plan: &plan,
-                    inputs: &[],
-                },
-            )?;
-            let differing = out
-                .words_u32()
-                .iter()
-                .zip(&cpu)
-                .filter(|(g, c)| g != c)
-                .count();
+            let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).map_err(bad)?;
+            let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &[] })?;
+            let differing = out.words_u32().iter().zip(&cpu).filter(|(g, c)| g != c).count();
             (Some(out.report), Some(differing as f64))
         }
         None => (None, None),
@@ -215,12 +160,7 @@ fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry,
     let (ao, gpu, gpu_vs_cpu, reference) = match ctx {
         Some(ctx) => {
             let run = ao_sweep(ctx, &depth, &params)?;
-            let diff = run
-                .ao
-                .iter()
-                .zip(&cpu)
-                .map(|(g, c)| (g - c).abs() as f64)
-                .fold(0.0, f64::max);
+            let diff = run.ao.iter().zip(&cpu).map(|(g, c)| (g - c).abs() as f64).fold(0.0, f64::max);
             let reference = brute(ctx, &depth, &params, &azimuths)?.ao;
             (run.ao, Some(run.report), Some(diff), reference)
         }
@@ -229,22 +169,14 @@ fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry,
             (cpu, None, None, reference)
         }
     };
-    let rmse = (ao
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| ((a - b) as f64).powi(2))
-        .sum::<f64>()
+    let rmse = (ao.iter().zip(&reference).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>()
         / ao.len() as f64)
         .sqrt();
     let picture = out.join("ao.png");
-    let raster = Raster::new(depth.width, depth.height, 1, ao).map_err(|e| Failure {
-        code: 1,
-        message: e.to_string(),
-    })?;
-    write_raster(&picture, &raster, &WriteOptions::default()).map_err(|e| Failure {
-        code: 1,
-        message: e.to_string(),
-    })?;
+    let raster = Raster::new(depth.width, depth.height, 1, ao)
+        .map_err(|e| Failure { code: 1, message: e.to_string() })?;
+    write_raster(&picture, &raster, &WriteOptions::default())
+        .map_err(|e| Failure { code: 1, message: e.to_string() })?;
     Ok(DemoEntry {
         name: "ambient obscurance".into(),
         pattern: "snap-to-grid",
@@ -283,10 +215,8 @@ pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
         .map(|c| format!("{} ({})", c.summary.name, c.summary.backend))
         .unwrap_or_else(|| "CPU reference".into());
     let report = DemoReport { device, entries };
-    let text = serde_json::to_string_pretty(&report).map_err(|e| Failure {
-        code: 1,
-        message: e.to_string(),
-    })?;
+    let text =
+        serde_json::to_string_pretty(&report).map_err(|e| Failure { code: 1, message: e.to_string() })?;
     write_atomically(&out.join("demo.json"), text.as_bytes())?;
     if json {
         println!("{text}");
@@ -294,16 +224,9 @@ pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
         print_table(&report);
         println!("report: {}", out.join("demo.json").display());
     }
-    let worst = report
-        .entries
-        .iter()
-        .filter_map(|e| e.gpu_vs_cpu)
-        .fold(0.0, f64::max);
+    let worst = report.entries.iter().filter_map(|e| e.gpu_vs_cpu).fold(0.0, f64::max);
     if worst > 1e-5 {
-        return Err(Failure {
-            code: 1,
-            message: format!("GPU and CPU disagree (worst {worst})"),
-        });
+        return Err(Failure { code: 1, message: format!("GPU and CPU disagree (worst {worst})") });
     }
     Ok(())
 }
@@ -324,10 +247,7 @@ fn print_table(report: &DemoReport) {
             (None, _) => "no GPU".into(),
         };
         if let Some(a) = &e.accuracy {
-            check.push_str(&format!(
-                "; RMSE {:.4} vs {} ({})",
-                a.rmse, a.reference, a.picture
-            ));
+            check.push_str(&format!("; RMSE {:.4} vs {} ({})", a.rmse, a.reference, a.picture));
         }
         println!(
             "{:<18} {:>5} {:>9} {:>8} {:>10} {:>10} {:>10} {:>10} {:>10.1}  {check}",

@@ -52,10 +52,7 @@ impl From<linesweep::RuntimeError> for Failure {
             linesweep::RuntimeError::Input(_) | linesweep::RuntimeError::Sweep(_) => 2,
             _ => 1,
         };
-        Self {
-            code,
-            message: e.to_string(),
-        }
+        Self { code, message: e.to_string() }
     }
 }
 
@@ -81,10 +78,7 @@ fn info(json: bool) -> Result<(), Failure> {
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(s).map_err(|e| Failure {
-                code: 1,
-                message: e.to_string()
-            })?
+            serde_json::to_string_pretty(s).map_err(|e| Failure { code: 1, message: e.to_string() })?
         );
     } else {
         println!("adapter:        {}", s.name);
@@ -98,22 +92,8 @@ fn info(json: bool) -> Result<(), Failure> {
             "workgroups:     {} per dimension, {} invocations each",
             s.max_compute_workgroups_per_dimension, s.max_compute_invocations_per_workgroup
         );
-        println!(
-            "f32 atomics:    {}",
-            if s.float32_atomics {
-                "yes"
-            } else {
-                "no (CAS loop)"
-            }
-        );
-        println!(
-            "timestamps:     {}",
-            if s.timestamps {
-                "yes"
-            } else {
-                "no (wall time only)"
-            }
-        );
+        println!("f32 atomics:    {}", if s.float32_atomics { "yes" } else { "no (CAS loop)" });
+        println!("timestamps:     {}", if s.timestamps { "yes" } else { "no (wall time only)" });
     }
     Ok(())
 }

@@ -63,23 +63,12 @@ pub trait CpuDirectStore: Sync {
 }
 
 /// Sample `step` of ray `ray` as a condenser sees it.
-pub fn sample_of(
-    grid: &CellGrid,
-    pattern: &SweepPattern,
-    direction: usize,
-    ray: usize,
-    step: u32,
-) -> Sample {
+pub fn sample_of(grid: &CellGrid, pattern: &SweepPattern, direction: usize, ray: usize, step: u32) -> Sample {
     let position = pattern.sample_position(ray, step);
     let cell = match pattern.geometry() {
-        PatternGeometry::Snap(_) => Some(
-            grid.linear(
-                &position
-                    .iter()
-                    .map(|x| x.floor() as i64)
-                    .collect::<Vec<_>>(),
-            ),
-        ),
+        PatternGeometry::Snap(_) => {
+            Some(grid.linear(&position.iter().map(|x| x.floor() as i64).collect::<Vec<_>>()))
+        }
         PatternGeometry::Uniform(_) => grid.cell_of(&position).map(|c| grid.linear(&c)),
     };
     Sample {
@@ -129,23 +118,14 @@ where
 {
     let mut states: Vec<A::State> = (0..grid.len()).map(|c| accumulator.begin(c)).collect();
     for batch in &plan.batches {
-        let words = batch
-            .parts
-            .iter()
-            .map(|p| p.storage.end - p.storage.start)
-            .sum::<u64>();
+        let words = batch.parts.iter().map(|p| p.storage.end - p.storage.start).sum::<u64>();
         let mut storage: Vec<Option<C::Data>> = vec![None; words as usize];
         let part_of = |direction: usize, index: u64| {
-            batch
-                .parts
-                .iter()
-                .find(|p| p.direction == direction && p.storage.contains(&index))
+            batch.parts.iter().find(|p| p.direction == direction && p.storage.contains(&index))
         };
         sweep_batch(grid, patterns, &batch.parts, condenser, |sample, data| {
-            let part =
-                part_of(sample.direction, sample.storage).expect("sample storage lies in its part");
-            storage[(part.storage_base + sample.storage - part.storage.start) as usize] =
-                Some(data);
+            let part = part_of(sample.direction, sample.storage).expect("sample storage lies in its part");
+            storage[(part.storage_base + sample.storage - part.storage.start) as usize] = Some(data);
         });
         for (cell, state) in states.iter_mut().enumerate() {
             let centre: Vec<f64> = grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
@@ -156,19 +136,13 @@ where
                 if !part.storage.contains(&index) {
                     continue;
                 }
-                if let Some(data) =
-                    &storage[(part.storage_base + index - part.storage.start) as usize]
-                {
+                if let Some(data) = &storage[(part.storage_base + index - part.storage.start) as usize] {
                     accumulator.add(state, data, part.direction);
                 }
             }
         }
     }
-    states
-        .iter()
-        .enumerate()
-        .map(|(c, s)| accumulator.finish(s, c))
-        .collect()
+    states.iter().enumerate().map(|(c, s)| accumulator.finish(s, c)).collect()
 }
 
 /// Direct execution (thesis alg. 2): each sample's data is stored into `output` at once.

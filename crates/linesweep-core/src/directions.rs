@@ -21,12 +21,7 @@ pub struct SpreadOptions {
 
 impl Default for SpreadOptions {
     fn default() -> Self {
-        Self {
-            seed: 0x5eed,
-            lines: false,
-            jitter: 0.0,
-            max_iterations: 4000,
-        }
+        Self { seed: 0x5eed, lines: false, jitter: 0.0, max_iterations: 4000 }
     }
 }
 
@@ -44,9 +39,7 @@ impl DirectionSet {
             return Err(SweepError::NoDirections);
         }
         if dim == 0 {
-            return Err(SweepError::InvalidDirection(
-                "dimension must be at least 1".into(),
-            ));
+            return Err(SweepError::InvalidDirection("dimension must be at least 1".into()));
         }
         let mut data = Vec::with_capacity(dim * vectors.len());
         for (i, v) in vectors.iter().enumerate() {
@@ -72,9 +65,7 @@ impl DirectionSet {
             return Err(SweepError::NoDirections);
         }
         if dim == 0 {
-            return Err(SweepError::InvalidDirection(
-                "dimension must be at least 1".into(),
-            ));
+            return Err(SweepError::InvalidDirection("dimension must be at least 1".into()));
         }
         if !(0.0..=1.0).contains(&options.jitter) {
             return Err(SweepError::InvalidDirection(format!(
@@ -100,22 +91,13 @@ impl DirectionSet {
         if options.jitter > 0.0 {
             jitter(&mut points, options.lines, options.jitter, &mut rng);
         }
-        Ok(Self {
-            dim,
-            data: points.concat(),
-        })
+        Ok(Self { dim, data: points.concat() })
     }
 
     fn spread_1d(count: usize, lines: bool) -> Result<Self> {
         match (count, lines) {
-            (1, _) => Ok(Self {
-                dim: 1,
-                data: vec![1.0],
-            }),
-            (2, false) => Ok(Self {
-                dim: 1,
-                data: vec![1.0, -1.0],
-            }),
+            (1, _) => Ok(Self { dim: 1, data: vec![1.0] }),
+            (2, false) => Ok(Self { dim: 1, data: vec![1.0, -1.0] }),
             _ => Err(SweepError::InvalidDirection(format!(
                 "one dimension has only {} distinct {}; asked for {count}",
                 if lines { 1 } else { 2 },
@@ -187,17 +169,11 @@ impl DirectionSet {
                 order.push(partner);
             }
         }
-        Self {
-            dim: self.dim,
-            data: order.iter().flat_map(|&i| self.get(i).to_vec()).collect(),
-        }
+        Self { dim: self.dim, data: order.iter().flat_map(|&i| self.get(i).to_vec()).collect() }
     }
 
     fn distance_to_taken(&self, i: usize, taken: &[usize]) -> f64 {
-        taken
-            .iter()
-            .map(|&j| 1.0 - dot(self.get(i), self.get(j)))
-            .fold(f64::INFINITY, f64::min)
+        taken.iter().map(|&j| 1.0 - dot(self.get(i), self.get(j))).fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -226,14 +202,10 @@ fn forces(points: &[Vec<f64>], lines: bool) -> Vec<Vec<f64>> {
                 continue;
             }
             for sign in if lines { &[1.0, -1.0][..] } else { &[1.0][..] } {
-                let diff: Vec<f64> = (0..dim)
-                    .map(|k| points[i][k] - sign * points[j][k])
-                    .collect();
+                let diff: Vec<f64> = (0..dim).map(|k| points[i][k] - sign * points[j][k]).collect();
                 let r2 = dot(&diff, &diff).max(1e-24);
                 let scale = 1.0 / (r2 * r2.sqrt());
-                f[i].iter_mut()
-                    .zip(&diff)
-                    .for_each(|(a, b)| *a += scale * b);
+                f[i].iter_mut().zip(&diff).for_each(|(a, b)| *a += scale * b);
             }
         }
         let radial = dot(&f[i], &points[i]);
@@ -293,21 +265,13 @@ fn jitter(points: &mut [Vec<f64>], lines: bool, amount: f64, rng: &mut SplitMix6
         let dim = p.len();
         let g: Vec<f64> = (0..dim).map(|_| rng.next_normal()).collect();
         let radial = dot(&g, p);
-        let tangent: Vec<f64> = g
-            .iter()
-            .zip(p.iter())
-            .map(|(a, b)| a - radial * b)
-            .collect();
+        let tangent: Vec<f64> = g.iter().zip(p.iter()).map(|(a, b)| a - radial * b).collect();
         let Some(t) = normalized(&tangent) else {
             continue;
         };
         // Uniform in the geodesic disc of radius `bound`, so the point cannot pass a neighbour.
         let angle = bound * rng.next_f64().powf(1.0 / (dim as f64 - 1.0).max(1.0));
-        let moved: Vec<f64> = p
-            .iter()
-            .zip(&t)
-            .map(|(a, b)| a * angle.cos() + b * angle.sin())
-            .collect();
+        let moved: Vec<f64> = p.iter().zip(&t).map(|(a, b)| a * angle.cos() + b * angle.sin()).collect();
         *p = normalized(&moved).unwrap_or_else(|| p.clone());
     }
 }
@@ -322,10 +286,7 @@ mod tests {
             let set = DirectionSet::spread(2, k, &SpreadOptions::default()).unwrap();
             let gap = set.min_separation(false);
             let ideal = std::f64::consts::TAU / k as f64;
-            assert!(
-                (gap - ideal).abs() <= 0.01 * ideal,
-                "k={k}: gap {gap} vs {ideal}"
-            );
+            assert!((gap - ideal).abs() <= 0.01 * ideal, "k={k}: gap {gap} vs {ideal}");
         }
     }
 
@@ -339,25 +300,14 @@ mod tests {
 
     #[test]
     fn lines_spread_over_half_circle() {
-        let set = DirectionSet::spread(
-            2,
-            8,
-            &SpreadOptions {
-                lines: true,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let set = DirectionSet::spread(2, 8, &SpreadOptions { lines: true, ..Default::default() }).unwrap();
         let ideal = std::f64::consts::PI / 8.0;
         assert!((set.min_separation(true) - ideal).abs() < 0.01 * ideal);
     }
 
     #[test]
     fn jitter_is_seeded_and_bounded() {
-        let opts = SpreadOptions {
-            jitter: 1.0,
-            ..Default::default()
-        };
+        let opts = SpreadOptions { jitter: 1.0, ..Default::default() };
         let a = DirectionSet::spread(3, 20, &opts).unwrap();
         let b = DirectionSet::spread(3, 20, &opts).unwrap();
         assert_eq!(a, b);
@@ -371,9 +321,7 @@ mod tests {
 
     #[test]
     fn batch_order_pairs_opposites() {
-        let set = DirectionSet::spread(2, 16, &SpreadOptions::default())
-            .unwrap()
-            .ordered_for_batches();
+        let set = DirectionSet::spread(2, 16, &SpreadOptions::default()).unwrap().ordered_for_batches();
         for pair in 0..8 {
             let c = dot(set.get(2 * pair), set.get(2 * pair + 1));
             assert!(c < -0.99, "pair {pair}: cos {c}");
@@ -382,10 +330,7 @@ mod tests {
 
     #[test]
     fn bad_input_is_an_error() {
-        assert_eq!(
-            DirectionSet::spread(2, 0, &SpreadOptions::default()),
-            Err(SweepError::NoDirections)
-        );
+        assert_eq!(DirectionSet::spread(2, 0, &SpreadOptions::default()), Err(SweepError::NoDirections));
         assert!(DirectionSet::from_vectors(2, &[vec![0.0, 0.0]]).is_err());
         assert!(DirectionSet::from_vectors(2, &[vec![f64::NAN, 1.0]]).is_err());
         assert!(DirectionSet::from_vectors(3, &[vec![1.0, 0.0]]).is_err());

@@ -23,9 +23,7 @@ pub struct PlanLimits {
 impl PlanLimits {
     /// Limits of one binding of `bytes`.
     pub fn binding(bytes: u64) -> Self {
-        Self {
-            max_binding_bytes: bytes,
-        }
+        Self { max_binding_bytes: bytes }
     }
 }
 
@@ -62,10 +60,7 @@ pub struct Batch {
 impl Batch {
     /// Rays swept by the batch (threads of the sweep dispatch).
     pub fn rays(&self) -> u64 {
-        self.parts
-            .iter()
-            .map(|p| (p.rays.end - p.rays.start) as u64)
-            .sum()
+        self.parts.iter().map(|p| (p.rays.end - p.rays.start) as u64).sum()
     }
 
     /// Total bytes the batch needs on the device.
@@ -143,11 +138,7 @@ impl SweepPlan {
     /// Packs the patterns, in order, into as few batches as the limits allow; a direction
     /// too large for one binding is split into ray ranges. Fails only when a single ray or a
     /// single direction's lattice table cannot fit.
-    pub fn new(
-        patterns: &[SweepPattern],
-        bytes_per_sample: u64,
-        limits: PlanLimits,
-    ) -> Result<Self> {
+    pub fn new(patterns: &[SweepPattern], bytes_per_sample: u64, limits: PlanLimits) -> Result<Self> {
         if patterns.is_empty() {
             return Err(SweepError::NoDirections);
         }
@@ -157,10 +148,7 @@ impl SweepPlan {
         for (direction, pattern) in patterns.iter().enumerate() {
             let table = pattern.cell_ray().len() as u64 * CELL_RAY_BYTES;
             if table > budget {
-                return Err(SweepError::BudgetTooSmall {
-                    budget,
-                    needed: table,
-                });
+                return Err(SweepError::BudgetTooSmall { budget, needed: table });
             }
             let whole_words = pattern.storage_len();
             let rays = pattern.rays().len();
@@ -221,11 +209,7 @@ impl SweepPlan {
             }
         }
         b.finish(bytes_per_sample, &mut batches);
-        Ok(Self {
-            bytes_per_sample,
-            limits,
-            batches,
-        })
+        Ok(Self { bytes_per_sample, limits, batches })
     }
 
     /// Largest batch in bytes.

@@ -38,9 +38,7 @@ impl BoxSpace {
             });
         }
         if min.is_empty() {
-            return Err(SweepError::DegenerateSpace(
-                "a box needs at least one dimension".into(),
-            ));
+            return Err(SweepError::DegenerateSpace("a box needs at least one dimension".into()));
         }
         for (axis, (lo, hi)) in min.iter().zip(&max).enumerate() {
             if !lo.is_finite() || !hi.is_finite() || hi <= lo {
@@ -54,10 +52,7 @@ impl BoxSpace {
 
     /// The box `[0, dims]` covering a raster of `dims` cells.
     pub fn cells(dims: &[u32]) -> Result<Self> {
-        Self::new(
-            vec![0.0; dims.len()],
-            dims.iter().map(|&d| d as f64).collect(),
-        )
+        Self::new(vec![0.0; dims.len()], dims.iter().map(|&d| d as f64).collect())
     }
 
     /// Lower corner.
@@ -72,23 +67,13 @@ impl BoxSpace {
 
     /// Centre point.
     pub fn centre(&self) -> Vec<f64> {
-        self.min
-            .iter()
-            .zip(&self.max)
-            .map(|(a, b)| 0.5 * (a + b))
-            .collect()
+        self.min.iter().zip(&self.max).map(|(a, b)| 0.5 * (a + b)).collect()
     }
 
     /// Half the length of the diagonal: the radius of the smallest ball around the centre
     /// that holds the box.
     pub fn half_diagonal(&self) -> f64 {
-        0.5 * self
-            .min
-            .iter()
-            .zip(&self.max)
-            .map(|(a, b)| (b - a) * (b - a))
-            .sum::<f64>()
-            .sqrt()
+        0.5 * self.min.iter().zip(&self.max).map(|(a, b)| (b - a) * (b - a)).sum::<f64>().sqrt()
     }
 }
 
@@ -121,9 +106,7 @@ impl ProblemSpace for BoxSpace {
     }
 
     fn contains(&self, p: &[f64]) -> bool {
-        p.iter()
-            .zip(self.min.iter().zip(&self.max))
-            .all(|(x, (lo, hi))| *x >= *lo && *x <= *hi)
+        p.iter().zip(self.min.iter().zip(&self.max)).all(|(x, (lo, hi))| *x >= *lo && *x <= *hi)
     }
 }
 
@@ -139,9 +122,7 @@ impl BallSpace {
     /// The closed ball of `radius` (> 0) around `centre`.
     pub fn new(centre: Vec<f64>, radius: f64) -> Result<Self> {
         if centre.is_empty() || centre.iter().any(|c| !c.is_finite()) {
-            return Err(SweepError::DegenerateSpace(
-                "ball centre must be finite".into(),
-            ));
+            return Err(SweepError::DegenerateSpace("ball centre must be finite".into()));
         }
         if !(radius.is_finite() && radius > 0.0) {
             return Err(SweepError::DegenerateSpace(format!(
@@ -165,11 +146,7 @@ impl ProblemSpace for BallSpace {
     }
 
     fn intersect(&self, origin: &[f64], dir: &[f64]) -> Option<(f64, f64)> {
-        let oc: Vec<f64> = origin
-            .iter()
-            .zip(&self.centre)
-            .map(|(o, c)| o - c)
-            .collect();
+        let oc: Vec<f64> = origin.iter().zip(&self.centre).map(|(o, c)| o - c).collect();
         let a = crate::vector::dot(dir, dir);
         let b = crate::vector::dot(&oc, dir);
         let c = crate::vector::dot(&oc, &oc) - self.radius * self.radius;
@@ -182,11 +159,7 @@ impl ProblemSpace for BallSpace {
     }
 
     fn contains(&self, p: &[f64]) -> bool {
-        let d2: f64 = p
-            .iter()
-            .zip(&self.centre)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum();
+        let d2: f64 = p.iter().zip(&self.centre).map(|(a, b)| (a - b) * (a - b)).sum();
         d2 <= self.radius * self.radius * (1.0 + 1e-12)
     }
 }
@@ -201,14 +174,10 @@ impl CellGrid {
     /// A raster with `dims[i]` cells along axis i (each >= 1; at most 2^32 - 1 cells in all).
     pub fn new(dims: Vec<u32>) -> Result<Self> {
         if dims.is_empty() {
-            return Err(SweepError::DegenerateSpace(
-                "a grid needs at least one axis".into(),
-            ));
+            return Err(SweepError::DegenerateSpace("a grid needs at least one axis".into()));
         }
         if let Some(axis) = dims.iter().position(|&d| d == 0) {
-            return Err(SweepError::DegenerateSpace(format!(
-                "grid axis {axis} has no cells"
-            )));
+            return Err(SweepError::DegenerateSpace(format!("grid axis {axis} has no cells")));
         }
         let total: u128 = dims.iter().map(|&d| d as u128).product();
         if total >= u32::MAX as u128 {

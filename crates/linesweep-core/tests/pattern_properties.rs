@@ -8,8 +8,7 @@ mod common;
 use common::{Case, case, cell_centres, directions, distance, layout, samples, uniform_grid};
 use linesweep_core::pattern::{NO_RAY, PatternGeometry, SnapGeometry, UniformGeometry};
 use linesweep_core::{
-    BallSpace, BoxSpace, CellGrid, PatternKind, ProblemSpace, StorageLayout, SweepPattern,
-    build_patterns,
+    BallSpace, BoxSpace, CellGrid, PatternKind, ProblemSpace, StorageLayout, SweepPattern, build_patterns,
 };
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -26,14 +25,8 @@ fn config() -> ProptestConfig {
 }
 
 fn uniform(case: &Case, space: &dyn ProblemSpace, grid: f64) -> Vec<SweepPattern> {
-    build_patterns(
-        &case.grid,
-        space,
-        &case.directions,
-        PatternKind::Uniform { grid },
-        case.layout,
-    )
-    .expect("valid Uniform inputs")
+    build_patterns(&case.grid, space, &case.directions, PatternKind::Uniform { grid }, case.layout)
+        .expect("valid Uniform inputs")
 }
 
 fn snap(case: &Case, spacing: u32) -> Vec<SweepPattern> {
@@ -63,9 +56,7 @@ fn snap_geometry(pattern: &SweepPattern) -> &SnapGeometry {
 
 /// Whether `p` lies in box `b` up to [`TOL`].
 fn in_box(b: &BoxSpace, p: &[f64]) -> bool {
-    p.iter()
-        .zip(b.min().iter().zip(b.max()))
-        .all(|(x, (lo, hi))| *x >= lo - TOL && *x <= hi + TOL)
+    p.iter().zip(b.min().iter().zip(b.max())).all(|(x, (lo, hi))| *x >= lo - TOL && *x <= hi + TOL)
 }
 
 /// Calls `f` with every integer point of the box `[lo, hi]` (inclusive per axis).
@@ -103,21 +94,8 @@ fn check_storage(pattern: &SweepPattern, layout: StorageLayout) -> Result<(), Te
     let mut count = 0u64;
     for (ray, step) in samples(pattern) {
         let index = pattern.storage_of(ray, step) as usize;
-        prop_assert!(
-            index < len,
-            "ray {} step {}: storage {} >= {}",
-            ray,
-            step,
-            index,
-            len
-        );
-        prop_assert!(
-            !used[index],
-            "ray {} step {}: storage {} used twice",
-            ray,
-            step,
-            index
-        );
+        prop_assert!(index < len, "ray {} step {}: storage {} >= {}", ray, step, index, len);
+        prop_assert!(!used[index], "ray {} step {}: storage {} used twice", ray, step, index);
         used[index] = true;
         count += 1;
     }
@@ -136,10 +114,7 @@ fn check_storage(pattern: &SweepPattern, layout: StorageLayout) -> Result<(), Te
 /// Brute force for a Uniform pattern: scans every lattice line within (and one beyond) the
 /// ball around the anchor that holds `space`, over every step reaching that ball, counts the
 /// lattice points inside `space`, and compares with the pattern's rays and lookup table.
-fn check_uniform_rays(
-    pattern: &SweepPattern,
-    space: &dyn ProblemSpace,
-) -> Result<(), TestCaseError> {
+fn check_uniform_rays(pattern: &SweepPattern, space: &dyn ProblemSpace) -> Result<(), TestCaseError> {
     let g = uniform_geometry(pattern);
     let n = g.anchor.len();
     let radius = space.bounds().half_diagonal() / g.grid + 1.0;
@@ -150,14 +125,8 @@ fn check_uniform_rays(
         if perp2 > radius * radius {
             return Ok(());
         }
-        let inside: Vec<i64> = (-reach..=reach)
-            .filter(|&k| space.contains(&g.position(coords, k)))
-            .collect();
-        let ray = pattern
-            .lattice()
-            .index(coords)
-            .map(|cell| pattern.cell_ray()[cell])
-            .unwrap_or(NO_RAY);
+        let inside: Vec<i64> = (-reach..=reach).filter(|&k| space.contains(&g.position(coords, k))).collect();
+        let ray = pattern.lattice().index(coords).map(|cell| pattern.cell_ray()[cell]).unwrap_or(NO_RAY);
         if inside.is_empty() {
             prop_assert!(
                 is_neighbour_fallback(&pattern, coords, ray),
@@ -176,10 +145,7 @@ fn check_uniform_rays(
             inside.len()
         );
         let r = pattern.rays()[ray as usize];
-        prop_assert_eq!(
-            pattern.lattice().coords(r.lattice_cell as usize),
-            coords.to_vec()
-        );
+        prop_assert_eq!(pattern.lattice().coords(r.lattice_cell as usize), coords.to_vec());
         prop_assert_eq!(
             inside.len() as i64,
             inside[inside.len() - 1] - inside[0] + 1,
@@ -207,10 +173,7 @@ fn check_snap_rays(pattern: &SweepPattern) -> Result<(), TestCaseError> {
     let (mut w_lo, mut w_hi) = (Vec::new(), Vec::new());
     for axis in g.minor_axes() {
         let offsets: Vec<i64> = (0..g.layers).map(|t| g.base_offset(axis, s * t)).collect();
-        let (r_min, r_max) = (
-            *offsets.iter().min().unwrap(),
-            *offsets.iter().max().unwrap(),
-        );
+        let (r_min, r_max) = (*offsets.iter().min().unwrap(), *offsets.iter().max().unwrap());
         w_lo.push((-r_max).div_euclid(s) - 1);
         w_hi.push((g.box_size[axis] - 1 - r_min).div_euclid(s) + 1);
     }
@@ -220,11 +183,7 @@ fn check_snap_rays(pattern: &SweepPattern) -> Result<(), TestCaseError> {
     let mut found_rays = 0usize;
     for_each_point(&w_lo, &w_hi, |w| {
         let inside: Vec<i64> = (-1..=g.layers).filter(|&t| in_box(&g.cell(w, t))).collect();
-        let ray = pattern
-            .lattice()
-            .index(w)
-            .map(|cell| pattern.cell_ray()[cell])
-            .unwrap_or(NO_RAY);
+        let ray = pattern.lattice().index(w).map(|cell| pattern.cell_ray()[cell]).unwrap_or(NO_RAY);
         if inside.is_empty() {
             prop_assert!(
                 is_neighbour_fallback(&pattern, w, ray),
@@ -235,18 +194,9 @@ fn check_snap_rays(pattern: &SweepPattern) -> Result<(), TestCaseError> {
             return Ok(());
         }
         found_rays += 1;
-        prop_assert_ne!(
-            ray,
-            NO_RAY,
-            "translate {:?} has {} samples in the box but no ray",
-            w,
-            inside.len()
-        );
+        prop_assert_ne!(ray, NO_RAY, "translate {:?} has {} samples in the box but no ray", w, inside.len());
         let r = pattern.rays()[ray as usize];
-        prop_assert_eq!(
-            pattern.lattice().coords(r.lattice_cell as usize),
-            w.to_vec()
-        );
+        prop_assert_eq!(pattern.lattice().coords(r.lattice_cell as usize), w.to_vec());
         prop_assert_eq!(
             inside.len() as i64,
             inside[inside.len() - 1] - inside[0] + 1,
@@ -275,15 +225,8 @@ fn checked_cells(grid: &CellGrid, samples: usize) -> Vec<usize> {
     let n = grid.dim();
     let mut chosen: Vec<usize> = (0..1usize << n)
         .map(|corner| {
-            let coords: Vec<i64> = (0..n)
-                .map(|a| {
-                    if corner >> a & 1 == 1 {
-                        grid.dims()[a] as i64 - 1
-                    } else {
-                        0
-                    }
-                })
-                .collect();
+            let coords: Vec<i64> =
+                (0..n).map(|a| if corner >> a & 1 == 1 { grid.dims()[a] as i64 - 1 } else { 0 }).collect();
             grid.linear(&coords)
         })
         .collect();
@@ -487,31 +430,14 @@ fn snap_preprojected_half_way_base_line_finds_the_cells_sample() {
     let cases: [(Vec<u32>, Vec<Vec<f64>>); 2] = [
         (
             vec![9, 7],
-            vec![
-                vec![2.0, 1.0],
-                vec![-2.0, 1.0],
-                vec![1.0, -2.0],
-                vec![-1.0, -2.0],
-                vec![4.0, 3.0],
-            ],
+            vec![vec![2.0, 1.0], vec![-2.0, 1.0], vec![1.0, -2.0], vec![-1.0, -2.0], vec![4.0, 3.0]],
         ),
-        (
-            vec![6, 5, 7],
-            vec![
-                vec![4.0, 2.0, 1.0],
-                vec![-1.0, 4.0, -2.0],
-                vec![2.0, -2.0, 4.0],
-            ],
-        ),
+        (vec![6, 5, 7], vec![vec![4.0, 2.0, 1.0], vec![-1.0, 4.0, -2.0], vec![2.0, -2.0, 4.0]]),
     ];
     for (dims, vectors) in cases {
         let grid = CellGrid::new(dims).unwrap();
         let directions = linesweep_core::DirectionSet::from_vectors(grid.dim(), &vectors).unwrap();
-        let case = Case {
-            grid,
-            directions,
-            layout: StorageLayout::Contiguous,
-        };
+        let case = Case { grid, directions, layout: StorageLayout::Contiguous };
         for pattern in snap(&case, 1) {
             for centre in cell_centres(&case.grid) {
                 let projected = pattern.project(&centre);
@@ -532,8 +458,6 @@ fn is_neighbour_fallback(pattern: &SweepPattern, coords: &[i64], ray: u32) -> bo
     if ray == NO_RAY {
         return true;
     }
-    let own = pattern
-        .lattice()
-        .coords(pattern.rays()[ray as usize].lattice_cell as usize);
+    let own = pattern.lattice().coords(pattern.rays()[ray as usize].lattice_cell as usize);
     own.as_slice() != coords && own.iter().zip(coords).all(|(a, b)| (a - b).abs() <= 1)
 }

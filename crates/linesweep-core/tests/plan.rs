@@ -8,21 +8,14 @@ use common::{Case, case, cell_centres, samples};
 use linesweep_core::cpu::{self, CpuAccumulator, CpuCondenser, CpuDirectStore, Sample};
 use linesweep_core::plan::{CELL_RAY_BYTES, RAY_RECORD_BYTES};
 use linesweep_core::{
-    CellGrid, DirectionSet, PatternKind, PlanLimits, StorageLayout, SweepError, SweepPattern,
-    SweepPlan, build_patterns,
+    CellGrid, DirectionSet, PatternKind, PlanLimits, StorageLayout, SweepError, SweepPattern, SweepPlan,
+    build_patterns,
 };
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
 fn patterns(case: &Case, kind: PatternKind) -> Vec<SweepPattern> {
-    build_patterns(
-        &case.grid,
-        &case.grid.space(),
-        &case.directions,
-        kind,
-        case.layout,
-    )
-    .expect("valid inputs")
+    build_patterns(&case.grid, &case.grid.space(), &case.directions, kind, case.layout).expect("valid inputs")
 }
 
 /// Uniform with a grid in [0.6, 2.0], or SnapToGrid with spacing 1 or 2.
@@ -36,9 +29,7 @@ fn kind() -> impl Strategy<Value = PatternKind> {
 /// The groups of rays a plan never splits: single rays, or interleave groups.
 fn groups(pattern: &SweepPattern) -> impl Iterator<Item = Range<usize>> + '_ {
     let (rays, width) = (pattern.rays().len(), pattern.stride() as usize);
-    (0..rays)
-        .step_by(width)
-        .map(move |start| start..(start + width).min(rays))
+    (0..rays).step_by(width).map(move |start| start..(start + width).min(rays))
 }
 
 /// The smallest budget any plan of `patterns` fits: the largest lookup table, or the
@@ -73,37 +64,15 @@ fn total_bytes(patterns: &[SweepPattern], bytes_per_sample: u64) -> u64 {
 
 /// Every invariant of a plan: each ray in exactly one part, every binding within the budget,
 /// parts packed into their batch's buffers, and the storage of a direction's parts disjoint.
-fn check_plan(
-    patterns: &[SweepPattern],
-    plan: &SweepPlan,
-    budget: u64,
-) -> Result<(), TestCaseError> {
+fn check_plan(patterns: &[SweepPattern], plan: &SweepPlan, budget: u64) -> Result<(), TestCaseError> {
     let bytes_per_sample = plan.bytes_per_sample;
     let mut covered: Vec<Vec<u32>> = patterns.iter().map(|p| vec![0; p.rays().len()]).collect();
     let mut storage_of_direction: Vec<Vec<Range<u64>>> = vec![Vec::new(); patterns.len()];
     for (b, batch) in plan.batches.iter().enumerate() {
         prop_assert!(!batch.parts.is_empty(), "batch {} is empty", b);
-        prop_assert!(
-            batch.sweep_bytes <= budget,
-            "batch {}: sweep {} > {}",
-            b,
-            batch.sweep_bytes,
-            budget
-        );
-        prop_assert!(
-            batch.ray_bytes <= budget,
-            "batch {}: rays {} > {}",
-            b,
-            batch.ray_bytes,
-            budget
-        );
-        prop_assert!(
-            batch.table_bytes <= budget,
-            "batch {}: tables {} > {}",
-            b,
-            batch.table_bytes,
-            budget
-        );
+        prop_assert!(batch.sweep_bytes <= budget, "batch {}: sweep {} > {}", b, batch.sweep_bytes, budget);
+        prop_assert!(batch.ray_bytes <= budget, "batch {}: rays {} > {}", b, batch.ray_bytes, budget);
+        prop_assert!(batch.table_bytes <= budget, "batch {}: tables {} > {}", b, batch.table_bytes, budget);
         let (mut words, mut rays, mut entries) = (0u64, 0u64, 0u64);
         let mut tables: Vec<(usize, u64)> = Vec::new();
         for part in &batch.parts {
@@ -143,24 +112,13 @@ fn check_plan(
     }
     for (direction, counts) in covered.iter().enumerate() {
         if let Some(ray) = counts.iter().position(|&c| c != 1) {
-            prop_assert!(
-                false,
-                "direction {} ray {} is in {} parts",
-                direction,
-                ray,
-                counts[ray]
-            );
+            prop_assert!(false, "direction {} ray {} is in {} parts", direction, ray, counts[ray]);
         }
     }
     for ranges in &mut storage_of_direction {
         ranges.sort_by_key(|r| r.start);
         for pair in ranges.windows(2) {
-            prop_assert!(
-                pair[0].end <= pair[1].start,
-                "storage {:?} and {:?} overlap",
-                pair[0],
-                pair[1]
-            );
+            prop_assert!(pair[0].end <= pair[1].start, "storage {:?} and {:?} overlap", pair[0], pair[1]);
         }
     }
     prop_assert!(plan.peak_bytes() <= 3 * budget);
@@ -214,46 +172,27 @@ proptest! {
     }
 }
 
-fn snap_case(
-    dims: Vec<u32>,
-    vectors: &[Vec<f64>],
-    layout: StorageLayout,
-) -> (CellGrid, Vec<SweepPattern>) {
+fn snap_case(dims: Vec<u32>, vectors: &[Vec<f64>], layout: StorageLayout) -> (CellGrid, Vec<SweepPattern>) {
     let grid = CellGrid::new(dims).unwrap();
     let directions = DirectionSet::from_vectors(grid.dim(), vectors).unwrap();
-    let case = Case {
-        grid,
-        directions,
-        layout,
-    };
+    let case = Case { grid, directions, layout };
     let patterns = patterns(&case, PatternKind::SnapToGrid { spacing: 1 });
     (case.grid, patterns)
 }
 
 /// Three 2-D directions of 24 x 24 cells.
 fn three_directions(layout: StorageLayout) -> (CellGrid, Vec<SweepPattern>) {
-    snap_case(
-        vec![24, 24],
-        &[vec![1.0, 0.7], vec![-0.3, 1.0], vec![-1.0, -1.0]],
-        layout,
-    )
+    snap_case(vec![24, 24], &[vec![1.0, 0.7], vec![-0.3, 1.0], vec![-1.0, -1.0]], layout)
 }
 
 #[test]
 fn tiny_budget_splits_directions_over_batches() {
-    for layout in [
-        StorageLayout::Contiguous,
-        StorageLayout::Interleaved { width: 4 },
-    ] {
+    for layout in [StorageLayout::Contiguous, StorageLayout::Interleaved { width: 4 }] {
         let (_, patterns) = three_directions(layout);
         let budget = smallest_budget(&patterns, 4).max(600);
         let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(budget)).unwrap();
         check_plan(&patterns, &plan, budget).unwrap();
-        assert!(
-            plan.batches.len() >= 6,
-            "{layout:?}: {} batches",
-            plan.batches.len()
-        );
+        assert!(plan.batches.len() >= 6, "{layout:?}: {} batches", plan.batches.len());
         for (direction, pattern) in patterns.iter().enumerate() {
             let ranges: Vec<Range<usize>> = plan
                 .batches
@@ -262,16 +201,10 @@ fn tiny_budget_splits_directions_over_batches() {
                 .filter(|p| p.direction == direction)
                 .map(|p| p.rays.clone())
                 .collect();
-            assert!(
-                ranges.len() >= 2,
-                "{layout:?}: direction {direction} is not split: {ranges:?}"
-            );
+            assert!(ranges.len() >= 2, "{layout:?}: direction {direction} is not split: {ranges:?}");
             assert_eq!(ranges[0].start, 0);
             assert_eq!(ranges[ranges.len() - 1].end, pattern.rays().len());
-            assert!(
-                ranges.windows(2).all(|w| w[0].end == w[1].start),
-                "{ranges:?}"
-            );
+            assert!(ranges.windows(2).all(|w| w[0].end == w[1].start), "{ranges:?}");
         }
     }
 }
@@ -290,29 +223,14 @@ fn generous_budget_is_one_batch() {
 fn budget_below_one_ray_is_too_small() {
     let (_, patterns) = three_directions(StorageLayout::Contiguous);
     let bytes_per_sample = 64;
-    let longest = patterns
-        .iter()
-        .flat_map(|p| p.rays())
-        .map(|r| r.steps as u64)
-        .max()
-        .unwrap()
-        * bytes_per_sample;
-    let table = patterns
-        .iter()
-        .map(|p| p.cell_ray().len() as u64 * CELL_RAY_BYTES)
-        .max()
-        .unwrap();
-    assert!(
-        table < longest,
-        "the ray, not a table, must be the binding constraint"
-    );
+    let longest =
+        patterns.iter().flat_map(|p| p.rays()).map(|r| r.steps as u64).max().unwrap() * bytes_per_sample;
+    let table = patterns.iter().map(|p| p.cell_ray().len() as u64 * CELL_RAY_BYTES).max().unwrap();
+    assert!(table < longest, "the ray, not a table, must be the binding constraint");
     let budget = longest - 1;
     assert_eq!(
         SweepPlan::new(&patterns, bytes_per_sample, PlanLimits::binding(budget)),
-        Err(SweepError::BudgetTooSmall {
-            budget,
-            needed: longest
-        })
+        Err(SweepError::BudgetTooSmall { budget, needed: longest })
     );
 }
 
@@ -322,10 +240,7 @@ fn budget_below_a_lookup_table_is_too_small() {
     let table = patterns[0].cell_ray().len() as u64 * CELL_RAY_BYTES;
     assert_eq!(
         SweepPlan::new(&patterns, 0, PlanLimits::binding(table - 1)),
-        Err(SweepError::BudgetTooSmall {
-            budget: table - 1,
-            needed: table
-        })
+        Err(SweepError::BudgetTooSmall { budget: table - 1, needed: table })
     );
 }
 
@@ -339,19 +254,13 @@ fn budget_below_an_interleave_group_is_too_small() {
     let budget = group - 1;
     assert_eq!(
         SweepPlan::new(&patterns, 0, PlanLimits::binding(budget)),
-        Err(SweepError::BudgetTooSmall {
-            budget,
-            needed: group
-        })
+        Err(SweepError::BudgetTooSmall { budget, needed: group })
     );
 }
 
 #[test]
 fn no_patterns_is_no_directions() {
-    assert_eq!(
-        SweepPlan::new(&[], 4, PlanLimits::binding(1 << 20)),
-        Err(SweepError::NoDirections)
-    );
+    assert_eq!(SweepPlan::new(&[], 4, PlanLimits::binding(1 << 20)), Err(SweepError::NoDirections));
 }
 
 /// A condenser that remembers nothing and emits the direction of each sample.
@@ -409,16 +318,12 @@ fn cpu_executor_counts_one_sample_per_direction_and_cell() {
         vec![2.0, 1.0, 0.0],
         vec![0.0, 0.0, 1.0],
     ];
-    for layout in [
-        StorageLayout::Contiguous,
-        StorageLayout::Interleaved { width: 4 },
-    ] {
+    for layout in [StorageLayout::Contiguous, StorageLayout::Interleaved { width: 4 }] {
         let (grid, patterns) = snap_case(vec![6, 5, 7], &vectors, layout);
         let bytes_per_sample = 4;
         let tiny = smallest_budget(&patterns, bytes_per_sample).max(256);
         for budget in [total_bytes(&patterns, bytes_per_sample), tiny] {
-            let plan =
-                SweepPlan::new(&patterns, bytes_per_sample, PlanLimits::binding(budget)).unwrap();
+            let plan = SweepPlan::new(&patterns, bytes_per_sample, PlanLimits::binding(budget)).unwrap();
             if budget == tiny {
                 assert!(
                     plan.batches.len() > patterns.len(),
@@ -429,31 +334,13 @@ fn cpu_executor_counts_one_sample_per_direction_and_cell() {
                 assert_eq!(plan.batches.len(), 1);
             }
             let expected = vec![1; patterns.len()];
-            let gathered = cpu::run_two_pass(
-                &grid,
-                &patterns,
-                &plan,
-                &DirectionOf,
-                &CountPerDirection(patterns.len()),
-            );
+            let gathered =
+                cpu::run_two_pass(&grid, &patterns, &plan, &DirectionOf, &CountPerDirection(patterns.len()));
             let mut stored = vec![vec![0; patterns.len()]; grid.len()];
-            cpu::run_direct(
-                &grid,
-                &patterns,
-                &plan,
-                &DirectionOf,
-                &StoreCount,
-                &mut stored,
-            );
+            cpu::run_direct(&grid, &patterns, &plan, &DirectionOf, &StoreCount, &mut stored);
             for (cell, centre) in cell_centres(&grid).enumerate() {
-                assert_eq!(
-                    gathered[cell], expected,
-                    "{layout:?}, budget {budget}: two-pass at {centre:?}"
-                );
-                assert_eq!(
-                    stored[cell], expected,
-                    "{layout:?}, budget {budget}: direct at {centre:?}"
-                );
+                assert_eq!(gathered[cell], expected, "{layout:?}, budget {budget}: two-pass at {centre:?}");
+                assert_eq!(stored[cell], expected, "{layout:?}, budget {budget}: direct at {centre:?}");
             }
         }
         let total: u64 = patterns.iter().map(|p| samples(p).count() as u64).sum();

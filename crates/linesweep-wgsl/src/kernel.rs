@@ -48,11 +48,7 @@ pub struct KernelOptions {
 impl KernelOptions {
     /// Options for dimension `dim` with the default workgroup size of 64.
     pub fn new(dim: usize) -> Self {
-        Self {
-            dim,
-            workgroup_size: 64,
-            snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32,
-        }
+        Self { dim, workgroup_size: 64, snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32 }
     }
 
     fn lattice_dim(&self) -> usize {
@@ -105,11 +101,7 @@ impl Assembler {
         }
         let lines = code.lines().count();
         self.source.push_str(&code);
-        self.sections.push(Section {
-            name: name.into(),
-            first_line,
-            lines,
-        });
+        self.sections.push(Section { name: name.into(), first_line, lines });
     }
 }
 
@@ -150,10 +142,7 @@ pub fn part_record(options: &KernelOptions) -> StructDef {
 /// The generated `SweepParams`: per-dispatch constants.
 pub fn sweep_params(options: &KernelOptions) -> StructDef {
     StructDef::new("SweepParams")
-        .field(
-            "dims",
-            WgslType::Array(Box::new(WgslType::U32), options.dim as u32),
-        )
+        .field("dims", WgslType::Array(Box::new(WgslType::U32), options.dim as u32))
         .field("cell_offset", WgslType::U32)
         .field("cell_count", WgslType::U32)
         .field("part_count", WgslType::U32)
@@ -263,19 +252,10 @@ fn function(asm: &mut Assembler, section: String, signature: &str, body: &str) {
     let lines = body.lines().count();
     asm.source.push_str(&body);
     asm.source.push_str("}\n");
-    asm.sections.push(Section {
-        name: section,
-        first_line,
-        lines,
-    });
+    asm.sections.push(Section { name: section, first_line, lines });
 }
 
-fn condenser_sections(
-    asm: &mut Assembler,
-    c: &dyn Condenser,
-    next: &mut u32,
-    all: &mut Vec<Binding>,
-) {
+fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, all: &mut Vec<Binding>) {
     let who = format!("condenser {}", c.name());
     parameters_and_bindings(asm, &who, &c.parameters(), &c.bindings(), next, all);
     let mut state = c.state();
@@ -291,12 +271,7 @@ fn condenser_sections(
     if !helpers.is_empty() {
         asm.add(format!("{who}: helpers"), &helpers);
     }
-    function(
-        asm,
-        format!("{who}: init"),
-        "fn condenser_init(ray: RayInfo) -> CondenserState",
-        &c.init(),
-    );
+    function(asm, format!("{who}: init"), "fn condenser_init(ray: RayInfo) -> CondenserState", &c.init());
     function(
         asm,
         format!("{who}: digest"),
@@ -337,11 +312,7 @@ fn finish(
         }
         asm.sections.insert(
             1,
-            Section {
-                name: "generated vector helpers".into(),
-                first_line: header_end + 1,
-                lines: count,
-            },
+            Section { name: "generated vector helpers".into(), first_line: header_end + 1, lines: count },
         );
         asm.source = source;
     }
@@ -368,57 +339,33 @@ fn locate(sections: &[Section], line: usize) -> (String, usize) {
         .unwrap_or_else(|| ("generated code".into(), line))
 }
 
-fn validate(
-    source: &str,
-    sections: &[Section],
-    float_atomics: bool,
-) -> Result<naga::Module, CodegenError> {
+fn validate(source: &str, sections: &[Section], float_atomics: bool) -> Result<naga::Module, CodegenError> {
     let module = naga::front::wgsl::parse_str(source).map_err(|e| {
-        let line = e
-            .location(source)
-            .map(|l| l.line_number as usize)
-            .unwrap_or(0);
+        let line = e.location(source).map(|l| l.line_number as usize).unwrap_or(0);
         let (snippet, line) = locate(sections, line);
-        CodegenError::Parse {
-            snippet,
-            line,
-            message: e.message().to_string(),
-        }
+        CodegenError::Parse { snippet, line, message: e.message().to_string() }
     })?;
     let mut caps = Capabilities::default();
     if float_atomics {
         caps |= Capabilities::SHADER_FLOAT32_ATOMIC;
     }
-    Validator::new(ValidationFlags::all(), caps)
-        .validate(&module)
-        .map_err(|e| {
-            let line = e
-                .spans()
-                .next()
-                .map(|(span, _)| span.location(source).line_number as usize)
-                .unwrap_or(0);
-            let (snippet, line) = locate(sections, line);
-            let mut message = e.as_inner().to_string();
-            let mut cause = std::error::Error::source(e.as_inner());
-            while let Some(c) = cause {
-                message.push_str(&format!(": {c}"));
-                cause = c.source();
-            }
-            CodegenError::Validation {
-                snippet,
-                line,
-                message,
-            }
-        })?;
+    Validator::new(ValidationFlags::all(), caps).validate(&module).map_err(|e| {
+        let line = e.spans().next().map(|(span, _)| span.location(source).line_number as usize).unwrap_or(0);
+        let (snippet, line) = locate(sections, line);
+        let mut message = e.as_inner().to_string();
+        let mut cause = std::error::Error::source(e.as_inner());
+        while let Some(c) = cause {
+            message.push_str(&format!(": {c}"));
+            cause = c.source();
+        }
+        CodegenError::Validation { snippet, line, message }
+    })?;
     Ok(module)
 }
 
 /// WGSL constants must be finite: a non-finite `f32` parameter is an error naming it.
 fn check_parameters(parameters: &[Parameter]) -> Result<(), CodegenError> {
-    match parameters
-        .iter()
-        .find(|p| matches!(p.value, ParameterValue::F32(x) if !x.is_finite()))
-    {
+    match parameters.iter().find(|p| matches!(p.value, ParameterValue::F32(x) if !x.is_finite())) {
         Some(p) => Err(CodegenError::Options(format!(
             "parameter {} is not finite; WGSL constants must be finite numbers",
             p.name
@@ -515,14 +462,7 @@ pub fn direct(
     let (mut next, mut bindings) = (0, Vec::new());
     condenser_sections(&mut asm, condenser, &mut next, &mut bindings);
     let who = format!("store {}", store.name());
-    parameters_and_bindings(
-        &mut asm,
-        &who,
-        &store.parameters(),
-        &store.bindings(),
-        &mut next,
-        &mut bindings,
-    );
+    parameters_and_bindings(&mut asm, &who, &store.parameters(), &store.bindings(), &mut next, &mut bindings);
     let (element, float_atomics) = match store.output() {
         DirectOutput::AtomicU32 => ("atomic<u32>", false),
         DirectOutput::AtomicF32 => ("atomic<f32>", true),

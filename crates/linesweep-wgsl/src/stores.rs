@@ -32,11 +32,7 @@ impl DirectStore for AtomicAddF32 {
         "AtomicAddF32"
     }
     fn output(&self) -> DirectOutput {
-        if self.native {
-            DirectOutput::AtomicF32
-        } else {
-            DirectOutput::AtomicU32
-        }
+        if self.native { DirectOutput::AtomicF32 } else { DirectOutput::AtomicU32 }
     }
     fn store(&self) -> String {
         if self.native {

@@ -44,10 +44,7 @@ pub enum ParameterValue {
 impl Parameter {
     /// A parameter named `name`.
     pub fn new(name: impl Into<String>, value: ParameterValue) -> Self {
-        Self {
-            name: name.into(),
-            value,
-        }
+        Self { name: name.into(), value }
     }
 
     /// The WGSL `const` declaration.
@@ -105,22 +102,12 @@ pub struct Chunking {
 impl Binding {
     /// A read-only storage binding.
     pub fn read(name: impl Into<String>, ty: impl Into<String>) -> Self {
-        Self {
-            name: name.into(),
-            ty: ty.into(),
-            access: Access::Read,
-            chunking: None,
-        }
+        Self { name: name.into(), ty: ty.into(), access: Access::Read, chunking: None }
     }
 
     /// A read-write storage binding.
     pub fn read_write(name: impl Into<String>, ty: impl Into<String>) -> Self {
-        Self {
-            name: name.into(),
-            ty: ty.into(),
-            access: Access::ReadWrite,
-            chunking: None,
-        }
+        Self { name: name.into(), ty: ty.into(), access: Access::ReadWrite, chunking: None }
     }
 
     /// A read-only array of `element`s that may exceed one binding: it becomes the buffers

@@ -101,10 +101,7 @@ pub struct StructLayout {
 impl StructDef {
     /// A struct named `name` with no fields yet.
     pub fn new(name: impl Into<String>) -> Self {
-        Self {
-            name: name.into(),
-            fields: Vec::new(),
-        }
+        Self { name: name.into(), fields: Vec::new() }
     }
 
     /// Adds a field.
@@ -126,11 +123,7 @@ impl StructDef {
             offset += ty.size();
             align = align.max(ty.align());
         }
-        StructLayout {
-            fields,
-            size: round_up(offset.max(4), align),
-            align,
-        }
+        StructLayout { fields, size: round_up(offset.max(4), align), align }
     }
 
     /// WGSL declaration, fields in layout order.
@@ -147,10 +140,7 @@ impl StructDef {
 impl StructLayout {
     /// Byte offset of field `name`.
     pub fn offset(&self, name: &str) -> Option<u32> {
-        self.fields
-            .iter()
-            .find(|(n, _, _)| n == name)
-            .map(|(_, _, o)| *o)
+        self.fields.iter().find(|(n, _, _)| n == name).map(|(_, _, o)| *o)
     }
 }
 
@@ -164,10 +154,7 @@ pub struct StructWriter<'a> {
 impl<'a> StructWriter<'a> {
     /// A zeroed instance.
     pub fn new(layout: &'a StructLayout) -> Self {
-        Self {
-            layout,
-            bytes: vec![0; layout.size as usize],
-        }
+        Self { layout, bytes: vec![0; layout.size as usize] }
     }
 
     fn put(&mut self, name: &str, words: impl IntoIterator<Item = u32>) -> &mut Self {

@@ -32,13 +32,7 @@ pub fn vector_types(dim: usize) -> (String, String) {
 pub fn to_vec(dim: usize) -> String {
     let body = match dim {
         1 => "a[0]".to_string(),
-        2..=4 => format!(
-            "Vec({})",
-            (0..dim)
-                .map(|i| format!("a[{i}]"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        2..=4 => format!("Vec({})", (0..dim).map(|i| format!("a[{i}]")).collect::<Vec<_>>().join(", ")),
         _ => "a".to_string(),
     };
     format!("fn to_vec(a: array<f32, DIM>) -> Vec {{\n    return {body};\n}}\n")
@@ -55,21 +49,14 @@ pub fn helper(name: &str, dim: usize) -> Option<String> {
         if native {
             format!("return a {op} b;")
         } else {
-            format!(
-                "return Vec({});",
-                unrolled(dim, |i| format!("a[{i}] {op} b[{i}]"))
-            )
+            format!("return Vec({});", unrolled(dim, |i| format!("a[{i}] {op} b[{i}]")))
         }
     };
     let body = match name {
         "vec_get" => (
             "a: Vec, i: u32",
             "f32",
-            if dim == 1 {
-                "return a;".into()
-            } else {
-                "var c = a;\n    return c[i];".into()
-            },
+            if dim == 1 { "return a;".into() } else { "var c = a;\n    return c[i];".into() },
         ),
         "vec_add" => ("a: Vec, b: Vec", "Vec", elementwise("+")),
         "vec_sub" => ("a: Vec, b: Vec", "Vec", elementwise("-")),
@@ -92,29 +79,19 @@ pub fn helper(name: &str, dim: usize) -> Option<String> {
                 2..=4 => "return dot(a, b);".into(),
                 _ => format!(
                     "return {};",
-                    (0..dim)
-                        .map(|i| format!("a[{i}] * b[{i}]"))
-                        .collect::<Vec<_>>()
-                        .join(" + ")
+                    (0..dim).map(|i| format!("a[{i}] * b[{i}]")).collect::<Vec<_>>().join(" + ")
                 ),
             },
         ),
         "vec_length" => ("a: Vec", "f32", "return sqrt(vec_dot(a, a));".into()),
-        "vec_normalize" => (
-            "a: Vec",
-            "Vec",
-            "return vec_scale(a, 1.0 / vec_length(a));".into(),
-        ),
+        "vec_normalize" => ("a: Vec", "Vec", "return vec_scale(a, 1.0 / vec_length(a));".into()),
         "vec_round" => (
             "a: Vec",
             "IVec",
             if native {
                 "return IVec(floor(a + 0.5));".into()
             } else {
-                format!(
-                    "return IVec({});",
-                    unrolled(dim, |i| format!("i32(floor(a[{i}] + 0.5))"))
-                )
+                format!("return IVec({});", unrolled(dim, |i| format!("i32(floor(a[{i}] + 0.5))")))
             },
         ),
         "vec_from_ivec" => (
@@ -134,20 +111,13 @@ pub fn helper(name: &str, dim: usize) -> Option<String> {
 
 /// Definitions of the helpers called in `source` (and those they call), in dependency order.
 pub fn helpers_used(source: &str, dim: usize) -> String {
-    let mut wanted: Vec<&str> = HELPERS
-        .iter()
-        .copied()
-        .filter(|h| source.contains(&format!("{h}(")))
-        .collect();
+    let mut wanted: Vec<&str> =
+        HELPERS.iter().copied().filter(|h| source.contains(&format!("{h}("))).collect();
     if wanted.contains(&"vec_normalize") {
         wanted.extend(["vec_scale", "vec_length"]);
     }
     if wanted.contains(&"vec_length") {
         wanted.push("vec_dot");
     }
-    HELPERS
-        .iter()
-        .filter(|h| wanted.contains(h))
-        .filter_map(|h| helper(h, dim))
-        .collect()
+    HELPERS.iter().filter(|h| wanted.contains(h)).filter_map(|h| helper(h, dim)).collect()
 }

@@ -34,17 +34,10 @@ pub struct BruteOutput {
 
 fn check(azimuths: &[[f64; 2]]) -> Result<(), AoError> {
     if azimuths.is_empty() {
-        return Err(AoError::Input(
-            "brute force needs at least one azimuth".into(),
-        ));
+        return Err(AoError::Input("brute force needs at least one azimuth".into()));
     }
-    if azimuths
-        .iter()
-        .any(|s| !(s[0].is_finite() && s[1].is_finite()) || s[0].hypot(s[1]) < 1e-6)
-    {
-        return Err(AoError::Input(
-            "every brute-force step vector must be finite and non-zero".into(),
-        ));
+    if azimuths.iter().any(|s| !(s[0].is_finite() && s[1].is_finite()) || s[0].hypot(s[1]) < 1e-6) {
+        return Err(AoError::Input("every brute-force step vector must be finite and non-zero".into()));
     }
     Ok(())
 }
@@ -58,12 +51,7 @@ pub fn brute(
 ) -> Result<BruteOutput, AoError> {
     check(azimuths)?;
     params.validate()?;
-    let mut p: Vec<u32> = vec![
-        depth.width,
-        depth.height,
-        azimuths.len() as u32,
-        params.estimator.tag(),
-    ];
+    let mut p: Vec<u32> = vec![depth.width, depth.height, azimuths.len() as u32, params.estimator.tag()];
     for x in [
         params.pixel_size as f32,
         params.falloff.radius_sq.unwrap_or(0.0) as f32,
@@ -72,19 +60,13 @@ pub fn brute(
     ] {
         p.push(x.to_bits());
     }
-    let steps: Vec<f32> = azimuths
-        .iter()
-        .flat_map(|s| [s[0] as f32, s[1] as f32])
-        .collect();
+    let steps: Vec<f32> = azimuths.iter().flat_map(|s| [s[0] as f32, s[1] as f32]).collect();
     let out = run_pointwise(
         ctx,
         "shaders/ao_brute.wgsl",
         SHADER,
         bytemuck::cast_slice(&p),
-        &[
-            bytemuck::cast_slice(&steps),
-            bytemuck::cast_slice(&depth.depth),
-        ],
+        &[bytemuck::cast_slice(&steps), bytemuck::cast_slice(&depth.depth)],
         depth.depth.len() as u64 * 4,
         depth.depth.len() as u64,
     )?;
@@ -96,14 +78,7 @@ pub fn brute(
 }
 
 /// The obscurance of one pixel along one azimuth, marching with step vector `s`.
-fn march(
-    depth: &DepthMap,
-    params: &AoParams,
-    x: u32,
-    y: u32,
-    s: [f64; 2],
-    estimator: Estimator,
-) -> f64 {
+fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estimator: Estimator) -> f64 {
     let hp = -(depth.at(x, y) as f64);
     let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
     let step_length = s[0].hypot(s[1]);
@@ -127,27 +102,17 @@ fn march(
 }
 
 /// Brute force on the CPU (all cores), the twin of the GPU shader.
-pub fn brute_cpu(
-    depth: &DepthMap,
-    params: &AoParams,
-    azimuths: &[[f64; 2]],
-) -> Result<Vec<f32>, AoError> {
+pub fn brute_cpu(depth: &DepthMap, params: &AoParams, azimuths: &[[f64; 2]]) -> Result<Vec<f32>, AoError> {
     check(azimuths)?;
     params.validate()?;
     Ok((0..depth.depth.len())
         .into_par_iter()
         .map(|i| {
-            let (x, y) = (
-                (i % depth.width as usize) as u32,
-                (i / depth.width as usize) as u32,
-            );
+            let (x, y) = ((i % depth.width as usize) as u32, (i / depth.width as usize) as u32);
             if !depth_valid(depth.at(x, y), params.invalid_below) {
                 return f32::NAN;
             }
-            let total: f64 = azimuths
-                .iter()
-                .map(|&s| march(depth, params, x, y, s, params.estimator))
-                .sum();
+            let total: f64 = azimuths.iter().map(|&s| march(depth, params, x, y, s, params.estimator)).sum();
             obscurance(total, azimuths.len()) as f32
         })
         .collect())
@@ -161,9 +126,8 @@ pub fn brute_along_patterns_cpu(
     params: &AoParams,
     patterns: &[SweepPattern],
 ) -> Result<Vec<f32>, AoError> {
-    let pixels: Vec<(u32, u32)> = (0..depth.height)
-        .flat_map(|y| (0..depth.width).map(move |x| (x, y)))
-        .collect();
+    let pixels: Vec<(u32, u32)> =
+        (0..depth.height).flat_map(|y| (0..depth.width).map(move |x| (x, y))).collect();
     brute_along_patterns_at(depth, params, patterns, &pixels)
 }
 
@@ -175,10 +139,7 @@ pub fn brute_along_patterns_at(
     pixels: &[(u32, u32)],
 ) -> Result<Vec<f32>, AoError> {
     params.validate()?;
-    if let Some(&(x, y)) = pixels
-        .iter()
-        .find(|&&(x, y)| x >= depth.width || y >= depth.height)
-    {
+    if let Some(&(x, y)) = pixels.iter().find(|&&(x, y)| x >= depth.width || y >= depth.height) {
         return Err(AoError::Input(format!(
             "pixel ({x}, {y}) lies outside the {}x{} depth map",
             depth.width, depth.height
@@ -207,11 +168,7 @@ pub fn brute_along_patterns_at(
                         let d = d as f64;
                         let q = pattern.sample_position(ray, j);
                         let (qx, qy) = (q[0].floor(), q[1].floor());
-                        if qx < 0.0
-                            || qy < 0.0
-                            || qx >= depth.width as f64
-                            || qy >= depth.height as f64
-                        {
+                        if qx < 0.0 || qy < 0.0 || qx >= depth.width as f64 || qy >= depth.height as f64 {
                             continue;
                         }
                         let zq = depth.at(qx as u32, qy as u32);

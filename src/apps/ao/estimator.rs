@@ -75,11 +75,7 @@ pub struct Walk {
 impl Walk {
     /// A walk starting at tangent elevation 0 (no normal map).
     pub fn new(estimator: Estimator) -> Self {
-        Self {
-            estimator,
-            sin_star: 0.0,
-            occlusion: 0.0,
-        }
+        Self { estimator, sin_star: 0.0, occlusion: 0.0 }
     }
 
     /// Takes in an occluder `dh` above the pixel (world units) at horizontal distance `d`

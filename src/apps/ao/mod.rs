@@ -61,11 +61,7 @@ impl DepthMap {
                 depth.len()
             )));
         }
-        Ok(Self {
-            width,
-            height,
-            depth,
-        })
+        Ok(Self { width, height, depth })
     }
 
     /// Depth at pixel `(x, y)`.
@@ -136,10 +132,7 @@ impl Default for AoParams {
             directions: 16,
             estimator: Estimator::Integral,
             pixel_size: 1.0,
-            falloff: Falloff {
-                radius_sq: Some(400.0),
-                cutoff: 0.01,
-            },
+            falloff: Falloff { radius_sq: Some(400.0), cutoff: 0.01 },
             pattern: AoPattern::SnapToGrid { spacing: 1 },
             invalid_below: f32::NEG_INFINITY,
             seed: 7,
@@ -156,28 +149,19 @@ impl AoParams {
             return bad("at least one direction is needed".into());
         }
         if !(self.pixel_size.is_finite() && self.pixel_size > 0.0) {
-            return bad(format!(
-                "pixel size {} must be positive and finite",
-                self.pixel_size
-            ));
+            return bad(format!("pixel size {} must be positive and finite", self.pixel_size));
         }
         if let Some(r) = self.falloff.radius_sq {
             if !(r.is_finite() && r > 0.0) {
-                return bad(format!(
-                    "falloff R {r} must be positive and finite (or `inf`)"
-                ));
+                return bad(format!("falloff R {r} must be positive and finite (or `inf`)"));
             }
         }
         if !(self.falloff.cutoff.is_finite() && (0.0..1.0).contains(&self.falloff.cutoff)) {
             return bad(format!("cutoff {} must lie in [0, 1)", self.falloff.cutoff));
         }
-        if let Some(c) = self
-            .stack_capacity
-            .filter(|c| !c.is_power_of_two() || !(2..=MAX_STACK).contains(c))
+        if let Some(c) = self.stack_capacity.filter(|c| !c.is_power_of_two() || !(2..=MAX_STACK).contains(c))
         {
-            return bad(format!(
-                "stack capacity {c} must be a power of two in 2..={MAX_STACK}"
-            ));
+            return bad(format!("stack capacity {c} must be a power of two in 2..={MAX_STACK}"));
         }
         if self.invalid_below.is_nan() {
             return bad("invalid-below must be a number".into());
@@ -215,28 +199,17 @@ impl AoParams {
 }
 
 /// The sweep patterns of an AO run over `depth`.
-pub fn patterns(
-    depth: &DepthMap,
-    params: &AoParams,
-) -> Result<(CellGrid, Vec<SweepPattern>), AoError> {
+pub fn patterns(depth: &DepthMap, params: &AoParams) -> Result<(CellGrid, Vec<SweepPattern>), AoError> {
     params.validate()?;
     let grid = CellGrid::new(vec![depth.width, depth.height])?;
     let directions = DirectionSet::spread(
         2,
         params.directions,
-        &SpreadOptions {
-            seed: params.seed,
-            ..Default::default()
-        },
+        &SpreadOptions { seed: params.seed, ..Default::default() },
     )?
     .ordered_for_batches();
-    let patterns = build_patterns(
-        &grid,
-        &grid.space(),
-        &directions,
-        params.pattern_kind(),
-        StorageLayout::Contiguous,
-    )?;
+    let patterns =
+        build_patterns(&grid, &grid.space(), &directions, params.pattern_kind(), StorageLayout::Contiguous)?;
     Ok((grid, patterns))
 }
 
@@ -291,20 +264,8 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
     let k = kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
-    let out = run(
-        ctx,
-        &k,
-        &SweepJob {
-            grid: &grid,
-            patterns: &patterns,
-            plan: &plan,
-            inputs: &inputs,
-        },
-    )?;
-    Ok(AoOutput {
-        ao: out.values_f32(),
-        report: out.report,
-    })
+    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+    Ok(AoOutput { ao: out.values_f32(), report: out.report })
 }
 
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
@@ -312,11 +273,5 @@ pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoErro
     let (grid, patterns) = patterns(depth, params)?;
     let (condenser, accumulator) = parts(depth, params, u64::MAX);
     let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
-    Ok(linesweep_core::cpu::run_two_pass(
-        &grid,
-        &patterns,
-        &plan,
-        &condenser,
-        &accumulator,
-    ))
+    Ok(linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &accumulator))
 }

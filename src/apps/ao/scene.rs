@@ -9,11 +9,8 @@ pub fn builtin_scene(width: u32, height: u32) -> DepthMap {
     let (w, h) = (width as f32, height as f32);
     let s = w.min(h);
     let mut depth = vec![100.0f32; (width * height) as usize];
-    let boxes = [
-        (0.15, 0.20, 0.35, 0.45, 0.12),
-        (0.55, 0.15, 0.80, 0.30, 0.25),
-        (0.60, 0.60, 0.75, 0.85, 0.06),
-    ];
+    let boxes =
+        [(0.15, 0.20, 0.35, 0.45, 0.12), (0.55, 0.15, 0.80, 0.30, 0.25), (0.60, 0.60, 0.75, 0.85, 0.06)];
     let spheres = [(0.30, 0.72, 0.13), (0.85, 0.50, 0.08)];
     for y in 0..height {
         for x in 0..width {
@@ -38,9 +35,5 @@ pub fn builtin_scene(width: u32, height: u32) -> DepthMap {
             depth[(y * width + x) as usize] = z;
         }
     }
-    DepthMap {
-        width,
-        height,
-        depth,
-    }
+    DepthMap { width, height, depth }
 }

@@ -13,9 +13,7 @@
 use std::collections::VecDeque;
 
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
-use linesweep_wgsl::{
-    Accumulator, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType,
-};
+use linesweep_wgsl::{Accumulator, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType};
 
 use super::estimator::{Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
 
@@ -114,10 +112,7 @@ impl Condenser for ObscuranceCondenser<'_> {
     fn state(&self) -> StructDef {
         StructDef::new("State")
             .field("h", WgslType::Array(Box::new(WgslType::F32), self.capacity))
-            .field(
-                "at",
-                WgslType::Array(Box::new(WgslType::U32), self.capacity),
-            )
+            .field("at", WgslType::Array(Box::new(WgslType::U32), self.capacity))
             .field("base", WgslType::U32)
             .field("len", WgslType::U32)
             .field("occlusion", WgslType::F32)
@@ -138,19 +133,10 @@ impl Condenser for ObscuranceCondenser<'_> {
         vec![
             Parameter::new("ESTIMATOR", ParameterValue::U32(self.estimator.tag())),
             Parameter::new("PIXEL_SIZE", ParameterValue::F32(self.pixel_size as f32)),
-            Parameter::new(
-                "FALLOFF_R",
-                ParameterValue::F32(self.falloff.radius_sq.unwrap_or(0.0) as f32),
-            ),
-            Parameter::new(
-                "MAX_DISTANCE",
-                ParameterValue::F32(self.falloff.max_distance_f32()),
-            ),
+            Parameter::new("FALLOFF_R", ParameterValue::F32(self.falloff.radius_sq.unwrap_or(0.0) as f32)),
+            Parameter::new("MAX_DISTANCE", ParameterValue::F32(self.falloff.max_distance_f32())),
             // WGSL constants are finite; f32::MIN accepts every finite depth just as -inf does.
-            Parameter::new(
-                "INVALID_BELOW",
-                ParameterValue::F32(self.invalid_below.max(f32::MIN)),
-            ),
+            Parameter::new("INVALID_BELOW", ParameterValue::F32(self.invalid_below.max(f32::MIN))),
             Parameter::new("STACK_CAPACITY", ParameterValue::U32(self.capacity)),
         ]
     }
@@ -189,10 +175,7 @@ impl Accumulator for ObscuranceAccumulator<'_> {
             .into()
     }
     fn parameters(&self) -> Vec<Parameter> {
-        vec![Parameter::new(
-            "AZIMUTHS",
-            ParameterValue::U32(self.azimuths as u32),
-        )]
+        vec![Parameter::new("AZIMUTHS", ParameterValue::U32(self.azimuths as u32))]
     }
 }
 
@@ -208,10 +191,7 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
     type Data = f64;
 
     fn init(&self, _direction: usize) -> StackState {
-        StackState {
-            stack: VecDeque::with_capacity(self.capacity as usize),
-            occlusion: 0.0,
-        }
+        StackState { stack: VecDeque::with_capacity(self.capacity as usize), occlusion: 0.0 }
     }
 
     fn digest(&self, state: &mut StackState, sample: &Sample) {

@@ -144,12 +144,7 @@ pub struct SweepPattern {
 
 impl SweepPattern {
     /// The Uniform pattern of unit direction `dir` over `space` (thesis `default_rays`).
-    pub fn uniform(
-        space: &dyn ProblemSpace,
-        dir: &[f64],
-        grid: f64,
-        layout: StorageLayout,
-    ) -> Result<Self> {
+    pub fn uniform(space: &dyn ProblemSpace, dir: &[f64], grid: f64, layout: StorageLayout) -> Result<Self> {
         let (geometry, lattice, rays) = uniform::build(space, dir, grid)?;
         Self::assemble(PatternGeometry::Uniform(geometry), lattice, rays, layout)
     }
@@ -212,15 +207,7 @@ impl SweepPattern {
                 "{storage_len} samples in one direction exceed 32-bit indexing; use a coarser grid"
             )));
         }
-        Ok(Self {
-            geometry,
-            lattice,
-            rays,
-            cell_ray,
-            stride,
-            storage_len,
-            samples,
-        })
+        Ok(Self { geometry, lattice, rays, cell_ray, stride, storage_len, samples })
     }
 
     /// Dimension n.
@@ -287,11 +274,7 @@ impl SweepPattern {
         if start >= end {
             return (0, 0);
         }
-        let first = self.rays[start..end]
-            .iter()
-            .map(|r| r.offset as u64)
-            .min()
-            .unwrap_or(0);
+        let first = self.rays[start..end].iter().map(|r| r.offset as u64).min().unwrap_or(0);
         let last = self.rays[start..end]
             .iter()
             .map(|r| r.offset as u64 + (r.steps.max(1) as u64 - 1) * self.stride as u64 + 1)
@@ -311,11 +294,9 @@ impl SweepPattern {
         let coords = self.lattice.coords(r.lattice_cell as usize);
         match &self.geometry {
             PatternGeometry::Uniform(g) => g.position(&coords, r.first_step as i64 + step as i64),
-            PatternGeometry::Snap(g) => g
-                .cell(&coords, r.first_step as i64 + step as i64)
-                .iter()
-                .map(|&c| c as f64 + 0.5)
-                .collect(),
+            PatternGeometry::Snap(g) => {
+                g.cell(&coords, r.first_step as i64 + step as i64).iter().map(|&c| c as f64 + 0.5).collect()
+            }
         }
     }
 
@@ -333,8 +314,7 @@ impl SweepPattern {
     /// direction passes (thesis `get_intermediate_storage`). For SnapToGrid with spacing 1
     /// and `p` in a cell of the box, this is exactly the sample at that cell's centre.
     pub fn storage_index(&self, p: &[f64]) -> Option<u64> {
-        self.nearest_sample(p)
-            .map(|(ray, step)| self.storage_of(ray, step))
+        self.nearest_sample(p).map(|(ray, step)| self.storage_of(ray, step))
     }
 
     /// `(ray, step)` of the sample [`Self::storage_index`] returns for point `p`.
@@ -352,8 +332,7 @@ impl SweepPattern {
     /// nearest lattice point and clamped to the ray's samples (thesis
     /// `get_storage_preprojected`).
     pub fn storage_index_preprojected(&self, projected: &[f64]) -> Option<u64> {
-        self.lookup_projected(projected)
-            .map(|(ray, step)| self.storage_of(ray, step))
+        self.lookup_projected(projected).map(|(ray, step)| self.storage_of(ray, step))
     }
 
     fn lookup_projected(&self, projected: &[f64]) -> Option<(usize, u32)> {
@@ -388,25 +367,16 @@ pub fn build_patterns(
     kind.validate()?;
     if space.dim() != grid.dim() || directions.dim() != grid.dim() {
         return Err(SweepError::DimensionMismatch {
-            what: if space.dim() != grid.dim() {
-                "problem space"
-            } else {
-                "direction set"
-            },
+            what: if space.dim() != grid.dim() { "problem space" } else { "direction set" },
             expected: grid.dim(),
-            found: if space.dim() != grid.dim() {
-                space.dim()
-            } else {
-                directions.dim()
-            },
+            found: if space.dim() != grid.dim() { space.dim() } else { directions.dim() },
         });
     }
     let dirs: Vec<&[f64]> = directions.iter().collect();
     match kind {
-        PatternKind::Uniform { grid: spacing } => dirs
-            .par_iter()
-            .map(|d| SweepPattern::uniform(space, d, spacing, layout))
-            .collect(),
+        PatternKind::Uniform { grid: spacing } => {
+            dirs.par_iter().map(|d| SweepPattern::uniform(space, d, spacing, layout)).collect()
+        }
         PatternKind::SnapToGrid { spacing } => {
             let (lo, size) = cell_box(grid, space)?;
             dirs.par_iter()

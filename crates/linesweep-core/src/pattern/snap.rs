@@ -42,10 +42,7 @@ impl SnapGeometry {
 
     /// Rounded base-line offset `R_j(k)` along minor axis `axis` at layer `k`.
     pub fn base_offset(&self, axis: usize, k: i64) -> i64 {
-        floor_div(
-            k * self.numerators[axis] + SNAP_DENOMINATOR / 2,
-            SNAP_DENOMINATOR,
-        )
+        floor_div(k * self.numerators[axis] + SNAP_DENOMINATOR / 2, SNAP_DENOMINATOR)
     }
 
     /// The unit direction actually swept.
@@ -76,11 +73,7 @@ impl SnapGeometry {
         let k = self.spacing * t;
         let mut cell = self.box_lo.clone();
         let m = self.major;
-        cell[m] += if self.forward {
-            k
-        } else {
-            self.box_size[m] - 1 - k
-        };
+        cell[m] += if self.forward { k } else { self.box_size[m] - 1 - k };
         for (i, axis) in self.minor_axes().enumerate() {
             cell[axis] += self.base_offset(axis, k) + self.spacing * w[i];
         }
@@ -90,11 +83,7 @@ impl SnapGeometry {
     /// Layer index along the sweep of integer coordinate `c` on the major axis.
     fn layer(&self, c: i64) -> i64 {
         let rel = c - self.box_lo[self.major];
-        if self.forward {
-            rel
-        } else {
-            self.box_size[self.major] - 1 - rel
-        }
+        if self.forward { rel } else { self.box_size[self.major] - 1 - rel }
     }
 
     /// `(sample, lattice coordinates)` of the sample nearest to point `p`; `None` outside the box.
@@ -109,12 +98,7 @@ impl SnapGeometry {
         let k = self.spacing * t;
         let w = self
             .minor_axes()
-            .map(|axis| {
-                round_div(
-                    cell[axis] - self.box_lo[axis] - self.base_offset(axis, k),
-                    self.spacing,
-                )
-            })
+            .map(|axis| round_div(cell[axis] - self.box_lo[axis] - self.base_offset(axis, k), self.spacing))
             .collect();
         Some((t, w))
     }
@@ -130,11 +114,7 @@ impl SnapGeometry {
     pub fn project(&self, p: &[f64]) -> Vec<f64> {
         let m = self.major;
         let rel = p[m] - 0.5 - self.box_lo[m] as f64;
-        let k = if self.forward {
-            rel
-        } else {
-            self.box_size[m] as f64 - 1.0 - rel
-        };
+        let k = if self.forward { rel } else { self.box_size[m] as f64 - 1.0 - rel };
         let mut out = vec![k / self.spacing as f64];
         for axis in self.minor_axes() {
             let base = (k * self.numerators[axis] as f64 + 0.5) / SNAP_DENOMINATOR as f64;
@@ -157,17 +137,9 @@ pub(super) fn build(
     spacing: u32,
 ) -> Result<(SnapGeometry, RayLattice, Vec<RayRecord>)> {
     let n = grid.dim();
-    for (what, len) in [
-        ("box corner", lo.len()),
-        ("box size", size.len()),
-        ("direction", dir.len()),
-    ] {
+    for (what, len) in [("box corner", lo.len()), ("box size", size.len()), ("direction", dir.len())] {
         if len != n {
-            return Err(SweepError::DimensionMismatch {
-                what,
-                expected: n,
-                found: len,
-            });
+            return Err(SweepError::DimensionMismatch { what, expected: n, found: len });
         }
     }
     if spacing == 0 {
@@ -183,12 +155,9 @@ pub(super) fn build(
             )));
         }
     }
-    let dir = normalized(dir).ok_or_else(|| {
-        SweepError::InvalidDirection(format!("direction {dir:?} is zero or not finite"))
-    })?;
-    let major = (0..n)
-        .max_by(|&a, &b| dir[a].abs().total_cmp(&dir[b].abs()).then(b.cmp(&a)))
-        .unwrap_or(0);
+    let dir = normalized(dir)
+        .ok_or_else(|| SweepError::InvalidDirection(format!("direction {dir:?} is zero or not finite")))?;
+    let major = (0..n).max_by(|&a, &b| dir[a].abs().total_cmp(&dir[b].abs()).then(b.cmp(&a))).unwrap_or(0);
     if size[major] as i64 * SNAP_DENOMINATOR >= 1 << 30 {
         return Err(SweepError::TooLarge(format!(
             "{} cells along the major axis exceed the 2^18 that SnapToGrid's 32-bit arithmetic allows",
@@ -197,11 +166,7 @@ pub(super) fn build(
     }
     let numerators: Vec<i64> = (0..n)
         .map(|a| {
-            if a == major {
-                0
-            } else {
-                (dir[a] / dir[major].abs() * SNAP_DENOMINATOR as f64).round() as i64
-            }
+            if a == major { 0 } else { (dir[a] / dir[major].abs() * SNAP_DENOMINATOR as f64).round() as i64 }
         })
         .collect();
     let s = spacing as i64;
@@ -216,10 +181,7 @@ pub(super) fn build(
     };
     let k_last = s * (geometry.layers - 1);
     let minors: Vec<usize> = geometry.minor_axes().collect();
-    let mut lattice = RayLattice {
-        min: Vec::new(),
-        dims: Vec::new(),
-    };
+    let mut lattice = RayLattice { min: Vec::new(), dims: Vec::new() };
     for &axis in &minors {
         let r_last = geometry.base_offset(axis, k_last);
         let (r_min, r_max) = (r_last.min(0), r_last.max(0));
@@ -229,9 +191,7 @@ pub(super) fn build(
         lattice.dims.push((w_max - w_min + 1).max(0) as u32);
     }
     if lattice.len() as u64 >= u32::MAX as u64 {
-        return Err(SweepError::TooLarge(
-            "ray lattice exceeds 32-bit indexing".into(),
-        ));
+        return Err(SweepError::TooLarge("ray lattice exceeds 32-bit indexing".into()));
     }
     let mut rays = Vec::new();
     let mut w = lattice.min.clone();

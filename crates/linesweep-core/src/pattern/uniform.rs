@@ -43,20 +43,14 @@ pub(super) fn build(
 ) -> Result<(UniformGeometry, RayLattice, Vec<RayRecord>)> {
     let n = space.dim();
     if dir.len() != n {
-        return Err(SweepError::DimensionMismatch {
-            what: "direction",
-            expected: n,
-            found: dir.len(),
-        });
+        return Err(SweepError::DimensionMismatch { what: "direction", expected: n, found: dir.len() });
     }
     if !(grid.is_finite() && grid > 0.0) {
         return Err(SweepError::InvalidGrid(grid));
     }
     let l = length(dir);
     if !(l.is_finite() && (l - 1.0).abs() < 1e-6) {
-        return Err(SweepError::InvalidDirection(format!(
-            "direction {dir:?} is not a unit vector"
-        )));
+        return Err(SweepError::InvalidDirection(format!("direction {dir:?} is not a unit vector")));
     }
     let bounds = space.bounds();
     let radius = bounds.half_diagonal();
@@ -74,15 +68,8 @@ pub(super) fn build(
         )));
     }
     let (reach, side) = (reach as i64, side as u32);
-    let geometry = UniformGeometry {
-        anchor: bounds.centre(),
-        basis: orthonormal_basis(dir),
-        grid,
-    };
-    let lattice = RayLattice {
-        min: vec![-reach; n - 1],
-        dims: vec![side; n - 1],
-    };
+    let geometry = UniformGeometry { anchor: bounds.centre(), basis: orthonormal_basis(dir), grid };
+    let lattice = RayLattice { min: vec![-reach; n - 1], dims: vec![side; n - 1] };
     let mut rays = Vec::new();
     let mut origin = vec![0.0; n];
     // Lattice coordinates of `cell`, advanced in place like an odometer (`x` fastest).

@@ -1,9 +1,6 @@
 //! Shared strategies and brute-force helpers of the linesweep-core integration tests.
 
-#![allow(
-    dead_code,
-    reason = "each test binary uses a different subset of the helpers"
-)]
+#![allow(dead_code, reason = "each test binary uses a different subset of the helpers")]
 
 use linesweep_core::{CellGrid, DirectionSet, SpreadOptions, StorageLayout, SweepPattern};
 use proptest::prelude::*;
@@ -40,32 +37,23 @@ pub(crate) fn layout() -> impl Strategy<Value = StorageLayout> {
 /// `count` (1..=`max_count`) spread directions in `dim` dimensions from a random seed,
 /// jittered half the time.
 pub(crate) fn directions(dim: usize, max_count: usize) -> impl Strategy<Value = DirectionSet> {
-    (
-        any::<u64>(),
-        1..=max_count,
-        prop_oneof![Just(0.0), 0.0..=1.0f64],
-    )
-        .prop_map(move |(seed, count, jitter)| {
-            let options = SpreadOptions {
-                seed,
-                jitter,
-                ..SpreadOptions::default()
-            };
+    (any::<u64>(), 1..=max_count, prop_oneof![Just(0.0), 0.0..=1.0f64]).prop_map(
+        move |(seed, count, jitter)| {
+            let options = SpreadOptions { seed, jitter, ..SpreadOptions::default() };
             DirectionSet::spread(dim, count, &options).expect("valid spread parameters")
-        })
+        },
+    )
 }
 
 /// A random [`Case`] with up to `max_count` directions.
 pub(crate) fn case(max_count: usize) -> impl Strategy<Value = Case> {
     (dims(), layout()).prop_flat_map(move |(dims, layout)| {
         let dim = dims.len();
-        (Just(dims), directions(dim, max_count), Just(layout)).prop_map(
-            |(dims, directions, layout)| Case {
-                grid: CellGrid::new(dims).expect("non-empty grid"),
-                directions,
-                layout,
-            },
-        )
+        (Just(dims), directions(dim, max_count), Just(layout)).prop_map(|(dims, directions, layout)| Case {
+            grid: CellGrid::new(dims).expect("non-empty grid"),
+            directions,
+            layout,
+        })
     })
 }
 
@@ -76,11 +64,7 @@ pub(crate) fn uniform_grid() -> impl Strategy<Value = f64> {
 
 /// Every `(ray, step)` of a pattern, in ray order.
 pub(crate) fn samples(pattern: &SweepPattern) -> impl Iterator<Item = (usize, u32)> + '_ {
-    pattern
-        .rays()
-        .iter()
-        .enumerate()
-        .flat_map(|(ray, r)| (0..r.steps).map(move |step| (ray, step)))
+    pattern.rays().iter().enumerate().flat_map(|(ray, r)| (0..r.steps).map(move |step| (ray, step)))
 }
 
 /// Centres of all cells of `grid`, in linear cell order.
@@ -90,9 +74,5 @@ pub(crate) fn cell_centres(grid: &CellGrid) -> impl Iterator<Item = Vec<f64>> + 
 
 /// Euclidean distance.
 pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
