@@ -123,3 +123,44 @@ fn error_falls_as_directions_grow() {
     assert!(errors.windows(2).all(|w| w[1] < w[0]), "{errors:?}");
     assert!(errors[2] <= 0.01, "32 directions: {}", errors[2]);
 }
+
+/// Closed form of a straight step edge seen from the low side at distance `a` (world units)
+/// from a plateau of height `h`, infinite along the edge, falloff R: only the plateau's first
+/// sample at `d = a / cos(theta)` is an elevation record, so
+/// `AO = 1 - (1 / 2 pi) * integral over |theta| < pi/2 of h / sqrt(h^2 + d^2) * R / (R + d^2)`,
+/// evaluated here by a 200,000-point midpoint rule.
+fn step_edge_closed_form(a: f64, h: f64, r: f64) -> f64 {
+    let n = 200_000;
+    let integral: f64 = (0..n)
+        .map(|i| {
+            let theta = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * (i as f64 + 0.5) / n as f64;
+            let d = a / theta.cos();
+            h / (h * h + d * d).sqrt() * r / (r + d * d)
+        })
+        .sum::<f64>()
+        * std::f64::consts::PI
+        / n as f64;
+    1.0 - integral / std::f64::consts::TAU
+}
+
+#[test]
+fn straight_step_edge_matches_its_closed_form() {
+    let ctx = common::gpu();
+    for (a, h) in [(20u32, 20.0f32), (40, 40.0)] {
+        // Tall enough that rays leaving through the top and bottom carry negligible weight.
+        let (w, height, edge) = (240u32, 2000u32, 120u32);
+        let d: Vec<f32> = (0..w * height).map(|i| if i % w >= edge { 100.0 - h } else { 100.0 }).collect();
+        let depth = DepthMap::new(w, height, d).unwrap();
+        let r = (2.0 * a as f64).powi(2);
+        let falloff = Falloff { radius_sq: Some(r), cutoff: 0.0 };
+        let p = AoParams { directions: 64, falloff, stack_capacity: Some(64), ..Default::default() };
+        let ao = match &ctx {
+            Some(ctx) => sweep(ctx, &depth, &p).unwrap().ao,
+            None => sweep_cpu(&depth, &p).unwrap(),
+        };
+        let got = ao[((height / 2) * w + edge - a) as usize] as f64;
+        let want = step_edge_closed_form(a as f64, h as f64, r);
+        println!("step edge a = {a}, h = {h}: sweep {got:.5}, closed form {want:.5}");
+        assert!((got - want).abs() <= 1e-3, "a = {a}: {got} vs {want}");
+    }
+}
