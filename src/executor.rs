@@ -252,7 +252,7 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
             ctx.summary.max_buffer_size,
         ),
         // Direct stores reach any cell from any ray, so the whole output must be one binding.
-        Mode::Direct => ("direct-mode output", cells * kernel.output_bytes, limit),
+        Mode::Direct => ("direct-mode output", cells * kernel.output_bytes.max(kernel.state_bytes), limit),
     };
     if bytes > cap {
         return Err(RuntimeError::Input(format!(
@@ -300,6 +300,7 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
     });
     let frame_bindings = match kernel.mode {
         Mode::TwoPass => 7,
+        Mode::Direct if kernel.direct_finish => 6,
         Mode::Direct => 5,
     };
     let frame_entries: Vec<_> = (0..frame_bindings).map(|b| storage_entry(b, b < 4)).collect();
@@ -337,7 +338,7 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
     Pipelines {
         sweep: make("sweep"),
         gather: two_pass.then(|| make("gather")),
-        finish: two_pass.then(|| make("finish")),
+        finish: (two_pass || kernel.direct_finish).then(|| make("finish")),
         frame_layout,
         user_layout,
     }
@@ -423,6 +424,11 @@ fn frame_group(
                 resource: window(&run.output, cells, kernel.output_bytes),
             });
         }
+        // With a finish pass the store's atomics live in `acc_state` and `output` is the result.
+        Mode::Direct if kernel.direct_finish => {
+            entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.acc_state.as_entire_binding() });
+            entries.push(wgpu::BindGroupEntry { binding: 5, resource: run.output.as_entire_binding() });
+        }
         Mode::Direct => {
             entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.output.as_entire_binding() })
         }
@@ -497,27 +503,24 @@ fn execute(
             })
             .collect();
         let last = index + 1 == job.plan.batches.len();
-        let passes = 1 + if two_pass { chunks.len() * (1 + last as usize) } else { 0 };
+        let gathers = if p.gather.is_some() { chunks.len() } else { 0 };
+        let finishes = if p.finish.is_some() && last { chunks.len() } else { 0 };
+        let passes = 1 + gathers + finishes;
         let timer = Timer::new(ctx, 2 * passes as u32);
         let slot = |i: usize| timer.as_ref().map(|t| t.writes(i as u32));
         let mut encoder =
             device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
         encode_pass(&mut encoder, &p.sweep, [&groups[0], &user_group], batch.rays(), dispatch, slot(0));
-        if let (Some(gather), Some(finish)) = (&p.gather, &p.finish) {
+        if let Some(gather) = &p.gather {
             for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
                 encode_pass(&mut encoder, gather, [g, &user_group], c.end - c.start, dispatch, slot(1 + i));
             }
-            if last {
-                for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
-                    encode_pass(
-                        &mut encoder,
-                        finish,
-                        [g, &user_group],
-                        c.end - c.start,
-                        dispatch,
-                        slot(1 + chunks.len() + i),
-                    );
-                }
+        }
+        let first_finish_slot = 1 + gathers;
+        if let (Some(finish), true) = (&p.finish, last) {
+            for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
+                let at = slot(first_finish_slot + i);
+                encode_pass(&mut encoder, finish, [g, &user_group], c.end - c.start, dispatch, at);
             }
         }
         if let Some(t) = &timer {
@@ -532,15 +535,15 @@ fn execute(
             }
         };
         let span = |r: Range<usize>| (times.len() >= r.end).then(|| times[r].iter().sum::<f64>());
-        if two_pass && last {
-            finish_ms = span(1 + chunks.len()..1 + 2 * chunks.len());
+        if finishes > 0 {
+            finish_ms = span(first_finish_slot..first_finish_slot + finishes);
         }
         batches.push(BatchReport {
             parts: batch.parts.len(),
             rays: batch.rays(),
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
-            gather_ms: if two_pass { span(1..1 + chunks.len()) } else { None },
+            gather_ms: if gathers > 0 { span(1..1 + gathers) } else { None },
         });
     }
     finalize(ctx, kernel, job, &run.output, (batches, chunks.len()), finish_ms, start)

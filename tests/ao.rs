@@ -6,7 +6,8 @@ mod common;
 use linesweep::apps::ao::brute::{brute, brute_along_patterns_cpu, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoParams, AoPattern, DepthMap, Estimator, Falloff, pattern_azimuths, patterns, sweep, sweep_cpu,
+    AoAccumulation, AoParams, AoPattern, DepthMap, Estimator, Falloff, pattern_azimuths, patterns, sweep,
+    sweep_cpu,
 };
 
 fn rmse(a: &[f32], b: &[f32]) -> f64 {
@@ -163,4 +164,27 @@ fn straight_step_edge_matches_its_closed_form() {
         println!("step edge a = {a}, h = {h}: sweep {got:.5}, closed form {want:.5}");
         assert!((got - want).abs() <= 1e-3, "a = {a}: {got} vs {want}");
     }
+}
+
+#[test]
+fn direct_accumulation_equals_two_pass() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut depth = builtin_scene(120, 90);
+    depth.depth[10 * 120 + 7] = f32::NAN;
+    for estimator in [Estimator::Integral, Estimator::Largest] {
+        let two_pass = params(estimator, 16);
+        let direct = AoParams { accumulation: AoAccumulation::Direct, ..two_pass.clone() };
+        let a = sweep(&ctx, &depth, &two_pass).unwrap();
+        let b = sweep(&ctx, &depth, &direct).unwrap();
+        assert_eq!(b.report.mode, "direct");
+        let err = max_error(&a.ao, &b.ao);
+        assert!(err <= 1e-5, "{estimator:?}: direct vs two-pass {err}");
+        assert!(b.ao[10 * 120 + 7].is_nan());
+    }
+    let uniform = AoParams {
+        accumulation: AoAccumulation::Direct,
+        pattern: AoPattern::Uniform { grid: 1.0 },
+        ..Default::default()
+    };
+    assert!(sweep(&ctx, &depth, &uniform).is_err(), "direct accumulation needs snap spacing 1");
 }

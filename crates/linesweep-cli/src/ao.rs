@@ -7,7 +7,9 @@ use clap::{Args, ValueEnum};
 use linesweep::GpuContext;
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
-use linesweep::apps::ao::{AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, sweep, sweep_cpu};
+use linesweep::apps::ao::{
+    AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, sweep, sweep_cpu,
+};
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde_json::json;
 
@@ -49,6 +51,10 @@ pub(crate) struct AoArgs {
     /// World depth per PNG code value (PNG input: depth = value * scale).
     #[arg(long)]
     depth_scale: Option<f32>,
+    /// Accumulation: sweep data gathered per pixel (two-pass, any pattern), or float atomics
+    /// during the sweep (direct; snap pattern with spacing 1 only).
+    #[arg(long, value_enum, default_value_t = AccumulationArg::TwoPass)]
+    accumulation: AccumulationArg,
     /// Method: the line sweep, or the brute-force march (with --brute-azimuths azimuths).
     #[arg(long, value_enum, default_value_t = MethodArg::Sweep)]
     method: MethodArg,
@@ -79,6 +85,12 @@ enum EstimatorArg {
 enum PatternArg {
     Snap,
     Uniform,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum AccumulationArg {
+    TwoPass,
+    Direct,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -141,6 +153,10 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
         falloff: Falloff { radius_sq, cutoff: args.cutoff },
         pattern,
         invalid_below: args.invalid_below.unwrap_or(f32::NEG_INFINITY),
+        accumulation: match args.accumulation {
+            AccumulationArg::TwoPass => AoAccumulation::TwoPass,
+            AccumulationArg::Direct => AoAccumulation::Direct,
+        },
         ..Default::default()
     };
     p.validate()?;

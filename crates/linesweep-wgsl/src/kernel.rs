@@ -5,7 +5,8 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 
 use crate::error::CodegenError;
 use crate::traits::{
-    Access, Accumulator, Binding, Condenser, DirectOutput, DirectStore, Parameter, ParameterValue,
+    Access, Accumulator, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
+    ParameterValue,
 };
 use crate::types::{StructDef, WgslType};
 use crate::vector::{helpers_used, to_vec, vector_types};
@@ -13,6 +14,7 @@ use crate::vector::{helpers_used, to_vec, vector_types};
 const PRELUDE: &str = include_str!("../../../shaders/prelude.wgsl");
 const TWO_PASS: &str = include_str!("../../../shaders/two_pass.wgsl");
 const DIRECT: &str = include_str!("../../../shaders/direct.wgsl");
+const DIRECT_FINISH: &str = include_str!("../../../shaders/direct_finish.wgsl");
 
 /// Marker for "no ray" in ray lattices and lookup tables.
 pub const NO_RAY: u32 = u32::MAX;
@@ -77,6 +79,9 @@ pub struct Kernel {
     pub output_bytes: u64,
     /// Whether the kernel uses float atomics.
     pub float_atomics: bool,
+    /// Direct mode with a [`DirectFinish`] pass: `output_bytes` is then the finished output per
+    /// cell and `state_bytes` the store's atomic words per cell.
+    pub direct_finish: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -293,11 +298,15 @@ fn finish(
     user_bindings: Vec<Binding>,
     sizes: (u64, u64, u64),
     float_atomics: bool,
+    direct_finish: bool,
 ) -> Result<Kernel, CodegenError> {
     asm.add("shaders/prelude.wgsl", PRELUDE);
     match mode {
         Mode::TwoPass => asm.add("shaders/two_pass.wgsl", TWO_PASS),
         Mode::Direct => asm.add("shaders/direct.wgsl", DIRECT),
+    }
+    if direct_finish {
+        asm.add("shaders/direct_finish.wgsl", DIRECT_FINISH);
     }
     let helpers = helpers_used(&asm.source, options.dim);
     if !helpers.is_empty() {
@@ -327,6 +336,7 @@ fn finish(
         state_bytes: sizes.1,
         output_bytes: sizes.2,
         float_atomics,
+        direct_finish,
     })
 }
 
@@ -445,7 +455,7 @@ pub fn two_pass(
         crate::types::stride_of(&accumulator.state()) as u64,
         crate::types::stride_of(&accumulator.output()) as u64,
     );
-    finish(asm, options, Mode::TwoPass, bindings, sizes, false)
+    finish(asm, options, Mode::TwoPass, bindings, sizes, false, false)
 }
 
 /// A direct-mode kernel: `sweep` hands each sample's sweep data to the store's atomics.
@@ -454,9 +464,32 @@ pub fn direct(
     condenser: &dyn Condenser,
     store: &dyn DirectStore,
 ) -> Result<Kernel, CodegenError> {
+    direct_kernel(options, condenser, store, None)
+}
+
+/// A direct-mode kernel whose atomics are turned into the final output by `finisher` in a
+/// `finish` pass after the last batch (binding 5 holds the finished output).
+pub fn direct_finished(
+    options: KernelOptions,
+    condenser: &dyn Condenser,
+    store: &dyn DirectStore,
+    finisher: &dyn DirectFinish,
+) -> Result<Kernel, CodegenError> {
+    direct_kernel(options, condenser, store, Some(finisher))
+}
+
+fn direct_kernel(
+    options: KernelOptions,
+    condenser: &dyn Condenser,
+    store: &dyn DirectStore,
+    finisher: Option<&dyn DirectFinish>,
+) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&store.parameters())?;
+    if let Some(f) = finisher {
+        check_parameters(&f.parameters())?;
+    }
     let mut asm = Assembler::default();
     asm.add("generated header", &header(&options));
     let (mut next, mut bindings) = (0, Vec::new());
@@ -484,6 +517,21 @@ pub fn direct(
         "fn direct_store(sample: Sample, data: SweepData)",
         &store.store(),
     );
-    let sizes = (0, 0, 4 * store.words_per_cell() as u64);
-    finish(asm, options, Mode::Direct, bindings, sizes, float_atomics)
+    let words = 4 * store.words_per_cell() as u64;
+    let sizes = match finisher {
+        Some(f) => {
+            let who = format!("finish {}", f.name());
+            parameters_and_bindings(&mut asm, &who, &f.parameters(), &f.bindings(), &mut next, &mut bindings);
+            asm.add(format!("{who}: types"), &format!("alias FinishOutput = {};\n", f.output()));
+            function(
+                &mut asm,
+                format!("{who}: finish"),
+                "fn direct_finish(cell: u32) -> FinishOutput",
+                &f.finish(),
+            );
+            (0, words, crate::types::stride_of(&f.output()) as u64)
+        }
+        None => (0, 0, words),
+    };
+    finish(asm, options, Mode::Direct, bindings, sizes, float_atomics, finisher.is_some())
 }

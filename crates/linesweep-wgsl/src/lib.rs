@@ -17,6 +17,7 @@ pub use error::CodegenError;
 pub use kernel::{Kernel, KernelOptions, Mode};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
-    Access, Accumulator, Binding, Chunking, Condenser, DirectOutput, DirectStore, Parameter, ParameterValue,
+    Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
+    ParameterValue,
 };
 pub use types::{StructDef, StructLayout, StructWriter, WgslType};

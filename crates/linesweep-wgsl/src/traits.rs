@@ -12,6 +12,7 @@
 //! | [`Accumulator::add`] | `fn accumulator_add(state: ptr<function, AccumulatorState>, data: SweepData, direction: u32)` |
 //! | [`Accumulator::finish`] | `fn accumulator_finish(state: AccumulatorState, cell: u32) -> Output` |
 //! | [`DirectStore::store`] | `fn direct_store(sample: Sample, data: SweepData)` |
+//! | [`DirectFinish::finish`] | `fn direct_finish(cell: u32) -> FinishOutput` |
 //!
 //! `Sample` has `position: Vec` (cell units), `cell: u32` (linear cell index, or `NO_CELL`),
 //! `step: u32`, `direction: u32`, `step_length: f32` (cell units) and `storage: u32`.
@@ -242,5 +243,24 @@ pub trait DirectStore {
     /// Extra WGSL functions the snippet calls.
     fn helpers(&self) -> String {
         String::new()
+    }
+}
+
+/// Turns a direct-mode output into the final per-cell output after the last batch (for
+/// example an average from a sum), so the result never needs a trip through the host.
+pub trait DirectFinish {
+    /// Name used in error messages.
+    fn name(&self) -> &str;
+    /// Element type of the final output (alias `FinishOutput`, `@group(0) @binding(5)`).
+    fn output(&self) -> WgslType;
+    /// Body of `direct_finish`; it reads the store's atomics (`atomicLoad(&output[i])`).
+    fn finish(&self) -> String;
+    /// Static parameters.
+    fn parameters(&self) -> Vec<Parameter> {
+        Vec::new()
+    }
+    /// Dynamic inputs (bind group 1, after the store's).
+    fn bindings(&self) -> Vec<Binding> {
+        Vec::new()
     }
 }

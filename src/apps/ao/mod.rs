@@ -26,7 +26,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 pub use estimator::{Estimator, Falloff};
-use sweep::{ObscuranceAccumulator, ObscuranceCondenser};
+use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
@@ -102,6 +102,16 @@ pub enum AoPattern {
     },
 }
 
+/// How the per-azimuth obscurance reaches each pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum AoAccumulation {
+    /// Sweep data stored per sample, gathered per pixel (any pattern).
+    TwoPass,
+    /// Added to the pixel with float atomics as it is computed, no sweep-data memory and no
+    /// gather pass (SnapToGrid spacing 1 only, where each pixel gets one sample per direction).
+    Direct,
+}
+
 /// Parameters of an AO run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AoParams {
@@ -124,6 +134,8 @@ pub struct AoParams {
     /// smallest power of two that holds every sample within the falloff cutoff, up to
     /// [`AUTO_STACK_LIMIT`] (see [`AoParams::capacity`]).
     pub stack_capacity: Option<u32>,
+    /// Accumulation mode.
+    pub accumulation: AoAccumulation,
 }
 
 impl Default for AoParams {
@@ -137,6 +149,7 @@ impl Default for AoParams {
             invalid_below: f32::NEG_INFINITY,
             seed: 7,
             stack_capacity: None,
+            accumulation: AoAccumulation::TwoPass,
         }
     }
 }
@@ -162,6 +175,11 @@ impl AoParams {
         if let Some(c) = self.stack_capacity.filter(|c| !c.is_power_of_two() || !(2..=MAX_STACK).contains(c))
         {
             return bad(format!("stack capacity {c} must be a power of two in 2..={MAX_STACK}"));
+        }
+        if self.accumulation == AoAccumulation::Direct
+            && self.pattern != (AoPattern::SnapToGrid { spacing: 1 })
+        {
+            return bad("direct accumulation needs the snap pattern with spacing 1 (one sample per pixel and direction)".into());
         }
         if self.invalid_below.is_nan() {
             return bad("invalid-below must be a number".into());
@@ -261,7 +279,14 @@ fn parts<'a>(
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
     let (condenser, accumulator) = parts(depth, params, ctx.plan_limits().max_binding_bytes);
-    let k = kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?;
+    let k = match params.accumulation {
+        AoAccumulation::TwoPass => kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?,
+        AoAccumulation::Direct => {
+            let store = ctx.atomic_add_f32();
+            let finish = ObscuranceFinish { azimuths: params.directions, native_float_atomics: store.native };
+            kernel::direct_finished(KernelOptions::new(2), &condenser, &store, &finish)?
+        }
+    };
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
     let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;

@@ -13,7 +13,9 @@
 use std::collections::VecDeque;
 
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
-use linesweep_wgsl::{Accumulator, Binding, Condenser, Parameter, ParameterValue, StructDef, WgslType};
+use linesweep_wgsl::{
+    Accumulator, Binding, Condenser, DirectFinish, Parameter, ParameterValue, StructDef, WgslType,
+};
 
 use super::estimator::{Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
 
@@ -46,6 +48,40 @@ pub struct ObscuranceAccumulator<'a> {
     pub azimuths: usize,
     /// Depth below this is "no geometry".
     pub invalid_below: f32,
+}
+
+/// Direct accumulation's finish: `clamp(1 - sum / k, 0, 1)` from the atomically summed
+/// obscurance, NaN where the pixel's own depth is not geometry (SnapToGrid spacing 1 only,
+/// where every pixel receives exactly one sample per direction).
+#[derive(Debug, Clone, Copy)]
+pub struct ObscuranceFinish {
+    /// Number of azimuths k.
+    pub azimuths: usize,
+    /// Whether the sums are native `atomic<f32>` (else `atomic<u32>` holding f32 bits).
+    pub native_float_atomics: bool,
+}
+
+impl DirectFinish for ObscuranceFinish {
+    fn name(&self) -> &str {
+        "ObscuranceFinish"
+    }
+    fn output(&self) -> WgslType {
+        WgslType::F32
+    }
+    fn finish(&self) -> String {
+        let load = if self.native_float_atomics {
+            "atomicLoad(&output[cell])"
+        } else {
+            "bitcast<f32>(atomicLoad(&output[cell]))"
+        };
+        format!(
+            "if (!depth_valid(depth_at(cell))) {{ return bitcast<f32>(0x7fc00000u); }}\n\
+             return clamp(1.0 - {load} / f32(AZIMUTHS), 0.0, 1.0);"
+        )
+    }
+    fn parameters(&self) -> Vec<Parameter> {
+        vec![Parameter::new("AZIMUTHS", ParameterValue::U32(self.azimuths as u32))]
+    }
 }
 
 const HELPERS: &str = r#"fn depth_valid(z: f32) -> bool {
