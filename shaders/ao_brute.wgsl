@@ -7,7 +7,7 @@ struct BruteParams {
     width: u32,
     height: u32,
     azimuths: u32,
-    estimator: u32,     // 0 = integral, 1 = largest
+    estimator: u32,     // 0 = integral, 1 = largest, 2 = horizon
     pixel_size: f32,    // world units per pixel
     falloff: f32,       // R of W(d) = R / (R + d^2); <= 0 means no falloff
     max_distance: f32,  // stop beyond this distance, where W(d) < cutoff
@@ -76,8 +76,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     occlusion += (sin_phi - sin_star) * w;
                     sin_star = sin_phi;
                 }
-            } else {
+            } else if (params.estimator == 1u) {
                 occlusion = max(occlusion, sin_phi * w);
+            } else {
+                occlusion = max(occlusion, sin_phi);
             }
         }
         total += occlusion;

@@ -6,9 +6,11 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use linesweep::GpuContext;
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
+use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, sweep, sweep_cpu,
+    AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, directional_occlusion,
+    directional_occlusion_cpu, sweep, sweep_cpu,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde_json::json;
@@ -55,6 +57,13 @@ pub(crate) struct AoArgs {
     /// during the sweep (direct; snap pattern with spacing 1 only).
     #[arg(long, value_enum, default_value_t = AccumulationArg::TwoPass)]
     accumulation: AccumulationArg,
+    /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
+    /// 0..2pi, rows = elevation from the zenith down to the horizon); the output is RGB.
+    #[arg(long)]
+    env: Option<PathBuf>,
+    /// The --env map is already pre-averaged (each texel the mean of its column above it).
+    #[arg(long)]
+    pre_averaged: bool,
     /// Method: the line sweep, or the brute-force march (with --brute-azimuths azimuths).
     #[arg(long, value_enum, default_value_t = MethodArg::Sweep)]
     method: MethodArg,
@@ -79,6 +88,7 @@ pub(crate) struct AoArgs {
 enum EstimatorArg {
     Integral,
     Largest,
+    Horizon,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -148,6 +158,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
         estimator: match args.estimator {
             EstimatorArg::Integral => Estimator::Integral,
             EstimatorArg::Largest => Estimator::Largest,
+            EstimatorArg::Horizon => Estimator::Horizon,
         },
         pixel_size,
         falloff: Falloff { radius_sq, cutoff: args.cutoff },
@@ -222,20 +233,75 @@ fn rmse_and_max(a: &[f32], b: &[f32]) -> (f64, f64) {
     ((sum / n.max(1) as f64).sqrt(), max)
 }
 
+/// Reads a hemisphere map as RGB (grey maps are replicated, a 4th channel is ignored).
+fn read_env(path: &Path) -> Result<EnvMap, Failure> {
+    let r = read_raster(path).map_err(|e| usage(e.to_string()))?;
+    let c = r.channels as usize;
+    let rgb: Vec<f32> =
+        r.data.chunks_exact(c).flat_map(|t| if c >= 3 { [t[0], t[1], t[2]] } else { [t[0]; 3] }).collect();
+    Ok(EnvMap::new(r.width, r.height, rgb)?)
+}
+
+/// `lscli ao --env`: directional occlusion, RGB output.
+fn run_directional(args: &AoArgs, env_path: &Path, start: Instant) -> Result<(), Failure> {
+    let p = params(args)?;
+    let env = read_env(env_path)?;
+    let depth = load_depth(args)?;
+    let (rgb, report) = match args.cpu {
+        true => (directional_occlusion_cpu(&depth, &p, &env, args.pre_averaged)?, None),
+        false => {
+            let ctx = GpuContext::new()?;
+            let (rgb, report) = directional_occlusion(&ctx, &depth, &p, &env, args.pre_averaged)?;
+            (rgb, Some(report))
+        }
+    };
+    if let Some(out) = &args.out {
+        let raster = Raster::new(depth.width, depth.height, 3, rgb)
+            .map_err(|e| Failure { code: 1, message: e.to_string() })?;
+        write_raster(out, &raster, &WriteOptions::default())
+            .map_err(|e| Failure { code: 1, message: e.to_string() })?;
+    }
+    let summary = json!({
+        "app": "ao", "mode": "directional occlusion", "size": [depth.width, depth.height],
+        "env": env_path.display().to_string(), "pre_averaged": args.pre_averaged, "parameters": p,
+        "gpu_ms": report.as_ref().and_then(|r| r.gpu_ms), "run": report,
+        "wall_ms": start.elapsed().as_secs_f64() * 1e3,
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+    } else {
+        println!(
+            "directional occlusion: {}x{}, {} directions, GPU {} ms",
+            depth.width, depth.height, p.directions, summary["gpu_ms"]
+        );
+    }
+    Ok(())
+}
+
+fn load_depth(args: &AoArgs) -> Result<DepthMap, Failure> {
+    match &args.input {
+        Some(path) => read_depth(path, args.depth_scale),
+        None => {
+            let (w, h) = parse_size(&args.scene)?;
+            Ok(builtin_scene(w, h))
+        }
+    }
+}
+
 /// Runs `lscli ao`.
 pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
     let start = Instant::now();
+    if let Some(env) = &args.env {
+        if let Some(out) = &args.out {
+            RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
+        }
+        return run_directional(args, env, start);
+    }
     if let Some(out) = &args.out {
         RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
     }
     let p = params(args)?;
-    let depth = match &args.input {
-        Some(path) => read_depth(path, args.depth_scale)?,
-        None => {
-            let (w, h) = parse_size(&args.scene)?;
-            builtin_scene(w, h)
-        }
-    };
+    let depth = load_depth(args)?;
     let ctx = if args.cpu { None } else { Some(GpuContext::new()?) };
     let (ao, run_report, method_ms) = match (args.method, &ctx) {
         (MethodArg::Sweep, Some(ctx)) => {

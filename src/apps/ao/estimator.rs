@@ -12,6 +12,9 @@ pub enum Estimator {
     /// Only the largest falloff-weighted occluder, `max_j (sin phi_j - sin t)+ * W(d_j)`
     /// (thesis eq. 3.4, Timonen 2013); with no falloff, the exact horizon.
     Largest,
+    /// The horizon within the falloff reach, unweighted: `max_j (sin phi_j)+` over the
+    /// occluders the cutoff keeps. Directional occlusion looks the sky up above it.
+    Horizon,
 }
 
 impl Estimator {
@@ -20,6 +23,7 @@ impl Estimator {
         match self {
             Estimator::Integral => 0,
             Estimator::Largest => 1,
+            Estimator::Horizon => 2,
         }
     }
 }
@@ -93,6 +97,7 @@ impl Walk {
                 }
             }
             Estimator::Largest => self.occlusion = self.occlusion.max(sin_phi * w),
+            Estimator::Horizon => self.occlusion = self.occlusion.max(sin_phi),
         }
     }
 

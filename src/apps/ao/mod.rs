@@ -13,6 +13,7 @@
 //! CPU twin; [`brute::brute`] and [`brute::brute_cpu`] march every pixel (the reference).
 
 pub mod brute;
+pub mod directional;
 pub mod estimator;
 pub mod scene;
 pub mod sweep;
@@ -25,6 +26,7 @@ use linesweep_wgsl::kernel::{self, KernelOptions};
 use serde::Serialize;
 use thiserror::Error;
 
+use directional::{EnvMap, SkyAccumulator, pattern_azimuths_radians};
 pub use estimator::{Estimator, Falloff};
 use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish};
 
@@ -291,6 +293,62 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
     let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
     let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
     Ok(AoOutput { ao: out.values_f32(), report: out.report })
+}
+
+/// Directional occlusion (thesis 3.3.3) on the GPU: RGB per pixel (3 values, NaN where the
+/// depth is not geometry) from the sky of `env` above each azimuth's horizon; `env` is
+/// pre-averaged first unless `pre_averaged`. `params.estimator` is ignored (the horizon is
+/// used) and accumulation is always two-pass.
+pub fn directional_occlusion(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    params: &AoParams,
+    env: &EnvMap,
+    pre_averaged: bool,
+) -> Result<(Vec<f32>, RunReport), AoError> {
+    let params =
+        AoParams { estimator: Estimator::Horizon, accumulation: AoAccumulation::TwoPass, ..params.clone() };
+    let (grid, patterns) = patterns(depth, &params)?;
+    let env = if pre_averaged { env.clone() } else { env.pre_average() };
+    let azimuths = pattern_azimuths_radians(&patterns);
+    let (condenser, _) = parts(depth, &params, ctx.plan_limits().max_binding_bytes);
+    let sky = SkyAccumulator {
+        depth: &depth.depth,
+        env: &env,
+        azimuths: &azimuths,
+        invalid_below: params.invalid_below,
+    };
+    let k = kernel::two_pass(KernelOptions::new(2), &condenser, &sky)?;
+    let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
+    let inputs: [&[u8]; 3] =
+        [bytemuck::cast_slice(&depth.depth), bytemuck::cast_slice(&env.rgb), bytemuck::cast_slice(&azimuths)];
+    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+    let rgba = out.values_f32();
+    Ok((rgba.chunks_exact(4).flat_map(|c| [c[0], c[1], c[2]]).collect(), out.report))
+}
+
+/// [`directional_occlusion`] on the CPU reference executor.
+pub fn directional_occlusion_cpu(
+    depth: &DepthMap,
+    params: &AoParams,
+    env: &EnvMap,
+    pre_averaged: bool,
+) -> Result<Vec<f32>, AoError> {
+    let params =
+        AoParams { estimator: Estimator::Horizon, accumulation: AoAccumulation::TwoPass, ..params.clone() };
+    let (grid, patterns) = patterns(depth, &params)?;
+    let env = if pre_averaged { env.clone() } else { env.pre_average() };
+    let azimuths = pattern_azimuths_radians(&patterns);
+    let (condenser, _) = parts(depth, &params, u64::MAX);
+    let sky = SkyAccumulator {
+        depth: &depth.depth,
+        env: &env,
+        azimuths: &azimuths,
+        invalid_below: params.invalid_below,
+    };
+    let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
+    let rgba = linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &sky);
+    Ok(rgba.iter().flat_map(|c| [c[0], c[1], c[2]]).collect())
 }
 
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).

@@ -122,8 +122,10 @@ for (var i = 0u; i < (*state).len; i++) {
                 occlusion += (sin_phi - sin_star) * w;
                 sin_star = sin_phi;
             }
-        } else {
+        } else if (ESTIMATOR == 1u) {
             occlusion = max(occlusion, sin_phi * w);
+        } else {
+            occlusion = max(occlusion, sin_phi);
         }
     }
 }
