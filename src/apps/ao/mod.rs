@@ -295,6 +295,30 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
     Ok(AoOutput { ao: out.values_f32(), report: out.report })
 }
 
+/// What both directional-occlusion executors share: the horizon estimator, the patterns, the
+/// pre-averaged map and the azimuth of every direction.
+struct DirectionalSetup {
+    params: AoParams,
+    grid: CellGrid,
+    patterns: Vec<SweepPattern>,
+    env: EnvMap,
+    azimuths: Vec<f32>,
+}
+
+impl DirectionalSetup {
+    fn new(depth: &DepthMap, params: &AoParams, env: &EnvMap, pre_averaged: bool) -> Result<Self, AoError> {
+        let params = AoParams {
+            estimator: Estimator::Horizon,
+            accumulation: AoAccumulation::TwoPass,
+            ..params.clone()
+        };
+        let (grid, patterns) = patterns(depth, &params)?;
+        let env = if pre_averaged { env.clone() } else { env.pre_average() };
+        let azimuths = pattern_azimuths_radians(&patterns);
+        Ok(Self { params, grid, patterns, env, azimuths })
+    }
+}
+
 /// Directional occlusion (thesis 3.3.3) on the GPU: RGB per pixel (3 values, NaN where the
 /// depth is not geometry) from the sky of `env` above each azimuth's horizon; `env` is
 /// pre-averaged first unless `pre_averaged`. `params.estimator` is ignored (the horizon is
@@ -306,11 +330,8 @@ pub fn directional_occlusion(
     env: &EnvMap,
     pre_averaged: bool,
 ) -> Result<(Vec<f32>, RunReport), AoError> {
-    let params =
-        AoParams { estimator: Estimator::Horizon, accumulation: AoAccumulation::TwoPass, ..params.clone() };
-    let (grid, patterns) = patterns(depth, &params)?;
-    let env = if pre_averaged { env.clone() } else { env.pre_average() };
-    let azimuths = pattern_azimuths_radians(&patterns);
+    let DirectionalSetup { params, grid, patterns, env, azimuths } =
+        DirectionalSetup::new(depth, params, env, pre_averaged)?;
     let (condenser, _) = parts(depth, &params, ctx.plan_limits().max_binding_bytes);
     let sky = SkyAccumulator {
         depth: &depth.depth,
@@ -334,11 +355,8 @@ pub fn directional_occlusion_cpu(
     env: &EnvMap,
     pre_averaged: bool,
 ) -> Result<Vec<f32>, AoError> {
-    let params =
-        AoParams { estimator: Estimator::Horizon, accumulation: AoAccumulation::TwoPass, ..params.clone() };
-    let (grid, patterns) = patterns(depth, &params)?;
-    let env = if pre_averaged { env.clone() } else { env.pre_average() };
-    let azimuths = pattern_azimuths_radians(&patterns);
+    let DirectionalSetup { params, grid, patterns, env, azimuths } =
+        DirectionalSetup::new(depth, params, env, pre_averaged)?;
     let (condenser, _) = parts(depth, &params, u64::MAX);
     let sky = SkyAccumulator {
         depth: &depth.depth,
