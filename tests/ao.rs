@@ -172,11 +172,15 @@ fn direct_accumulation_equals_two_pass() {
     let mut depth = builtin_scene(120, 90);
     depth.depth[10 * 120 + 7] = f32::NAN;
     for estimator in [Estimator::Integral, Estimator::Largest] {
-        let two_pass = params(estimator, 16);
+        let two_pass = AoParams { accumulation: AoAccumulation::TwoPass, ..params(estimator, 16) };
         let direct = AoParams { accumulation: AoAccumulation::Direct, ..two_pass.clone() };
         let a = sweep(&ctx, &depth, &two_pass).unwrap();
         let b = sweep(&ctx, &depth, &direct).unwrap();
+        assert_eq!(a.report.mode, "two-pass");
         assert_eq!(b.report.mode, "direct");
+        let auto = sweep(&ctx, &depth, &AoParams { accumulation: AoAccumulation::Auto, ..two_pass.clone() })
+            .unwrap();
+        assert_eq!(auto.report.mode, "direct", "auto picks direct for snap spacing 1");
         let err = max_error(&a.ao, &b.ao);
         assert!(err <= 1e-5, "{estimator:?}: direct vs two-pass {err}");
         assert!(b.ao[10 * 120 + 7].is_nan());

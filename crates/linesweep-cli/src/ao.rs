@@ -53,9 +53,9 @@ pub(crate) struct AoArgs {
     /// World depth per PNG code value (PNG input: depth = value * scale).
     #[arg(long)]
     depth_scale: Option<f32>,
-    /// Accumulation: sweep data gathered per pixel (two-pass, any pattern), or float atomics
-    /// during the sweep (direct; snap pattern with spacing 1 only).
-    #[arg(long, value_enum, default_value_t = AccumulationArg::TwoPass)]
+    /// Accumulation: sweep data gathered per pixel (two-pass, any pattern), float atomics
+    /// during the sweep (direct; snap pattern with spacing 1 only), or direct where it applies.
+    #[arg(long, value_enum, default_value_t = AccumulationArg::Auto)]
     accumulation: AccumulationArg,
     /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
     /// 0..2pi, rows = elevation from the zenith down to the horizon); the output is RGB.
@@ -101,6 +101,7 @@ enum PatternArg {
 enum AccumulationArg {
     TwoPass,
     Direct,
+    Auto,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -167,6 +168,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
         accumulation: match args.accumulation {
             AccumulationArg::TwoPass => AoAccumulation::TwoPass,
             AccumulationArg::Direct => AoAccumulation::Direct,
+            AccumulationArg::Auto => AoAccumulation::Auto,
         },
         ..Default::default()
     };

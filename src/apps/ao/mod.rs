@@ -112,6 +112,9 @@ pub enum AoAccumulation {
     /// Added to the pixel with float atomics as it is computed, no sweep-data memory and no
     /// gather pass (SnapToGrid spacing 1 only, where each pixel gets one sample per direction).
     Direct,
+    /// Direct where it applies (SnapToGrid spacing 1 and the image fits one binding, since any
+    /// ray may add to any pixel), two-pass otherwise.
+    Auto,
 }
 
 /// Parameters of an AO run.
@@ -151,7 +154,7 @@ impl Default for AoParams {
             invalid_below: f32::NEG_INFINITY,
             seed: 7,
             stack_capacity: None,
-            accumulation: AoAccumulation::TwoPass,
+            accumulation: AoAccumulation::Auto,
         }
     }
 }
@@ -281,9 +284,15 @@ fn parts<'a>(
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
     let (condenser, accumulator) = parts(depth, params, ctx.plan_limits().max_binding_bytes);
-    let k = match params.accumulation {
-        AoAccumulation::TwoPass => kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?,
-        AoAccumulation::Direct => {
+    let fits_one_binding = depth.depth.len() as u64 * 4 <= ctx.plan_limits().max_binding_bytes;
+    let direct = match params.accumulation {
+        AoAccumulation::Direct => true,
+        AoAccumulation::TwoPass => false,
+        AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
+    };
+    let k = match direct {
+        false => kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?,
+        true => {
             let store = ctx.atomic_add_f32();
             let finish = ObscuranceFinish { azimuths: params.directions, native_float_atomics: store.native };
             kernel::direct_finished(KernelOptions::new(2), &condenser, &store, &finish)?
