@@ -52,14 +52,19 @@ pub struct GpuContext {
 
 impl GpuContext {
     /// Opens the adapter chosen by `LINESWEEP_ADAPTER` (substring of the name, any case), else
-    /// `WGPU_ADAPTER_NAME`, else the best adapter (`WGPU_BACKEND` limits the backends), with
+    /// `WGPU_ADAPTER_NAME`, else the best adapter (primary backends unless `WGPU_BACKEND` names
+    /// others), with
     /// the adapter's own limits and float atomics and timestamps where available.
     pub fn new() -> Result<Self, RuntimeError> {
         pollster::block_on(Self::new_async())
     }
 
     async fn new_async() -> Result<Self, RuntimeError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        // Vulkan, Metal and DX12 unless WGPU_BACKEND asks for others: probing GL through EGL
+        // on a headless machine only prints noise.
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+        descriptor.backends = wgpu::Backends::PRIMARY;
+        let instance = wgpu::Instance::new(descriptor.with_env());
         let wanted = std::env::var("LINESWEEP_ADAPTER")
             .ok()
             .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
