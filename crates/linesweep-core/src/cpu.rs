@@ -1,6 +1,8 @@
 //! The CPU reference executor: runs a [`SweepPlan`] with Rust twins of condensers and
 //! accumulators. It is the oracle for GPU tests and the fallback where no adapter exists.
 
+use rayon::prelude::*;
+
 use crate::pattern::{PatternGeometry, SweepPattern};
 use crate::plan::SweepPlan;
 use crate::space::CellGrid;
@@ -120,14 +122,29 @@ where
     for batch in &plan.batches {
         let words = batch.parts.iter().map(|p| p.storage.end - p.storage.start).sum::<u64>();
         let mut storage: Vec<Option<C::Data>> = vec![None; words as usize];
-        let part_of = |direction: usize, index: u64| {
-            batch.parts.iter().find(|p| p.direction == direction && p.storage.contains(&index))
-        };
-        sweep_batch(grid, patterns, &batch.parts, condenser, |sample, data| {
-            let part = part_of(sample.direction, sample.storage).expect("sample storage lies in its part");
-            storage[(part.storage_base + sample.storage - part.storage.start) as usize] = Some(data);
-        });
-        for (cell, state) in states.iter_mut().enumerate() {
+        for part in &batch.parts {
+            let pattern = &patterns[part.direction];
+            // Rays are independent: walk them in parallel, each in order.
+            let swept: Vec<Vec<(u64, C::Data)>> = part
+                .rays
+                .clone()
+                .into_par_iter()
+                .map(|ray| {
+                    let mut state = condenser.init(part.direction);
+                    (0..pattern.rays()[ray].steps)
+                        .map(|step| {
+                            let sample = sample_of(grid, pattern, part.direction, ray, step);
+                            condenser.digest(&mut state, &sample);
+                            (sample.storage, condenser.emit(&state, &sample))
+                        })
+                        .collect()
+                })
+                .collect();
+            for (index, data) in swept.into_iter().flatten() {
+                storage[(part.storage_base + index - part.storage.start) as usize] = Some(data);
+            }
+        }
+        states.par_iter_mut().enumerate().for_each(|(cell, state)| {
             let centre: Vec<f64> = grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
             for part in &batch.parts {
                 let Some(index) = patterns[part.direction].storage_index(&centre) else {
@@ -140,9 +157,9 @@ where
                     accumulator.add(state, data, part.direction);
                 }
             }
-        }
+        });
     }
-    states.iter().enumerate().map(|(c, s)| accumulator.finish(s, c)).collect()
+    states.into_par_iter().enumerate().map(|(c, s)| accumulator.finish(&s, c)).collect()
 }
 
 /// Direct execution (thesis alg. 2): each sample's data is stored into `output` at once.
