@@ -1,0 +1,50 @@
+#!/usr/bin/env python3
+"""Error-vs-time chart of `cargo bench --bench ao` (target/bench/ao.json), log time axis.
+
+Usage: python3 scripts/plot_ao_bench.py [target/bench/ao.json] [docs/ao_error_vs_time.png]
+Needs matplotlib (e.g. `python3 -m venv v && v/bin/pip install matplotlib`); it is a bench
+helper, not a dependency of the crate.
+"""
+import json
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main() -> None:
+    source = sys.argv[1] if len(sys.argv) > 1 else "target/bench/ao.json"
+    target = sys.argv[2] if len(sys.argv) > 2 else "docs/ao_error_vs_time.png"
+    with open(source) as f:
+        report = json.load(f)
+    sizes = sorted({r["size"] for r in report["rows"]})
+    fig, axes = plt.subplots(1, len(sizes), figsize=(6.5 * len(sizes), 4.8), squeeze=False)
+    for ax, size in zip(axes[0], sizes):
+        rows = [r for r in report["rows"] if r["size"] == size]
+        series = {}
+        for r in rows:
+            key = r["method"] if r["method"] == "brute" else f'{r["method"]}, {r["accumulation"]}, spacing {r["spacing"]}'
+            series.setdefault(key, []).append(r)
+        for key, points in sorted(series.items()):
+            points.sort(key=lambda r: r["directions"])
+            ax.plot([p["gpu_ms"] for p in points], [p["rmse"] for p in points], marker="o", label=key)
+            for p in points:
+                ax.annotate(str(p["directions"]), (p["gpu_ms"], p["rmse"]), fontsize=7,
+                            textcoords="offset points", xytext=(3, 3))
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("GPU time per frame, ms (log)")
+        ax.set_ylabel(f'RMSE vs {report["reference"]}')
+        ax.set_title(f'{size} on {report["device"]}')
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Ambient obscurance: error vs time (numbers: directions or azimuths)")
+    fig.tight_layout()
+    fig.savefig(target, dpi=110)
+    print(f"wrote {target}")
+
+
+if __name__ == "__main__":
+    main()
