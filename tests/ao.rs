@@ -192,3 +192,16 @@ fn direct_accumulation_equals_two_pass() {
     };
     assert!(sweep(&ctx, &depth, &uniform).is_err(), "direct accumulation needs snap spacing 1");
 }
+
+#[test]
+fn stack_capacity_covers_the_falloff_reach_except_on_lavapipe() {
+    let p = AoParams::default();
+    // Reach sqrt(400 * 99) ~ 199 px: 201 samples -> 256 entries.
+    assert_eq!(p.capacity(), 256);
+    assert_eq!(p.capacity_on("NVIDIA H200"), 256);
+    assert_eq!(p.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)"), 128);
+    let explicit = AoParams { stack_capacity: Some(512), ..p };
+    assert_eq!(explicit.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)"), 512);
+    let no_falloff = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
+    assert_eq!(no_falloff.capacity(), 1024);
+}

@@ -37,10 +37,11 @@ use crate::executor::{RunReport, SweepJob, run};
 /// Largest occluder stack the kernels hold (entries per ray).
 pub const MAX_STACK: u32 = 1024;
 
-/// Largest stack [`AoParams::capacity`] picks by itself. On lavapipe (Mesa 22.3.6) stacks of
-/// 256 entries or more gave wrong results on some long rays of a 3000x2000 scene, while 128
-/// matched the CPU twin everywhere tested; larger stacks must be asked for explicitly.
-pub const AUTO_STACK_LIMIT: u32 = 128;
+/// Largest stack [`AoParams::capacity_on`] picks by itself on lavapipe. On lavapipe (Mesa
+/// 22.3.6, LLVM 15) stacks of 256 entries or more left the tails of whole 8-lane groups of
+/// long rays unwritten on a 3000x2000 scene, while 128 matched the CPU twin everywhere
+/// tested; the NVIDIA H200 was exact with 128, 256 and 1024.
+pub const LAVAPIPE_STACK_LIMIT: u32 = 128;
 
 /// A depth map: `width * height` depths in world units, row-major, row 0 at the top.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,8 +137,8 @@ pub struct AoParams {
     /// Seed of the direction set's rotation and jitter.
     pub seed: u64,
     /// Ring capacity of the occluder stack (a power of two, 2..=1024); `None` picks the
-    /// smallest power of two that holds every sample within the falloff cutoff, up to
-    /// [`AUTO_STACK_LIMIT`] (see [`AoParams::capacity`]).
+    /// smallest power of two that holds every sample within the falloff cutoff (see
+    /// [`AoParams::capacity`]).
     pub stack_capacity: Option<u32>,
     /// Accumulation mode.
     pub accumulation: AoAccumulation,
@@ -194,9 +195,9 @@ impl AoParams {
 
     /// The occluder stack's ring capacity: the one asked for, or the smallest power of two
     /// above the number of samples within the falloff cutoff distance
-    /// `sqrt(R (1 / cutoff - 1))`, capped at [`AUTO_STACK_LIMIT`] (also used without falloff
-    /// or cutoff). Where the cap binds, a stack that fills up drops its farthest occluder, so
-    /// the sweep is exact up to the cutoff only when the cutoff reach fits the stack.
+    /// `sqrt(R (1 / cutoff - 1))`, at most [`MAX_STACK`] (also used without falloff or
+    /// cutoff). Where the stack is smaller than that reach, a full stack drops its farthest
+    /// occluder, so the sweep is exact up to the cutoff only when the reach fits the stack.
     pub fn capacity(&self) -> u32 {
         if let Some(c) = self.stack_capacity {
             return c;
@@ -206,10 +207,19 @@ impl AoParams {
             _ => f64::INFINITY,
         };
         let samples = reach / self.pixel_size + 2.0;
-        if samples >= AUTO_STACK_LIMIT as f64 {
-            AUTO_STACK_LIMIT
+        if samples >= MAX_STACK as f64 {
+            MAX_STACK
         } else {
             (samples.ceil() as u32).next_power_of_two().max(2)
+        }
+    }
+
+    /// [`Self::capacity`] for the adapter named `adapter`: an automatic capacity is held to
+    /// [`LAVAPIPE_STACK_LIMIT`] on lavapipe (llvmpipe); an explicit one is kept.
+    pub fn capacity_on(&self, adapter: &str) -> u32 {
+        match self.stack_capacity {
+            None if adapter.contains("llvmpipe") => self.capacity().min(LAVAPIPE_STACK_LIMIT),
+            _ => self.capacity(),
         }
     }
 
@@ -260,6 +270,7 @@ pub struct AoOutput {
 fn parts<'a>(
     depth: &'a DepthMap,
     params: &AoParams,
+    capacity: u32,
     max_binding_bytes: u64,
 ) -> (ObscuranceCondenser<'a>, ObscuranceAccumulator<'a>) {
     (
@@ -269,7 +280,7 @@ fn parts<'a>(
             pixel_size: params.pixel_size,
             falloff: params.falloff,
             invalid_below: params.invalid_below,
-            capacity: params.capacity(),
+            capacity,
             max_binding_bytes,
         },
         ObscuranceAccumulator {
@@ -283,7 +294,8 @@ fn parts<'a>(
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params, ctx.plan_limits().max_binding_bytes);
+    let (condenser, accumulator) =
+        parts(depth, params, params.capacity_on(&ctx.summary.name), ctx.plan_limits().max_binding_bytes);
     let fits_one_binding = depth.depth.len() as u64 * 4 <= ctx.plan_limits().max_binding_bytes;
     let direct = match params.accumulation {
         AoAccumulation::Direct => true,
@@ -341,7 +353,8 @@ pub fn directional_occlusion(
 ) -> Result<(Vec<f32>, RunReport), AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(depth, &params, ctx.plan_limits().max_binding_bytes);
+    let (condenser, _) =
+        parts(depth, &params, params.capacity_on(&ctx.summary.name), ctx.plan_limits().max_binding_bytes);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
@@ -366,7 +379,7 @@ pub fn directional_occlusion_cpu(
 ) -> Result<Vec<f32>, AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(depth, &params, u64::MAX);
+    let (condenser, _) = parts(depth, &params, params.capacity(), u64::MAX);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
@@ -381,7 +394,7 @@ pub fn directional_occlusion_cpu(
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
 pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params, u64::MAX);
+    let (condenser, accumulator) = parts(depth, params, params.capacity(), u64::MAX);
     let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
     Ok(linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &accumulator))
 }
