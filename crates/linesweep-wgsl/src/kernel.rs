@@ -108,6 +108,13 @@ impl Assembler {
         self.source.push_str(&code);
         self.sections.push(Section { name: name.into(), first_line, lines });
     }
+
+    /// [`Self::add`] unless `code` is empty (a part without parameters or helpers).
+    fn add_unless_empty(&mut self, name: impl Into<String>, code: &str) {
+        if !code.is_empty() {
+            self.add(name, code);
+        }
+    }
 }
 
 /// The generated `PartRecord`: one direction part of a batch, as the prelude reads it.
@@ -227,9 +234,7 @@ fn parameters_and_bindings(
         }
         all.push(b.clone());
     }
-    if !code.is_empty() {
-        asm.add(format!("{owner}: parameters and bindings"), &code);
-    }
+    asm.add_unless_empty(format!("{owner}: parameters and bindings"), &code);
 }
 
 /// `fn NAME_at(index: u32) -> T` selecting the buffer of a chunked binding.
@@ -272,10 +277,7 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
         format!("{who}: state and sweep data"),
         &format!("{}alias SweepData = {};\n", state.wgsl(), c.sweep_data()),
     );
-    let helpers = c.helpers();
-    if !helpers.is_empty() {
-        asm.add(format!("{who}: helpers"), &helpers);
-    }
+    asm.add_unless_empty(format!("{who}: helpers"), &c.helpers());
     function(asm, format!("{who}: init"), "fn condenser_init(ray: RayInfo) -> CondenserState", &c.init());
     function(
         asm,
@@ -428,10 +430,7 @@ pub fn two_pass(
             accumulator.output()
         ),
     );
-    let helpers = accumulator.helpers();
-    if !helpers.is_empty() {
-        asm.add(format!("{who}: helpers"), &helpers);
-    }
+    asm.add_unless_empty(format!("{who}: helpers"), &accumulator.helpers());
     function(
         &mut asm,
         format!("{who}: begin"),
@@ -507,10 +506,7 @@ fn direct_kernel(
             store.words_per_cell()
         ),
     );
-    let helpers = store.helpers();
-    if !helpers.is_empty() {
-        asm.add(format!("{who}: helpers"), &helpers);
-    }
+    asm.add_unless_empty(format!("{who}: helpers"), &store.helpers());
     function(
         &mut asm,
         format!("{who}: store"),
