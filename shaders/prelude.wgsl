@@ -27,13 +27,14 @@ fn minor_axis(p: u32, i: u32) -> u32 {
     return select(i, i + 1u, i >= parts[p].major);
 }
 
-// The part of the batch that owns batch ray `ray` (binary search over ray bases).
-fn find_part(ray: u32) -> u32 {
+// The part of the batch that owns dispatch thread `thread` (binary search over the parts'
+// first threads).
+fn find_part(thread: u32) -> u32 {
     var lo = 0u;
     var hi = params.part_count - 1u;
     while (lo < hi) {
         let mid = (lo + hi + 1u) / 2u;
-        if (parts[mid].ray_base <= ray) {
+        if (parts[mid].segment_base <= thread) {
             lo = mid;
         } else {
             hi = mid - 1u;
@@ -110,11 +111,10 @@ struct RayWalk {
     origin: array<f32, DIM>,
 }
 
-// Starts walking batch ray `ray` (thesis `init_framework`).
-fn ray_walk(ray: u32) -> RayWalk {
+// Starts walking batch ray `ray` of part p (thesis `init_framework`).
+fn ray_walk(p: u32, ray: u32) -> RayWalk {
     var w: RayWalk;
-    w.part = find_part(ray);
-    let p = w.part;
+    w.part = p;
     w.ray = rays[ray];
     w.coords = lattice_coords(p, w.ray.lattice_cell);
     if (parts[p].kind == KIND_UNIFORM) {
@@ -243,16 +243,40 @@ fn storage_index_cell(p: u32, c: ptr<function, array<i32, DIM>>) -> u32 {
     return storage_index_preprojected(p, &proj);
 }
 
-// One thread per ray: walk it, condense, and store each sample's sweep data.
+// Warm-up samples before a segment of part p: the condenser's memory in steps.
+fn warm_up_steps(p: u32) -> u32 {
+    return u32(ceil(MEMORY_CELLS / parts[p].step_length));
+}
+
+// One thread per ray segment (the whole ray when SEGMENT_STEPS is 0): warm the condenser up
+// over the samples its memory reaches before the segment, then walk the segment, condense,
+// and store each sample's sweep data.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let ray = gid.x + gid.y * groups.x * WORKGROUP_SIZE;
-    if (ray >= params.ray_count) {
+    let thread = gid.x + gid.y * groups.x * WORKGROUP_SIZE;
+    if (thread >= params.thread_count) {
         return;
     }
-    var walk = ray_walk(ray);
-    var state = condenser_init(RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[walk.part].direction));
-    for (var j = 0u; j < walk.ray.steps; j++) {
+    let p = find_part(thread);
+    let local = thread - parts[p].segment_base;
+    let ray = parts[p].ray_base + local / parts[p].segments_per_ray;
+    var walk = ray_walk(p, ray);
+    var first = 0u;
+    var end = walk.ray.steps;
+    if (SEGMENT_STEPS > 0u) {
+        first = (local % parts[p].segments_per_ray) * SEGMENT_STEPS;
+        if (first >= end) {
+            return;
+        }
+        end = min(end, first + SEGMENT_STEPS);
+    }
+    var state = condenser_init(RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[p].direction));
+    if (first > 0u) {
+        for (var j = first - min(first, warm_up_steps(p)); j < first; j++) {
+            condenser_warm(&state, walk_sample(&walk, j));
+        }
+    }
+    for (var j = first; j < end; j++) {
         let sample = walk_sample(&walk, j);
         condenser_digest(&state, sample);
         store_sweep_data(sample, condenser_emit(&state, sample));

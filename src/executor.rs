@@ -37,6 +37,8 @@ pub struct BatchReport {
     pub parts: usize,
     /// Rays swept.
     pub rays: u64,
+    /// Threads of the sweep dispatch (rays, or ray segments with `segment_steps`).
+    pub threads: u64,
     /// Device bytes the batch needs.
     pub bytes: u64,
     /// GPU time of the sweep pass, ms (None without timestamps).
@@ -98,8 +100,35 @@ impl RunOutput {
     }
 }
 
+fn to_u32(x: u64, what: &str) -> Result<u32, RuntimeError> {
+    u32::try_from(x).map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
+}
+
 fn to_i32(x: i64, what: &str) -> Result<i32, RuntimeError> {
     i32::try_from(x).map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
+}
+
+/// Threads of each part of `batch`: one per ray, or one per segment of `segment_steps`
+/// samples, every ray of a part getting as many segments as its longest ray needs.
+fn segments_per_ray(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec<u64> {
+    let steps = kernel.options.segment_steps;
+    batch
+        .parts
+        .iter()
+        .map(|part| match steps {
+            0 => 1,
+            _ => {
+                let rays = &patterns[part.direction].rays()[part.rays.clone()];
+                rays.iter().map(|r| r.steps.div_ceil(steps) as u64).max().unwrap_or(1).max(1)
+            }
+        })
+        .collect()
+}
+
+/// Threads of the sweep dispatch of `batch`.
+fn sweep_threads(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> u64 {
+    let per_ray = segments_per_ray(kernel, patterns, batch);
+    batch.parts.iter().zip(per_ray).map(|(p, s)| (p.rays.end - p.rays.start) as u64 * s).sum()
 }
 
 /// Bytes of the batch's part records, ray records and lattice tables.
@@ -113,7 +142,8 @@ fn batch_tables(
     let mut parts = Vec::new();
     let mut rays: Vec<u32> = Vec::new();
     let mut table: Vec<u32> = Vec::new();
-    for part in &batch.parts {
+    let mut segment_base = 0u64;
+    for (part, per_ray) in batch.parts.iter().zip(segments_per_ray(kernel, patterns, batch)) {
         let pattern = &patterns[part.direction];
         if table.len() as u64 == part.table_base {
             table.extend_from_slice(pattern.cell_ray());
@@ -131,6 +161,8 @@ fn batch_tables(
             .u32s("storage_start", &[part.storage.start as u32])
             .u32s("stride", &[pattern.stride()])
             .u32s("direction", &[part.direction as u32])
+            .u32s("segment_base", &[to_u32(segment_base, "sweep threads")?])
+            .u32s("segments_per_ray", &[per_ray as u32])
             .f32s("step_length", &[pattern.step_length() as f32])
             .i32s(
                 "lattice_min",
@@ -165,6 +197,7 @@ fn batch_tables(
         }
         debug_assert_eq!(pattern.dim(), n);
         parts.extend(w.finish());
+        segment_base += (part.rays.end - part.rays.start) as u64 * per_ray;
     }
     // wgpu refuses zero-sized bindings; keep one word in each table.
     if rays.is_empty() {
@@ -344,7 +377,14 @@ fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
     }
 }
 
-fn params_bytes(kernel: &Kernel, grid: &CellGrid, batch: &Batch, first: bool, cells: &Range<u64>) -> Vec<u8> {
+fn params_bytes(
+    kernel: &Kernel,
+    grid: &CellGrid,
+    batch: &Batch,
+    threads: u64,
+    first: bool,
+    cells: &Range<u64>,
+) -> Vec<u8> {
     let layout = sweep_params(&kernel.options).layout();
     let mut w = StructWriter::new(&layout);
     w.u32s("dims", grid.dims())
@@ -352,6 +392,7 @@ fn params_bytes(kernel: &Kernel, grid: &CellGrid, batch: &Batch, first: bool, ce
         .u32s("cell_count", &[(cells.end - cells.start) as u32])
         .u32s("part_count", &[batch.parts.len() as u32])
         .u32s("ray_count", &[batch.rays() as u32])
+        .u32s("thread_count", &[threads as u32])
         .u32s("first_batch", &[first as u32]);
     w.finish()
 }
@@ -489,6 +530,8 @@ fn execute(
     let mut finish_ms = None;
     for (index, batch) in job.plan.batches.iter().enumerate() {
         let [parts, rays, table] = batch_tables(kernel, job.patterns, batch)?;
+        let threads = sweep_threads(kernel, job.patterns, batch);
+        to_u32(threads, "sweep threads")?;
         let (parts, rays, table) = (
             storage_buffer(ctx, "parts", &parts),
             storage_buffer(ctx, "rays", &rays),
@@ -497,8 +540,11 @@ fn execute(
         let groups: Vec<wgpu::BindGroup> = chunks
             .iter()
             .map(|c| {
-                let params =
-                    storage_buffer(ctx, "params", &params_bytes(kernel, job.grid, batch, index == 0, c));
+                let params = storage_buffer(
+                    ctx,
+                    "params",
+                    &params_bytes(kernel, job.grid, batch, threads, index == 0, c),
+                );
                 frame_group(ctx, &p, kernel, &[params, parts.clone(), rays.clone(), table.clone()], &run, c)
             })
             .collect();
@@ -510,7 +556,7 @@ fn execute(
         let slot = |i: usize| timer.as_ref().map(|t| t.writes(i as u32));
         let mut encoder =
             device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
-        encode_pass(&mut encoder, &p.sweep, [&groups[0], &user_group], batch.rays(), dispatch, slot(0));
+        encode_pass(&mut encoder, &p.sweep, [&groups[0], &user_group], threads, dispatch, slot(0));
         if let Some(gather) = &p.gather {
             for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
                 encode_pass(&mut encoder, gather, [g, &user_group], c.end - c.start, dispatch, slot(1 + i));
@@ -541,6 +587,7 @@ fn execute(
         batches.push(BatchReport {
             parts: batch.parts.len(),
             rays: batch.rays(),
+            threads,
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
             gather_ms: if gathers > 0 { span(1..1 + gathers) } else { None },

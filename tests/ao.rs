@@ -205,3 +205,40 @@ fn stack_capacity_covers_the_falloff_reach_except_on_lavapipe() {
     let no_falloff = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
     assert_eq!(no_falloff.capacity(), 1024);
 }
+
+#[test]
+fn ray_segments_equal_whole_rays() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut depth = builtin_scene(120, 90);
+    depth.depth[40 * 120 + 33] = f32::NAN;
+    // Reach sqrt(100 * 19) ~ 44 world units, 62 px at 0.7 units per pixel: fits the stack.
+    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    for (estimator, accumulation) in [
+        (Estimator::Integral, AoAccumulation::Direct),
+        (Estimator::Largest, AoAccumulation::TwoPass),
+        (Estimator::Horizon, AoAccumulation::Direct),
+    ] {
+        let whole = AoParams {
+            falloff,
+            pixel_size: 0.7,
+            accumulation,
+            segment_steps: Some(0),
+            ..params(estimator, 12)
+        };
+        let cpu = sweep_cpu(&depth, &whole).unwrap();
+        let reference = sweep(&ctx, &depth, &whole).unwrap();
+        assert!(reference.report.batches.iter().all(|b| b.threads == b.rays));
+        for steps in [1, 16, 37] {
+            let p = AoParams { segment_steps: Some(steps), ..whole.clone() };
+            let out = sweep(&ctx, &depth, &p).unwrap();
+            assert!(out.report.batches.iter().all(|b| b.threads > b.rays), "{steps}-sample segments");
+            let err = max_error(&out.ao, &cpu);
+            assert!(err <= 1e-5, "{estimator:?}, {steps}-sample segments vs CPU: {err}");
+            assert!(max_error(&out.ao, &reference.ao) <= 1e-5);
+        }
+    }
+    let unbounded = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
+    let segmented = AoParams { segment_steps: Some(32), ..unbounded.clone() };
+    assert!(sweep(&ctx, &depth, &segmented).is_err(), "no reach, no segments");
+    assert_eq!(unbounded.segments_on(&ctx.summary, 1 << 30), 0, "automatic: whole rays without a reach");
+}

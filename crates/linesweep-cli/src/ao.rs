@@ -57,6 +57,14 @@ pub(crate) struct AoArgs {
     /// during the sweep (direct; snap pattern with spacing 1 only), or direct where it applies.
     #[arg(long, value_enum, default_value_t = AccumulationArg::Auto)]
     accumulation: AccumulationArg,
+    /// Samples per ray segment on the GPU (0: one thread per whole ray); default: whole rays
+    /// on CPU devices, else segments that fill the GPU.
+    #[arg(long)]
+    segment: Option<u32>,
+    /// Occluder stack entries per ray (a power of two, 2..=1024); default: enough for the
+    /// falloff reach.
+    #[arg(long)]
+    stack: Option<u32>,
     /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
     /// 0..2pi, rows = elevation from the zenith down to the horizon); the output is RGB.
     #[arg(long)]
@@ -170,6 +178,8 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             AccumulationArg::Direct => AoAccumulation::Direct,
             AccumulationArg::Auto => AoAccumulation::Auto,
         },
+        segment_steps: args.segment,
+        stack_capacity: args.stack,
         ..Default::default()
     };
     p.validate()?;

@@ -6,7 +6,7 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 use crate::error::CodegenError;
 use crate::traits::{
     Access, Accumulator, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
-    ParameterValue,
+    ParameterValue, RayMemory, format_f32,
 };
 use crate::types::{StructDef, WgslType};
 use crate::vector::{helpers_used, to_vec, vector_types};
@@ -45,12 +45,27 @@ pub struct KernelOptions {
     pub workgroup_size: u32,
     /// SnapToGrid denominator q (see `linesweep_core::pattern::SNAP_DENOMINATOR`).
     pub snap_denominator: u32,
+    /// Samples per ray segment, or 0 to walk every ray in one thread. With segments, one
+    /// thread walks each run of `segment_steps` samples of a ray, first warming its state up
+    /// over the condenser's [`RayMemory`](crate::RayMemory) — more threads for the GPU at the
+    /// price of the warm-up. Needs a condenser with bounded memory.
+    pub segment_steps: u32,
 }
 
 impl KernelOptions {
     /// Options for dimension `dim` with the default workgroup size of 64.
     pub fn new(dim: usize) -> Self {
-        Self { dim, workgroup_size: 64, snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32 }
+        Self {
+            dim,
+            workgroup_size: 64,
+            snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32,
+            segment_steps: 0,
+        }
+    }
+
+    /// These options with rays split into segments of `steps` samples (0: whole rays).
+    pub fn with_segments(self, steps: u32) -> Self {
+        Self { segment_steps: steps, ..self }
     }
 
     fn lattice_dim(&self) -> usize {
@@ -135,6 +150,8 @@ pub fn part_record(options: &KernelOptions) -> StructDef {
         "kind",
         "major",
         "forward",
+        "segment_base",
+        "segments_per_ray",
     ] {
         s = s.field(name, WgslType::U32);
     }
@@ -159,6 +176,7 @@ pub fn sweep_params(options: &KernelOptions) -> StructDef {
         .field("cell_count", WgslType::U32)
         .field("part_count", WgslType::U32)
         .field("ray_count", WgslType::U32)
+        .field("thread_count", WgslType::U32)
         .field("first_batch", WgslType::U32)
 }
 
@@ -169,6 +187,7 @@ fn header(options: &KernelOptions) -> String {
          const DIM: u32 = {dim}u;\n\
          const LATTICE_DIM: u32 = {ld}u;\n\
          const WORKGROUP_SIZE: u32 = {wg}u;\n\
+         const SEGMENT_STEPS: u32 = {seg}u;\n\
          const NO_RAY: u32 = {NO_RAY}u;\n\
          const NO_CELL: u32 = {NO_CELL}u;\n\
          const NO_SAMPLE: u32 = {NO_SAMPLE}u;\n\
@@ -189,6 +208,7 @@ fn header(options: &KernelOptions) -> String {
         dim = options.dim,
         ld = options.lattice_dim(),
         wg = options.workgroup_size,
+        seg = options.segment_steps,
         q = options.snap_denominator,
         part = part_record(options).wgsl(),
         params = sweep_params(options).wgsl(),
@@ -277,6 +297,11 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
         format!("{who}: state and sweep data"),
         &format!("{}alias SweepData = {};\n", state.wgsl(), c.sweep_data()),
     );
+    let memory = match c.memory() {
+        RayMemory::Unbounded => 0.0,
+        RayMemory::Bounded { cells } => cells,
+    };
+    asm.add(format!("{who}: memory"), &format!("const MEMORY_CELLS: f32 = {};\n", format_f32(memory)));
     asm.add_unless_empty(format!("{who}: helpers"), &c.helpers());
     function(asm, format!("{who}: init"), "fn condenser_init(ray: RayInfo) -> CondenserState", &c.init());
     function(
@@ -291,6 +316,25 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
         "fn condenser_emit(state: ptr<function, CondenserState>, sample: Sample) -> SweepData",
         &c.emit(),
     );
+    function(
+        asm,
+        format!("{who}: warm-up"),
+        "fn condenser_warm(state: ptr<function, CondenserState>, sample: Sample)",
+        &c.warm_up().unwrap_or_else(|| "condenser_digest(state, sample);".into()),
+    );
+}
+
+fn check_segments(options: &KernelOptions, c: &dyn Condenser) -> Result<(), CodegenError> {
+    match c.memory() {
+        RayMemory::Bounded { cells } if !(cells.is_finite() && cells >= 0.0) => Err(CodegenError::Options(
+            format!("condenser {} declares a memory of {cells} cells; it must be finite and >= 0", c.name()),
+        )),
+        RayMemory::Unbounded if options.segment_steps > 0 => Err(CodegenError::Options(format!(
+            "rays can be split into segments only for a condenser with bounded memory, and {} has none",
+            c.name()
+        ))),
+        _ => Ok(()),
+    }
 }
 
 fn finish(
@@ -407,6 +451,7 @@ pub fn two_pass(
     accumulator: &dyn Accumulator,
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
+    check_segments(&options, condenser)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&accumulator.parameters())?;
     let mut asm = Assembler::default();
@@ -484,6 +529,7 @@ fn direct_kernel(
     finisher: Option<&dyn DirectFinish>,
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
+    check_segments(&options, condenser)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&store.parameters())?;
     if let Some(f) = finisher {

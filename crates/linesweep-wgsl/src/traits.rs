@@ -181,6 +181,32 @@ pub trait Condenser {
     fn helpers(&self) -> String {
         String::new()
     }
+    /// How far back along the ray the state remembers; a bounded memory lets the runtime split
+    /// rays into segments (see [`crate::KernelOptions::segment_steps`]).
+    fn memory(&self) -> RayMemory {
+        RayMemory::Unbounded
+    }
+    /// Body of `condenser_warm(state, sample)`, which digests a sample whose sweep data is not
+    /// needed (the warm-up before a ray segment). It must leave the state as `digest` would
+    /// for every later emit; the default calls `condenser_digest`.
+    fn warm_up(&self) -> Option<String> {
+        None
+    }
+}
+
+/// How much of a ray's past a condenser's state depends on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RayMemory {
+    /// The state may depend on every earlier sample (e.g. a running maximum).
+    Unbounded,
+    /// What `emit` returns at a sample depends only on the samples at most this far before it
+    /// along the ray, in cells (e.g. an occluder stack cut at a falloff distance). A segment
+    /// that starts its walk this far before its first sample gets exactly the whole ray's
+    /// sweep data.
+    Bounded {
+        /// Distance along the ray in cells (finite, >= 0).
+        cells: f32,
+    },
 }
 
 /// How the sweep data of all directions becomes output in two-pass mode (thesis alg. 4).

@@ -30,12 +30,18 @@ use directional::{EnvMap, SkyAccumulator, pattern_azimuths_radians};
 pub use estimator::{Estimator, Falloff};
 use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish};
 
-use crate::context::GpuContext;
+use crate::context::{AdapterSummary, GpuContext};
 use crate::error::RuntimeError;
 use crate::executor::{RunReport, SweepJob, run};
 
 /// Largest occluder stack the kernels hold (entries per ray).
 pub const MAX_STACK: u32 = 1024;
+
+/// Threads an automatic segment length aims at: enough to fill a large GPU (an H100 holds
+/// 132 x 2048 resident threads).
+pub const SEGMENT_THREADS: u64 = 1 << 18;
+/// Shortest automatic ray segment in samples: shorter ones spend most of their time warming up.
+pub const MIN_SEGMENT: u32 = 64;
 
 /// Largest stack [`AoParams::capacity_on`] picks by itself on lavapipe. On lavapipe (Mesa
 /// 22.3.6, LLVM 15) stacks of 256 entries or more left the tails of whole 8-lane groups of
@@ -142,6 +148,11 @@ pub struct AoParams {
     pub stack_capacity: Option<u32>,
     /// Accumulation mode.
     pub accumulation: AoAccumulation,
+    /// Samples per ray segment on the GPU (`Some(0)`: one thread walks each whole ray).
+    /// `None` picks by device (see [`AoParams::segments_on`]). Segments start their walk one
+    /// falloff reach early, so they give exactly the whole ray's result when the stack holds
+    /// that reach; they need a falloff with a cutoff.
+    pub segment_steps: Option<u32>,
 }
 
 impl Default for AoParams {
@@ -156,6 +167,7 @@ impl Default for AoParams {
             seed: 7,
             stack_capacity: None,
             accumulation: AoAccumulation::Auto,
+            segment_steps: None,
         }
     }
 }
@@ -190,7 +202,28 @@ impl AoParams {
         if self.invalid_below.is_nan() {
             return bad("invalid-below must be a number".into());
         }
+        if self.segment_steps.is_some_and(|s| s > 0) && self.falloff.max_distance().is_none() {
+            return bad("ray segments need a falloff with a cutoff (a bounded reach); use --segment 0".into());
+        }
         Ok(())
+    }
+
+    /// Samples per ray segment on the adapter `summary` for a run of `samples` samples in all:
+    /// the one asked for, else whole rays (0) on CPU devices such as lavapipe, where more
+    /// threads only add the warm-up's work, or where the reach is unbounded or does not fit
+    /// the stack; else segments of at least [`MIN_SEGMENT`] samples that give the GPU about
+    /// [`SEGMENT_THREADS`] threads.
+    pub fn segments_on(&self, summary: &AdapterSummary, samples: u64) -> u32 {
+        if let Some(s) = self.segment_steps {
+            return s;
+        }
+        let capacity = self.capacity_on(&summary.name);
+        let reach_fits =
+            self.falloff.max_distance().is_some_and(|d| d / self.pixel_size + 2.0 <= capacity as f64);
+        if summary.device_type == "Cpu" || !reach_fits {
+            return 0;
+        }
+        samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32
     }
 
     /// The occluder stack's ring capacity: the one asked for, or the smallest power of two
@@ -291,6 +324,12 @@ fn parts<'a>(
     )
 }
 
+/// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks.
+fn kernel_options(ctx: &GpuContext, params: &AoParams, patterns: &[SweepPattern]) -> KernelOptions {
+    let samples = patterns.iter().map(|p| p.samples()).sum();
+    KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, samples))
+}
+
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
@@ -302,12 +341,13 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
         AoAccumulation::TwoPass => false,
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
+    let options = kernel_options(ctx, params, &patterns);
     let k = match direct {
-        false => kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?,
+        false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
             let store = ctx.atomic_add_f32();
             let finish = ObscuranceFinish { azimuths: params.directions, native_float_atomics: store.native };
-            kernel::direct_finished(KernelOptions::new(2), &condenser, &store, &finish)?
+            kernel::direct_finished(options, &condenser, &store, &finish)?
         }
     };
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
@@ -361,7 +401,7 @@ pub fn directional_occlusion(
         azimuths: &azimuths,
         invalid_below: params.invalid_below,
     };
-    let k = kernel::two_pass(KernelOptions::new(2), &condenser, &sky)?;
+    let k = kernel::two_pass(kernel_options(ctx, &params, &patterns), &condenser, &sky)?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let inputs: [&[u8]; 3] =
         [bytemuck::cast_slice(&depth.depth), bytemuck::cast_slice(&env.rgb), bytemuck::cast_slice(&azimuths)];

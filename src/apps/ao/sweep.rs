@@ -14,7 +14,7 @@ use std::collections::VecDeque;
 
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
 use linesweep_wgsl::{
-    Accumulator, Binding, Condenser, DirectFinish, Parameter, ParameterValue, StructDef, WgslType,
+    Accumulator, Binding, Condenser, DirectFinish, Parameter, ParameterValue, RayMemory, StructDef, WgslType,
 };
 
 use super::estimator::{Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
@@ -94,7 +94,30 @@ fn falloff_weight(d: f32) -> f32 {
     }
     return FALLOFF_R / (FALLOFF_R + d * d);
 }
+
+// Pushes height hp seen at ray step `step` onto the occluder stack: pops every entry no
+// higher (it can never occlude a later pixel), and drops the farthest when the ring is full.
+fn stack_push(state: ptr<function, CondenserState>, hp: f32, step: u32) {
+    let mask = STACK_CAPACITY - 1u;
+    loop {
+        if ((*state).len == 0u || (*state).h[((*state).base + (*state).len - 1u) & mask] > hp) { break; }
+        (*state).len -= 1u;
+    }
+    if ((*state).len == STACK_CAPACITY) {
+        (*state).base = ((*state).base + 1u) & mask;
+        (*state).len -= 1u;
+    }
+    let slot = ((*state).base + (*state).len) & mask;
+    (*state).h[slot] = hp;
+    (*state).at[slot] = step;
+    (*state).len += 1u;
+}
 "#;
+
+const WARM_UP: &str = r#"if (sample.cell == NO_CELL) { return; }
+let z = depth_at(sample.cell);
+if (!depth_valid(z)) { return; }
+stack_push(state, -z, sample.step);"#;
 
 const DIGEST: &str = r#"(*state).occlusion = 0.0;
 if (sample.cell == NO_CELL) { return; }
@@ -130,18 +153,7 @@ for (var i = 0u; i < (*state).len; i++) {
     }
 }
 (*state).occlusion = occlusion;
-loop {
-    if ((*state).len == 0u || (*state).h[((*state).base + (*state).len - 1u) & mask] > hp) { break; }
-    (*state).len -= 1u;
-}
-if ((*state).len == STACK_CAPACITY) {
-    (*state).base = ((*state).base + 1u) & mask;
-    (*state).len -= 1u;
-}
-let slot = ((*state).base + (*state).len) & mask;
-(*state).h[slot] = hp;
-(*state).at[slot] = sample.step;
-(*state).len += 1u;"#;
+stack_push(state, hp, sample.step);"#;
 
 impl Condenser for ObscuranceCondenser<'_> {
     fn name(&self) -> &str {
@@ -188,6 +200,18 @@ impl Condenser for ObscuranceCondenser<'_> {
     }
     fn helpers(&self) -> String {
         HELPERS.into()
+    }
+    fn memory(&self) -> RayMemory {
+        // Entries beyond the falloff cutoff are dropped by the next digest's walk, so a pixel's
+        // obscurance depends only on the samples within the cutoff distance (one pixel of
+        // margin absorbs the f32 rounding of the step count).
+        match self.falloff.max_distance() {
+            Some(d) => RayMemory::Bounded { cells: (d / self.pixel_size + 1.0) as f32 },
+            None => RayMemory::Unbounded,
+        }
+    }
+    fn warm_up(&self) -> Option<String> {
+        Some(WARM_UP.into())
     }
 }
 
