@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Error-vs-time chart of `cargo bench --bench ao` (target/bench/ao.json), log time axis.
+"""Error-vs-time chart of `cargo bench --bench ao` (target/bench/ao.json) or
+`lscli bench ao` (bench-out/ao_bench.json), log time axis.
 
 Usage: python3 scripts/plot_ao_bench.py [target/bench/ao.json] [docs/ao_error_vs_time.png]
 Needs matplotlib (e.g. `python3 -m venv v && v/bin/pip install matplotlib`); it is a bench
@@ -26,6 +27,8 @@ def main() -> None:
         series = {}
         for r in rows:
             key = r["method"] if r["method"] == "brute" else f'{r["method"]}, {r["accumulation"]}, spacing {r["spacing"]}'
+            if r.get("segment_steps", 0) > 0:
+                key += ", ray segments"
             series.setdefault(key, []).append(r)
         for key, points in sorted(series.items()):
             points.sort(key=lambda r: r["directions"])

@@ -66,6 +66,8 @@ pub struct RunReport {
     pub rays: u64,
     /// Samples over all directions.
     pub samples: u64,
+    /// Samples per ray segment of the sweep (0: one thread per whole ray).
+    pub segment_steps: u32,
     /// Per-batch figures.
     pub batches: Vec<BatchReport>,
     /// Cell windows each gather and finish pass was split into (1 unless the accumulator
@@ -635,6 +637,7 @@ fn finalize(
         directions: job.patterns.len(),
         rays: job.patterns.iter().map(|p| p.rays().len() as u64).sum(),
         samples: job.patterns.iter().map(|p| p.samples()).sum(),
+        segment_steps: kernel.options.segment_steps,
         batches,
         cell_chunks,
         finish_ms,

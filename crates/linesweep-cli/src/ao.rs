@@ -186,7 +186,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
     Ok(p)
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
     let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
     match parsed {
         Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),

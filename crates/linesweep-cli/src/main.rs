@@ -1,6 +1,7 @@
 //! `lscli`: the linesweep command line.
 
 mod ao;
+mod bench;
 mod demo;
 mod output;
 
@@ -27,6 +28,8 @@ enum Command {
     },
     /// Line-sweep ambient obscurance of a depth map.
     Ao(Box<ao::AoArgs>),
+    /// Speed-vs-accuracy benchmark of an application (JSON report in a folder).
+    Bench(bench::BenchArgs),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
     /// reference and print the time of each pass.
     Demo {
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info { json } => info(json),
         Command::Ao(args) => ao::run(&args),
+        Command::Bench(args) => bench::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
     match result {

@@ -26,6 +26,15 @@ impl Estimator {
             Estimator::Horizon => 2,
         }
     }
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::Integral => "integral",
+            Estimator::Largest => "largest",
+            Estimator::Horizon => "horizon",
+        }
+    }
 }
 
 /// Falloff `W(d) = R / (R + d^2)`, or 1 everywhere without falloff.

@@ -12,6 +12,7 @@
 //! `u = -d`, since a ray meets the occluders of a pixel before the pixel); [`sweep_cpu`] is its
 //! CPU twin; [`brute::brute`] and [`brute::brute_cpu`] march every pixel (the reference).
 
+pub mod bench;
 pub mod brute;
 pub mod directional;
 pub mod estimator;

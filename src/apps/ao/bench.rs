@@ -1,0 +1,209 @@
+//! The AO speed-vs-accuracy benchmark that `cargo bench --bench ao` and `lscli bench ao` run:
+//! the line sweep (both estimators; spacing 1 and 2; two-pass and direct accumulation; on GPUs
+//! also whole rays against ray segments) and the brute-force march (a fixed 1-pixel-step
+//! per-pixel sampler, the usual screen-space method) on the built-in scene, each timed by GPU
+//! timestamps (median of [`AoBenchConfig::runs`] after one untimed run) and compared by RMSE with the brute-force
+//! `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on the same device.
+
+use serde::Serialize;
+
+use super::brute::{brute, uniform_azimuths};
+use super::scene::builtin_scene;
+use super::{AoAccumulation, AoError, AoParams, AoPattern, Estimator, sweep};
+use crate::context::GpuContext;
+
+/// What to measure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AoBenchConfig {
+    /// Image sizes (width, height) of the built-in scene, pixels.
+    pub sizes: Vec<(u32, u32)>,
+    /// Sweep direction counts.
+    pub directions: Vec<usize>,
+    /// Azimuth counts of the brute-force march rows.
+    pub brute_azimuths: Vec<usize>,
+    /// Azimuths of the brute-force reference.
+    pub reference_azimuths: usize,
+    /// Timed runs per row (the median is kept).
+    pub runs: usize,
+}
+
+impl Default for AoBenchConfig {
+    fn default() -> Self {
+        Self {
+            sizes: vec![(1024, 436), (1920, 1080)],
+            directions: vec![8, 16, 32, 64],
+            brute_azimuths: vec![16, 32, 64],
+            reference_azimuths: 256,
+            runs: 3,
+        }
+    }
+}
+
+/// One measured configuration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AoBenchRow {
+    /// Image size, `WIDTHxHEIGHT`.
+    pub size: String,
+    /// `integral`, `largest` or `brute`.
+    pub method: String,
+    /// Sweep directions or brute-force azimuths.
+    pub directions: usize,
+    /// Ray spacing in pixels (1 for brute force).
+    pub spacing: u32,
+    /// `two-pass`, `direct` or `-` (brute force).
+    pub accumulation: String,
+    /// Samples per ray segment (0: whole rays; brute force: 0).
+    pub segment_steps: u32,
+    /// Median GPU time (sweep + gather + finish, or the march), ms; wall time without
+    /// timestamps.
+    pub gpu_ms: f64,
+    /// RMSE against the reference over pixels where both are finite.
+    pub rmse: f64,
+    /// Largest absolute difference from the reference.
+    pub max_error: f64,
+}
+
+/// The benchmark's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct AoBenchReport {
+    /// Adapter name.
+    pub device: String,
+    /// Backend, e.g. Vulkan.
+    pub backend: String,
+    /// Driver and its version.
+    pub driver: String,
+    /// What the RMSE is measured against.
+    pub reference: String,
+    /// Falloff R (world units squared) of every row.
+    pub falloff: Option<f64>,
+    /// Falloff cutoff of every row.
+    pub cutoff: f64,
+    /// What was measured.
+    pub config: AoBenchConfig,
+    /// The rows, in measuring order.
+    pub rows: Vec<AoBenchRow>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// RMSE and largest absolute difference of `a` from `b` over pixels where both are finite.
+pub fn errors(a: &[f32], b: &[f32]) -> (f64, f64) {
+    let (sum, max, n) = a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()).fold(
+        (0.0, 0.0f64, 0usize),
+        |(s, m, n), (x, y)| {
+            let e = (*x as f64 - *y as f64).abs();
+            (s + e * e, m.max(e), n + 1)
+        },
+    );
+    ((sum / n.max(1) as f64).sqrt(), max)
+}
+
+/// Runs the benchmark on `ctx`; `progress` hears each row as it is measured.
+pub fn run_ao_bench(
+    ctx: &GpuContext,
+    config: &AoBenchConfig,
+    mut progress: impl FnMut(&AoBenchRow),
+) -> Result<AoBenchReport, AoError> {
+    if config.runs == 0 || config.reference_azimuths == 0 {
+        return Err(AoError::Input("the AO bench needs at least one run and one reference azimuth".into()));
+    }
+    let base = AoParams::default();
+    let reference_params = AoParams { estimator: Estimator::Integral, ..base.clone() };
+    let gpu = ctx.summary.device_type != "Cpu";
+    let mut rows = Vec::new();
+    for &(w, h) in &config.sizes {
+        let size = format!("{w}x{h}");
+        let depth = builtin_scene(w, h);
+        let reference =
+            brute(ctx, &depth, &reference_params, &uniform_azimuths(config.reference_azimuths, 1.0))?.ao;
+        let mut record = |row: AoBenchRow| {
+            progress(&row);
+            rows.push(row);
+        };
+        for estimator in [Estimator::Integral, Estimator::Largest] {
+            for &directions in &config.directions {
+                let mut variants = vec![
+                    (1, AoAccumulation::TwoPass, None),
+                    (1, AoAccumulation::Direct, None),
+                    (2, AoAccumulation::TwoPass, None),
+                ];
+                if gpu {
+                    variants.push((1, AoAccumulation::Direct, Some(0)));
+                }
+                for (spacing, accumulation, segment_steps) in variants {
+                    let p = AoParams {
+                        estimator,
+                        directions,
+                        pattern: AoPattern::SnapToGrid { spacing },
+                        accumulation,
+                        segment_steps,
+                        ..base.clone()
+                    };
+                    let mut times = Vec::new();
+                    let mut ao = Vec::new();
+                    let mut segments = 0;
+                    // The first run compiles the pipeline (lavapipe compiles at first dispatch).
+                    sweep(ctx, &depth, &p)?;
+                    for _ in 0..config.runs {
+                        let out = sweep(ctx, &depth, &p)?;
+                        times.push(out.report.gpu_ms.unwrap_or(out.report.wall_ms));
+                        segments = out.report.segment_steps;
+                        ao = out.ao;
+                    }
+                    let (rmse, max_error) = errors(&ao, &reference);
+                    record(AoBenchRow {
+                        size: size.clone(),
+                        method: estimator.name().into(),
+                        directions,
+                        spacing,
+                        accumulation: if accumulation == AoAccumulation::Direct {
+                            "direct"
+                        } else {
+                            "two-pass"
+                        }
+                        .into(),
+                        segment_steps: segments,
+                        gpu_ms: median(times),
+                        rmse,
+                        max_error,
+                    });
+                }
+            }
+        }
+        for &azimuths in &config.brute_azimuths {
+            let mut times = Vec::new();
+            let mut ao = Vec::new();
+            brute(ctx, &depth, &reference_params, &uniform_azimuths(azimuths, 1.0))?;
+            for _ in 0..config.runs {
+                let out = brute(ctx, &depth, &reference_params, &uniform_azimuths(azimuths, 1.0))?;
+                times.push(out.gpu_ms.unwrap_or(out.wall_ms));
+                ao = out.ao;
+            }
+            let (rmse, max_error) = errors(&ao, &reference);
+            record(AoBenchRow {
+                size: size.clone(),
+                method: "brute".into(),
+                directions: azimuths,
+                spacing: 1,
+                accumulation: "-".into(),
+                segment_steps: 0,
+                gpu_ms: median(times),
+                rmse,
+                max_error,
+            });
+        }
+    }
+    Ok(AoBenchReport {
+        device: ctx.summary.name.clone(),
+        backend: ctx.summary.backend.clone(),
+        driver: format!("{} {}", ctx.summary.driver, ctx.summary.driver_info),
+        reference: format!("brute-force integral, {} azimuths", config.reference_azimuths),
+        falloff: base.falloff.radius_sq,
+        cutoff: base.falloff.cutoff,
+        config: config.clone(),
+        rows,
+    })
+}
