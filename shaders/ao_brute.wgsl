@@ -1,5 +1,5 @@
-// Brute-force ambient obscurance from a depth map (height field, orthographic camera): for
-// every pixel and azimuth, march outward from the pixel centre with a fixed step, sampling
+// Brute-force ambient obscurance from a depth map (height field; orthographic camera, or
+// pinhole with distances measured at each receiver's depth): for every pixel and azimuth, march outward from the pixel centre with a fixed step, sampling
 // the nearest pixel, and evaluate the `integral` or `largest` estimator exactly as defined in
 // linesweep::apps::ao. The reference the line sweep is measured against.
 
@@ -8,7 +8,8 @@ struct BruteParams {
     height: u32,
     azimuths: u32,
     estimator: u32,     // 0 = integral, 1 = largest, 2 = horizon
-    pixel_size: f32,    // world units per pixel
+    pixel_size: f32,    // world units per pixel (orthographic camera)
+    focal: f32,         // pinhole focal length in pixels (pixel = depth / focal); 0 = orthographic
     falloff: f32,       // R of W(d) = R / (R + d^2); <= 0 means no falloff
     max_distance: f32,  // stop beyond this distance, where W(d) < cutoff
     invalid_below: f32, // depth below this is "no geometry"
@@ -43,12 +44,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     let hp = -zp;
+    var pixel = params.pixel_size;
+    if (params.focal > 0.0) {
+        pixel = zp / params.focal;
+    }
     let p = vec2<f32>(f32(index % params.width) + 0.5, f32(index / params.width) + 0.5);
     let size = vec2<f32>(f32(params.width), f32(params.height));
     var total = 0.0;
     for (var a = 0u; a < params.azimuths; a++) {
         let s = steps[a];
-        let step_world = length(s) * params.pixel_size;
+        let step_world = length(s) * pixel;
         var sin_star = 0.0;
         var occlusion = 0.0;
         for (var j = 1u; ; j++) {

@@ -6,8 +6,8 @@ mod common;
 use linesweep::apps::ao::brute::{brute, brute_along_patterns_cpu, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoParams, AoPattern, DepthMap, Estimator, Falloff, pattern_azimuths, patterns, sweep,
-    sweep_cpu,
+    AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, pattern_azimuths, patterns,
+    sweep, sweep_cpu,
 };
 
 fn rmse(a: &[f32], b: &[f32]) -> f64 {
@@ -196,14 +196,19 @@ fn direct_accumulation_equals_two_pass() {
 #[test]
 fn stack_capacity_covers_the_falloff_reach_except_on_lavapipe() {
     let p = AoParams::default();
+    let depth = builtin_scene(16, 16);
     // Reach sqrt(400 * 99) ~ 199 px: 201 samples -> 256 entries.
-    assert_eq!(p.capacity(), 256);
-    assert_eq!(p.capacity_on("NVIDIA H200"), 256);
-    assert_eq!(p.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)"), 128);
-    let explicit = AoParams { stack_capacity: Some(512), ..p };
-    assert_eq!(explicit.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)"), 512);
+    assert_eq!(p.capacity(&depth), 256);
+    assert_eq!(p.capacity_on("NVIDIA H200", &depth), 256);
+    assert_eq!(p.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)", &depth), 128);
+    let explicit = AoParams { stack_capacity: Some(512), ..p.clone() };
+    assert_eq!(explicit.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)", &depth), 512);
     let no_falloff = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
-    assert_eq!(no_falloff.capacity(), 1024);
+    assert_eq!(no_falloff.capacity(&depth), 1024);
+    // Pinhole: the nearest receiver (depth 100 at focal 400: a quarter unit per pixel) sees
+    // the 199-unit reach as ~796 px.
+    let pinhole = AoParams { camera: Camera::Pinhole { focal: 400.0 }, ..p };
+    assert_eq!(pinhole.capacity(&DepthMap::new(2, 1, vec![100.0, 300.0]).unwrap()), 1024);
 }
 
 #[test]
@@ -220,7 +225,7 @@ fn ray_segments_equal_whole_rays() {
     ] {
         let whole = AoParams {
             falloff,
-            pixel_size: 0.7,
+            camera: Camera::Ortho { pixel_size: 0.7 },
             accumulation,
             segment_steps: Some(0),
             ..params(estimator, 12)
@@ -240,5 +245,40 @@ fn ray_segments_equal_whole_rays() {
     let unbounded = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
     let segmented = AoParams { segment_steps: Some(32), ..unbounded.clone() };
     assert!(sweep(&ctx, &depth, &segmented).is_err(), "no reach, no segments");
-    assert_eq!(unbounded.segments_on(&ctx.summary, 1 << 30), 0, "automatic: whole rays without a reach");
+    assert_eq!(
+        unbounded.segments_on(&ctx.summary, &depth, 1 << 30),
+        0,
+        "automatic: whole rays without a reach"
+    );
+}
+
+#[test]
+fn pinhole_camera_measures_distances_at_each_receivers_depth() {
+    let mut depth = builtin_scene(96, 64);
+    depth.depth[5 * 96 + 70] = -3.0;
+    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    let pinhole =
+        AoParams { camera: Camera::Pinhole { focal: 200.0 }, falloff, ..params(Estimator::Integral, 12) };
+    let (_, pats) = patterns(&depth, &pinhole).unwrap();
+    let swept = sweep_cpu(&depth, &pinhole).unwrap();
+    let same_samples = brute_along_patterns_cpu(&depth, &pinhole, &pats).unwrap();
+    assert!(max_error(&swept, &same_samples) <= 1e-5, "sweep vs brute force on its samples");
+    assert!(swept[5 * 96 + 70].is_nan(), "depth <= 0 is behind the eye: no geometry");
+    // On the ground (depth 100) a pixel is 100 / 200 world units, as in ortho:0.5 (where the
+    // negative depth must be declared no geometry).
+    let ortho = AoParams { camera: Camera::Ortho { pixel_size: 0.5 }, invalid_below: 0.0, ..pinhole.clone() };
+    let ortho_ao = sweep_cpu(&depth, &ortho).unwrap();
+    let ground: Vec<usize> = (0..depth.depth.len()).filter(|&i| depth.depth[i] == 100.0).collect();
+    assert!(ground.len() > 1000);
+    let err = ground.iter().map(|&i| (swept[i] - ortho_ao[i]).abs()).fold(0.0, f32::max);
+    assert!(err <= 1e-5, "ground pixels: pinhole vs ortho:0.5 differ by {err}");
+    let nearer = (0..depth.depth.len()).filter(|&i| depth.depth[i] < 99.0 && swept[i] != ortho_ao[i]).count();
+    assert!(nearer > 0, "nearer pixels see other distances");
+    let brute_ref = brute_cpu(&depth, &pinhole, &uniform_azimuths(12, 1.0)).unwrap();
+    if let Some(ctx) = common::gpu() {
+        let gpu = sweep(&ctx, &depth, &pinhole).unwrap().ao;
+        assert!(max_error(&gpu, &swept) <= 1e-5, "GPU vs CPU twin: {}", max_error(&gpu, &swept));
+        let gpu_brute = brute(&ctx, &depth, &pinhole, &uniform_azimuths(12, 1.0)).unwrap().ao;
+        assert!(max_error(&gpu_brute, &brute_ref) <= 1e-5);
+    }
 }

@@ -9,8 +9,8 @@ use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, directional_occlusion,
-    directional_occlusion_cpu, sweep, sweep_cpu,
+    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff,
+    directional_occlusion, directional_occlusion_cpu, sweep, sweep_cpu,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde_json::json;
@@ -26,7 +26,9 @@ pub(crate) struct AoArgs {
     /// Output obscurance: .npy (float32), .exr (float) or .png (16-bit).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Camera: `ortho:S` with S world units per pixel (pinhole is not implemented yet).
+    /// Camera: `ortho:S` with S world units per pixel, or `pinhole:F` with focal length F
+    /// pixels (depth along the optical axis; each pixel measures distances at its own depth,
+    /// z / F world units per pixel).
     #[arg(long, default_value = "ortho:1")]
     camera: String,
     /// Number of sweep directions (azimuths).
@@ -133,15 +135,14 @@ impl From<AoError> for Failure {
 }
 
 fn params(args: &AoArgs) -> Result<AoParams, Failure> {
-    let pixel_size = match args.camera.split_once(':') {
-        Some(("ortho", s)) => {
-            s.parse::<f64>().map_err(|_| usage(format!("--camera ortho:S needs a number, got {s:?}")))?
-        }
-        Some(("pinhole", _)) => {
-            return Err(usage("--camera pinhole is not implemented yet; use ortho:S"));
-        }
+    let number = |kind: &str, v: &str| {
+        v.parse::<f64>().map_err(|_| usage(format!("--camera {kind}:X needs a number, got {v:?}")))
+    };
+    let camera = match args.camera.split_once(':') {
+        Some(("ortho", s)) => Camera::Ortho { pixel_size: number("ortho", s)? },
+        Some(("pinhole", f)) => Camera::Pinhole { focal: number("pinhole", f)? },
         _ => {
-            return Err(usage(format!("--camera must be ortho:S, got {:?}", args.camera)));
+            return Err(usage(format!("--camera must be ortho:S or pinhole:F, got {:?}", args.camera)));
         }
     };
     let radius_sq = match args.falloff.as_str() {
@@ -169,7 +170,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             EstimatorArg::Largest => Estimator::Largest,
             EstimatorArg::Horizon => Estimator::Horizon,
         },
-        pixel_size,
+        camera,
         falloff: Falloff { radius_sq, cutoff: args.cutoff },
         pattern,
         invalid_below: args.invalid_below.unwrap_or(f32::NEG_INFINITY),

@@ -4,7 +4,7 @@
 use linesweep_core::pattern::SweepPattern;
 use rayon::prelude::*;
 
-use super::estimator::{Estimator, Walk, depth_valid, distance_f32, obscurance};
+use super::estimator::{Camera, Estimator, Walk, depth_valid, distance_f32, obscurance};
 use super::{AoError, AoParams, DepthMap};
 use crate::context::GpuContext;
 use crate::pointwise::run_pointwise;
@@ -53,10 +53,14 @@ pub fn brute(
     params.validate()?;
     let mut p: Vec<u32> = vec![depth.width, depth.height, azimuths.len() as u32, params.estimator.tag()];
     for x in [
-        params.pixel_size as f32,
+        params.camera.pixel_size_at(0.0),
+        match params.camera {
+            Camera::Ortho { .. } => 0.0,
+            Camera::Pinhole { focal } => focal as f32,
+        },
         params.falloff.radius_sq.unwrap_or(0.0) as f32,
         params.falloff.max_distance_f32(),
-        params.invalid_below,
+        params.no_geometry_below(),
     ] {
         p.push(x.to_bits());
     }
@@ -79,7 +83,10 @@ pub fn brute(
 
 /// The obscurance of one pixel along one azimuth, marching with step vector `s`.
 fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estimator: Estimator) -> f64 {
-    let hp = -(depth.at(x, y) as f64);
+    let zp = depth.at(x, y);
+    let hp = -(zp as f64);
+    let pixel = params.camera.pixel_size_at(zp) as f64;
+    let invalid_below = params.no_geometry_below();
     let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
     let step_length = s[0].hypot(s[1]);
     let mut walk = Walk::new(estimator);
@@ -88,13 +95,13 @@ fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estim
         if qx < 0.0 || qy < 0.0 || qx >= depth.width as f64 || qy >= depth.height as f64 {
             break;
         }
-        let d = distance_f32(j, step_length, params.pixel_size);
+        let d = distance_f32(j, step_length, pixel);
         if params.falloff.beyond(d) {
             break;
         }
         let d = d as f64;
         let zq = depth.at(qx as u32, qy as u32);
-        if depth_valid(zq, params.invalid_below) {
+        if depth_valid(zq, invalid_below) {
             walk.visit(-(zq as f64) - hp, d, params.falloff.weight(d));
         }
     }
@@ -109,7 +116,7 @@ pub fn brute_cpu(depth: &DepthMap, params: &AoParams, azimuths: &[[f64; 2]]) -> 
         .into_par_iter()
         .map(|i| {
             let (x, y) = ((i % depth.width as usize) as u32, (i / depth.width as usize) as u32);
-            if !depth_valid(depth.at(x, y), params.invalid_below) {
+            if !depth_valid(depth.at(x, y), params.no_geometry_below()) {
                 return f32::NAN;
             }
             let total: f64 = azimuths.iter().map(|&s| march(depth, params, x, y, s, params.estimator)).sum();
@@ -148,10 +155,12 @@ pub fn brute_along_patterns_at(
     Ok(pixels
         .par_iter()
         .map(|&(x, y)| {
-            if !depth_valid(depth.at(x, y), params.invalid_below) {
+            if !depth_valid(depth.at(x, y), params.no_geometry_below()) {
                 return f32::NAN;
             }
-            let hp = -(depth.at(x, y) as f64);
+            let zp = depth.at(x, y);
+            let hp = -(zp as f64);
+            let pixel = params.camera.pixel_size_at(zp) as f64;
             let centre = [x as f64 + 0.5, y as f64 + 0.5];
             let total: f64 = patterns
                 .iter()
@@ -161,7 +170,7 @@ pub fn brute_along_patterns_at(
                     };
                     let mut walk = Walk::new(params.estimator);
                     for j in (0..step).rev() {
-                        let d = distance_f32(step - j, pattern.step_length(), params.pixel_size);
+                        let d = distance_f32(step - j, pattern.step_length(), pixel);
                         if params.falloff.beyond(d) {
                             break;
                         }
@@ -172,7 +181,7 @@ pub fn brute_along_patterns_at(
                             continue;
                         }
                         let zq = depth.at(qx as u32, qy as u32);
-                        if depth_valid(zq, params.invalid_below) {
+                        if depth_valid(zq, params.no_geometry_below()) {
                             walk.visit(-(zq as f64) - hp, d, params.falloff.weight(d));
                         }
                     }

@@ -116,6 +116,56 @@ impl Walk {
     }
 }
 
+/// How the depth map's pixels map to world distances.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Camera {
+    /// Orthographic (`--camera ortho:S`): every pixel is `pixel_size` world units wide.
+    Ortho {
+        /// World units per pixel.
+        pixel_size: f64,
+    },
+    /// Pinhole (`--camera pinhole:F`) with focal length `focal` pixels, depth = distance along
+    /// the optical axis (> 0). Each receiver p measures horizontal distances at its own depth:
+    /// one pixel is `z_p / focal` world units (the screen-space approximation of HBAO-style
+    /// methods: a local orthographic camera at every pixel); heights are `-z` as in ortho mode.
+    Pinhole {
+        /// Focal length in pixels.
+        focal: f64,
+    },
+}
+
+impl Camera {
+    /// World units per pixel for a receiver at depth `z`, in the kernels' f32 arithmetic.
+    pub fn pixel_size_at(self, z: f32) -> f32 {
+        match self {
+            Camera::Ortho { pixel_size } => pixel_size as f32,
+            Camera::Pinhole { focal } => z / focal as f32,
+        }
+    }
+
+    /// The smallest [`Self::pixel_size_at`] over the valid depths of `depth` (1 if none is).
+    pub fn smallest_pixel(self, depth: &[f32], invalid_below: f32) -> f64 {
+        match self {
+            Camera::Ortho { pixel_size } => pixel_size,
+            Camera::Pinhole { .. } => {
+                let nearest =
+                    depth.iter().copied().filter(|&z| depth_valid(z, invalid_below)).reduce(f32::min);
+                nearest.map_or(1.0, |z| self.pixel_size_at(z) as f64)
+            }
+        }
+    }
+
+    /// Depth below this is "no geometry" under this camera: `invalid_below`, and for the
+    /// pinhole camera also every depth <= 0 (behind or at the eye).
+    pub fn invalid_below(self, invalid_below: f32) -> f32 {
+        match self {
+            Camera::Ortho { .. } => invalid_below,
+            Camera::Pinhole { .. } => invalid_below.max(f32::MIN_POSITIVE),
+        }
+    }
+}
+
 /// Horizontal distance of `steps` steps of `step_length` pixels at `pixel_size` world units per
 /// pixel, rounded as the WGSL kernels round it (one f32 product per factor).
 pub fn distance_f32(steps: u32, step_length: f64, pixel_size: f64) -> f32 {

@@ -1,8 +1,10 @@
 //! Line-sweep ambient obscurance from depth maps (thesis ch. 3; Timonen 2013).
 //!
-//! Height-field mode (orthographic camera, `pixel_size` world units per pixel): the height is
-//! `H = -depth`. For pixel p and azimuth u the samples are `q_j = p + j s u` at horizontal
-//! distance `d_j = j s S`, elevation `phi_j = atan2(H(q_j) - H(p), d_j)`. Starting at
+//! Height-field mode: the height is `H = -depth`. For pixel p and azimuth u the samples are
+//! `q_j = p + j s u` at horizontal distance `d_j = j s S`, elevation
+//! `phi_j = atan2(H(q_j) - H(p), d_j)`, where S is the world size of a pixel: fixed for the
+//! orthographic camera, `z_p / F` at the receiver's own depth for the pinhole camera
+//! ([`Camera`]). Starting at
 //! `phi* = 0`, see [`Estimator`] for what each azimuth adds; the falloff is
 //! `W(d) = R / (R + d^2)`. The obscurance is `AO(p) = clamp(1 - (1/k) sum_u A_u, 0, 1)`, so a
 //! flat plane gives 1. Depth that is not finite or below `invalid_below` is "no geometry": it
@@ -28,7 +30,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use directional::{EnvMap, SkyAccumulator, pattern_azimuths_radians};
-pub use estimator::{Estimator, Falloff};
+pub use estimator::{Camera, Estimator, Falloff};
 use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish};
 
 use crate::context::{AdapterSummary, GpuContext};
@@ -132,8 +134,8 @@ pub struct AoParams {
     pub directions: usize,
     /// Estimator.
     pub estimator: Estimator,
-    /// World units per pixel of the orthographic camera (`--camera ortho:S`).
-    pub pixel_size: f64,
+    /// The camera: orthographic with a pixel size, or pinhole with a focal length.
+    pub camera: Camera,
     /// Falloff R (world units squared; `None` = no falloff) and cutoff.
     #[serde(skip)]
     pub falloff: Falloff,
@@ -161,7 +163,7 @@ impl Default for AoParams {
         Self {
             directions: 16,
             estimator: Estimator::Integral,
-            pixel_size: 1.0,
+            camera: Camera::Ortho { pixel_size: 1.0 },
             falloff: Falloff { radius_sq: Some(400.0), cutoff: 0.01 },
             pattern: AoPattern::SnapToGrid { spacing: 1 },
             invalid_below: f32::NEG_INFINITY,
@@ -180,8 +182,14 @@ impl AoParams {
         if self.directions == 0 {
             return bad("at least one direction is needed".into());
         }
-        if !(self.pixel_size.is_finite() && self.pixel_size > 0.0) {
-            return bad(format!("pixel size {} must be positive and finite", self.pixel_size));
+        match self.camera {
+            Camera::Ortho { pixel_size: s } if !(s.is_finite() && s > 0.0) => {
+                return bad(format!("pixel size {s} must be positive and finite"));
+            }
+            Camera::Pinhole { focal: f } if !(f.is_finite() && f > 0.0) => {
+                return bad(format!("focal length {f} must be positive and finite (pixels)"));
+            }
+            _ => {}
         }
         if let Some(r) = self.falloff.radius_sq {
             if !(r.is_finite() && r > 0.0) {
@@ -209,38 +217,47 @@ impl AoParams {
         Ok(())
     }
 
-    /// Samples per ray segment on the adapter `summary` for a run of `samples` samples in all:
-    /// the one asked for, else whole rays (0) on CPU devices such as lavapipe, where more
-    /// threads only add the warm-up's work, or where the reach is unbounded or does not fit
-    /// the stack; else segments of at least [`MIN_SEGMENT`] samples that give the GPU about
-    /// [`SEGMENT_THREADS`] threads.
-    pub fn segments_on(&self, summary: &AdapterSummary, samples: u64) -> u32 {
+    /// Samples per ray segment on the adapter `summary` for a run over `depth` of `samples`
+    /// samples in all: the one asked for, else whole rays (0) on CPU devices such as lavapipe,
+    /// where more threads only add the warm-up's work, or where the reach is unbounded or does
+    /// not fit the stack; else segments of at least [`MIN_SEGMENT`] samples that give the GPU
+    /// about [`SEGMENT_THREADS`] threads.
+    pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
         }
-        let capacity = self.capacity_on(&summary.name);
-        let reach_fits =
-            self.falloff.max_distance().is_some_and(|d| d / self.pixel_size + 2.0 <= capacity as f64);
+        let capacity = self.capacity_on(&summary.name, depth);
+        let reach_fits = self.reach_pixels(depth).is_some_and(|r| r + 2.0 <= capacity as f64);
         if summary.device_type == "Cpu" || !reach_fits {
             return 0;
         }
         samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32
     }
 
-    /// The occluder stack's ring capacity: the one asked for, or the smallest power of two
-    /// above the number of samples within the falloff cutoff distance
-    /// `sqrt(R (1 / cutoff - 1))`, at most [`MAX_STACK`] (also used without falloff or
-    /// cutoff). Where the stack is smaller than that reach, a full stack drops its farthest
-    /// occluder, so the sweep is exact up to the cutoff only when the reach fits the stack.
-    pub fn capacity(&self) -> u32 {
+    /// Depth below this is "no geometry": `invalid_below`, and under the pinhole camera every
+    /// depth <= 0 too.
+    pub fn no_geometry_below(&self) -> f32 {
+        self.camera.invalid_below(self.invalid_below)
+    }
+
+    /// The falloff cutoff distance in pixels for the nearest receiver of `depth` (the one with
+    /// the smallest pixel), or `None` without a cutoff.
+    pub fn reach_pixels(&self, depth: &DepthMap) -> Option<f64> {
+        let pixel = self.camera.smallest_pixel(&depth.depth, self.no_geometry_below());
+        self.falloff.max_distance().map(|d| d / pixel)
+    }
+
+    /// The occluder stack's ring capacity over `depth`: the one asked for, or the smallest
+    /// power of two above the number of samples within the falloff cutoff distance
+    /// `sqrt(R (1 / cutoff - 1))` ([`Self::reach_pixels`]), at most [`MAX_STACK`] (also used
+    /// without falloff or cutoff). Where the stack is smaller than that reach, a full stack
+    /// drops its farthest occluder, so the sweep is exact up to the cutoff only when the reach
+    /// fits the stack.
+    pub fn capacity(&self, depth: &DepthMap) -> u32 {
         if let Some(c) = self.stack_capacity {
             return c;
         }
-        let reach = match self.falloff.radius_sq {
-            Some(r) if self.falloff.cutoff > 0.0 => (r * (1.0 / self.falloff.cutoff - 1.0)).sqrt(),
-            _ => f64::INFINITY,
-        };
-        let samples = reach / self.pixel_size + 2.0;
+        let samples = self.reach_pixels(depth).unwrap_or(f64::INFINITY) + 2.0;
         if samples >= MAX_STACK as f64 {
             MAX_STACK
         } else {
@@ -250,10 +267,10 @@ impl AoParams {
 
     /// [`Self::capacity`] for the adapter named `adapter`: an automatic capacity is held to
     /// [`LAVAPIPE_STACK_LIMIT`] on lavapipe (llvmpipe); an explicit one is kept.
-    pub fn capacity_on(&self, adapter: &str) -> u32 {
+    pub fn capacity_on(&self, adapter: &str, depth: &DepthMap) -> u32 {
         match self.stack_capacity {
-            None if adapter.contains("llvmpipe") => self.capacity().min(LAVAPIPE_STACK_LIMIT),
-            _ => self.capacity(),
+            None if adapter.contains("llvmpipe") => self.capacity(depth).min(LAVAPIPE_STACK_LIMIT),
+            _ => self.capacity(depth),
         }
     }
 
@@ -311,38 +328,48 @@ fn parts<'a>(
         ObscuranceCondenser {
             depth: &depth.depth,
             estimator: params.estimator,
-            pixel_size: params.pixel_size,
+            camera: params.camera,
             falloff: params.falloff,
-            invalid_below: params.invalid_below,
+            reach_cells: params.reach_pixels(depth),
+            invalid_below: params.no_geometry_below(),
             capacity,
             max_binding_bytes,
         },
         ObscuranceAccumulator {
             depth: &depth.depth,
             azimuths: params.directions,
-            invalid_below: params.invalid_below,
+            invalid_below: params.no_geometry_below(),
         },
     )
 }
 
 /// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks.
-fn kernel_options(ctx: &GpuContext, params: &AoParams, patterns: &[SweepPattern]) -> KernelOptions {
+fn kernel_options(
+    ctx: &GpuContext,
+    params: &AoParams,
+    depth: &DepthMap,
+    patterns: &[SweepPattern],
+) -> KernelOptions {
     let samples = patterns.iter().map(|p| p.samples()).sum();
-    KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, samples))
+    KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, depth, samples))
 }
 
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) =
-        parts(depth, params, params.capacity_on(&ctx.summary.name), ctx.plan_limits().max_binding_bytes);
+    let (condenser, accumulator) = parts(
+        depth,
+        params,
+        params.capacity_on(&ctx.summary.name, depth),
+        ctx.plan_limits().max_binding_bytes,
+    );
     let fits_one_binding = depth.depth.len() as u64 * 4 <= ctx.plan_limits().max_binding_bytes;
     let direct = match params.accumulation {
         AoAccumulation::Direct => true,
         AoAccumulation::TwoPass => false,
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
-    let options = kernel_options(ctx, params, &patterns);
+    let options = kernel_options(ctx, params, depth, &patterns);
     let k = match direct {
         false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
@@ -394,15 +421,19 @@ pub fn directional_occlusion(
 ) -> Result<(Vec<f32>, RunReport), AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) =
-        parts(depth, &params, params.capacity_on(&ctx.summary.name), ctx.plan_limits().max_binding_bytes);
+    let (condenser, _) = parts(
+        depth,
+        &params,
+        params.capacity_on(&ctx.summary.name, depth),
+        ctx.plan_limits().max_binding_bytes,
+    );
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
         azimuths: &azimuths,
-        invalid_below: params.invalid_below,
+        invalid_below: params.no_geometry_below(),
     };
-    let k = kernel::two_pass(kernel_options(ctx, &params, &patterns), &condenser, &sky)?;
+    let k = kernel::two_pass(kernel_options(ctx, &params, depth, &patterns), &condenser, &sky)?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let inputs: [&[u8]; 3] =
         [bytemuck::cast_slice(&depth.depth), bytemuck::cast_slice(&env.rgb), bytemuck::cast_slice(&azimuths)];
@@ -420,12 +451,12 @@ pub fn directional_occlusion_cpu(
 ) -> Result<Vec<f32>, AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(depth, &params, params.capacity(), u64::MAX);
+    let (condenser, _) = parts(depth, &params, params.capacity(depth), u64::MAX);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
         azimuths: &azimuths,
-        invalid_below: params.invalid_below,
+        invalid_below: params.no_geometry_below(),
     };
     let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
     let rgba = linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &sky);
@@ -435,7 +466,7 @@ pub fn directional_occlusion_cpu(
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
 pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params, params.capacity(), u64::MAX);
+    let (condenser, accumulator) = parts(depth, params, params.capacity(depth), u64::MAX);
     let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
     Ok(linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &accumulator))
 }

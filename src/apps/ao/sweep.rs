@@ -17,7 +17,7 @@ use linesweep_wgsl::{
     Accumulator, Binding, Condenser, DirectFinish, Parameter, ParameterValue, RayMemory, StructDef, WgslType,
 };
 
-use super::estimator::{Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
+use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
 
 /// The AO condenser over a depth map of `width * height` pixels.
 #[derive(Debug, Clone)]
@@ -26,16 +26,34 @@ pub struct ObscuranceCondenser<'a> {
     pub depth: &'a [f32],
     /// Estimator.
     pub estimator: Estimator,
-    /// World units per pixel (orthographic camera).
-    pub pixel_size: f64,
+    /// The camera (world units per pixel, per receiver in pinhole mode).
+    pub camera: Camera,
     /// Falloff and cutoff.
     pub falloff: Falloff,
+    /// The falloff cutoff distance in pixels for the nearest receiver
+    /// ([`super::AoParams::reach_pixels`]); `None` without a cutoff.
+    pub reach_cells: Option<f64>,
     /// Depth below this is "no geometry".
     pub invalid_below: f32,
     /// Ring capacity of the occluder stack (a power of two).
     pub capacity: u32,
     /// Largest buffer binding of the device: the depth map is split into buffers of this size.
     pub max_binding_bytes: u64,
+}
+
+impl ObscuranceCondenser<'_> {
+    /// Focal length in pixels, 0 for the orthographic camera.
+    fn focal(&self) -> f64 {
+        match self.camera {
+            Camera::Ortho { .. } => 0.0,
+            Camera::Pinhole { focal } => focal,
+        }
+    }
+
+    /// The reach in pixels as the kernels compare it (`f32::MAX` without a cutoff).
+    fn reach_cells_f32(&self) -> f32 {
+        self.reach_cells.map_or(f32::MAX, |r| r as f32)
+    }
 }
 
 /// Averages the per-azimuth obscurance into `clamp(1 - sum / k, 0, 1)`; NaN where the
@@ -88,6 +106,15 @@ const HELPERS: &str = r#"fn depth_valid(z: f32) -> bool {
     return (bitcast<u32>(z) & 0x7f800000u) != 0x7f800000u && z >= INVALID_BELOW;
 }
 
+// World units per pixel for a receiver at depth z: PIXEL_SIZE (orthographic) or z / FOCAL
+// (pinhole).
+fn receiver_pixel_size(z: f32) -> f32 {
+    if (FOCAL > 0.0) {
+        return z / FOCAL;
+    }
+    return PIXEL_SIZE;
+}
+
 fn falloff_weight(d: f32) -> f32 {
     if (FALLOFF_R <= 0.0) {
         return 1.0;
@@ -124,16 +151,21 @@ if (sample.cell == NO_CELL) { return; }
 let z = depth_at(sample.cell);
 if (!depth_valid(z)) { return; }
 let hp = -z;
-let step_world = sample.step_length * PIXEL_SIZE;
+let step_world = sample.step_length * receiver_pixel_size(z);
 let mask = STACK_CAPACITY - 1u;
 var sin_star = 0.0;
 var occlusion = 0.0;
 for (var i = 0u; i < (*state).len; i++) {
     let slot = ((*state).base + (*state).len - 1u - i) & mask;
-    let d = f32(sample.step - (*state).at[slot]) * step_world;
+    let back = sample.step - (*state).at[slot];
+    let d = f32(back) * step_world;
     if (d > MAX_DISTANCE) {
-        (*state).base = ((*state).base + (*state).len - i) & mask;
-        (*state).len = i;
+        // Beyond every receiver's reach (the nearest receiver's, in pinhole mode): drop it
+        // and everything farther for good.
+        if (FOCAL <= 0.0 || f32(back) * sample.step_length > MAX_REACH_CELLS) {
+            (*state).base = ((*state).base + (*state).len - i) & mask;
+            (*state).len = i;
+        }
         break;
     }
     let w = falloff_weight(d);
@@ -182,7 +214,9 @@ impl Condenser for ObscuranceCondenser<'_> {
     fn parameters(&self) -> Vec<Parameter> {
         vec![
             Parameter::new("ESTIMATOR", ParameterValue::U32(self.estimator.tag())),
-            Parameter::new("PIXEL_SIZE", ParameterValue::F32(self.pixel_size as f32)),
+            Parameter::new("PIXEL_SIZE", ParameterValue::F32(self.camera.pixel_size_at(0.0))),
+            Parameter::new("FOCAL", ParameterValue::F32(self.focal() as f32)),
+            Parameter::new("MAX_REACH_CELLS", ParameterValue::F32(self.reach_cells_f32())),
             Parameter::new("FALLOFF_R", ParameterValue::F32(self.falloff.radius_sq.unwrap_or(0.0) as f32)),
             Parameter::new("MAX_DISTANCE", ParameterValue::F32(self.falloff.max_distance_f32())),
             // WGSL constants are finite; f32::MIN accepts every finite depth just as -inf does.
@@ -205,8 +239,8 @@ impl Condenser for ObscuranceCondenser<'_> {
         // Entries beyond the falloff cutoff are dropped by the next digest's walk, so a pixel's
         // obscurance depends only on the samples within the cutoff distance (one pixel of
         // margin absorbs the f32 rounding of the step count).
-        match self.falloff.max_distance() {
-            Some(d) => RayMemory::Bounded { cells: (d / self.pixel_size + 1.0) as f32 },
+        match self.reach_cells {
+            Some(r) => RayMemory::Bounded { cells: (r + 1.0) as f32 },
             None => RayMemory::Unbounded,
         }
     }
@@ -265,12 +299,17 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
             return;
         }
         let hp = -(z as f64);
+        let pixel = self.camera.pixel_size_at(z) as f64;
+        let pinhole = matches!(self.camera, Camera::Pinhole { .. });
         let mut walk = Walk::new(self.estimator);
         let mut keep = state.stack.len();
         for (i, &(h, at)) in state.stack.iter().rev().enumerate() {
-            let d = distance_f32(sample.step - at, sample.step_length, self.pixel_size);
+            let back = sample.step - at;
+            let d = distance_f32(back, sample.step_length, pixel);
             if self.falloff.beyond(d) {
-                keep = i;
+                if !pinhole || back as f32 * sample.step_length as f32 > self.reach_cells_f32() {
+                    keep = i;
+                }
                 break;
             }
             let d = d as f64;
