@@ -129,7 +129,7 @@ fn check_uniform_rays(pattern: &SweepPattern, space: &dyn ProblemSpace) -> Resul
         let ray = pattern.lattice().index(coords).map(|cell| pattern.cell_ray()[cell]).unwrap_or(NO_RAY);
         if inside.is_empty() {
             prop_assert!(
-                is_neighbour_fallback(&pattern, coords, ray),
+                is_neighbour_fallback(pattern, coords, ray),
                 "lattice line {:?} misses the space but its table entry {:?} is not a neighbouring ray",
                 coords,
                 ray
@@ -186,7 +186,7 @@ fn check_snap_rays(pattern: &SweepPattern) -> Result<(), TestCaseError> {
         let ray = pattern.lattice().index(w).map(|cell| pattern.cell_ray()[cell]).unwrap_or(NO_RAY);
         if inside.is_empty() {
             prop_assert!(
-                is_neighbour_fallback(&pattern, w, ray),
+                is_neighbour_fallback(pattern, w, ray),
                 "translate {:?} misses the box but its table entry {:?} is not a neighbouring ray",
                 w,
                 ray
