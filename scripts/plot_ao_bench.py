@@ -29,6 +29,8 @@ def main() -> None:
             key = r["method"] if r["method"] == "brute" else f'{r["method"]}, {r["accumulation"]}, spacing {r["spacing"]}'
             if r.get("segment_steps", 0) > 0:
                 key += ", ray segments"
+            if not r.get("interpolate", True):
+                key += ", nearest"
             series.setdefault(key, []).append(r)
         for key, points in sorted(series.items()):
             points.sort(key=lambda r: r["directions"])

@@ -1,6 +1,6 @@
 // Brute-force ambient obscurance from a depth map (height field; orthographic camera, or
 // pinhole with distances measured at each receiver's depth): for every pixel and azimuth, march outward from the pixel centre with a fixed step, sampling
-// the nearest pixel, and evaluate the `integral` or `largest` estimator exactly as defined in
+// the depth bilinearly, and evaluate the `integral` or `largest` estimator exactly as defined in
 // linesweep::apps::ao. The reference the line sweep is measured against.
 
 struct BruteParams {
@@ -30,6 +30,38 @@ fn falloff_weight(d: f32) -> f32 {
         return 1.0;
     }
     return params.falloff / (params.falloff + d * d);
+}
+
+// Depth at point q (pixel coordinates) interpolated bilinearly between pixel centres
+// (relative to the pixel holding q, so that a constant depth interpolates exactly); where a
+// corner with non-zero weight lies outside the image or is no geometry, the depth of the pixel
+// holding q instead.
+fn interpolated_depth(q: vec2<f32>) -> f32 {
+    let n = min(vec2<u32>(floor(q)), vec2<u32>(params.width - 1u, params.height - 1u));
+    let nearest = depth[n.y * params.width + n.x];
+    let g = q - 0.5;
+    let c = floor(g);
+    let f = g - c;
+    var sum = 0.0;
+    for (var k = 0u; k < 4u; k++) {
+        let dx = k & 1u;
+        let dy = k >> 1u;
+        let w = select(1.0 - f.x, f.x, dx == 1u) * select(1.0 - f.y, f.y, dy == 1u);
+        if (w == 0.0) {
+            continue;
+        }
+        let x = i32(c.x) + i32(dx);
+        let y = i32(c.y) + i32(dy);
+        if (x < 0 || y < 0 || x >= i32(params.width) || y >= i32(params.height)) {
+            return nearest;
+        }
+        let z = depth[u32(y) * params.width + u32(x)];
+        if (!depth_valid(z)) {
+            return nearest;
+        }
+        sum += w * (z - nearest);
+    }
+    return nearest + sum;
 }
 
 @compute @workgroup_size(64)
@@ -66,8 +98,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 break;
             }
             let w = falloff_weight(d);
-            let cell = vec2<u32>(floor(q));
-            let zq = depth[cell.y * params.width + cell.x];
+            let zq = interpolated_depth(q);
             if (!depth_valid(zq)) {
                 continue;
             }

@@ -134,6 +134,7 @@ fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
     let p = (*w).part;
     let t = (*w).ray.first_step + i32(j);
     var pos: array<f32, DIM>;
+    var offset: array<f32, DIM>;
     var cell: array<i32, DIM>;
     if (parts[p].kind == KIND_SNAP) {
         let k = parts[p].spacing * t;
@@ -144,7 +145,10 @@ fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
         cell[m] += select(parts[p].box_size[m] - 1 - k, k, parts[p].forward == 1u);
         for (var i = 0u; i + 1u < DIM; i++) {
             let a = minor_axis(p, i);
-            cell[a] += snap_offset(p, a, k) + parts[p].spacing * (*w).coords[i];
+            let r = snap_offset(p, a, k);
+            cell[a] += r + parts[p].spacing * (*w).coords[i];
+            // The rounding residual k p / q - R(k): exact in f32 (a multiple of 1/q).
+            offset[a] = f32(k * parts[p].numer[a] - SNAP_Q * r) / f32(SNAP_Q);
         }
         for (var a = 0u; a < DIM; a++) {
             pos[a] = f32(cell[a]) + 0.5;
@@ -156,7 +160,7 @@ fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
             cell[a] = i32(floor(pos[a]));
         }
     }
-    return Sample(to_vec(pos), cell_linear(&cell), j, parts[p].direction, parts[p].step_length,
+    return Sample(to_vec(pos), to_vec(offset), cell_linear(&cell), j, parts[p].direction, parts[p].step_length,
                   (*w).ray.offset + j * parts[p].stride, p);
 }
 

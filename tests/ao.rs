@@ -282,3 +282,36 @@ fn pinhole_camera_measures_distances_at_each_receivers_depth() {
         assert!(max_error(&gpu_brute, &brute_ref) <= 1e-5);
     }
 }
+
+#[test]
+fn v_groove_matches_its_closed_form() {
+    // Height a |x - x0| across the image, x0 a pixel centre, no falloff: from the groove's
+    // bottom every sample along azimuth u is at elevation atan(a |u_x|), so each azimuth adds
+    // exactly sin(atan(a |u_x|)) = a |u_x| / sqrt(1 + a^2 u_x^2).
+    let ctx = common::gpu();
+    let (w, h, x0) = (129u32, 129u32, 64u32);
+    for a in [0.5f32, 1.0, 2.0] {
+        let d: Vec<f32> = (0..w * h).map(|i| 100.0 - a * (i % w).abs_diff(x0) as f32).collect();
+        let depth = DepthMap::new(w, h, d).unwrap();
+        let falloff = Falloff { radius_sq: None, cutoff: 0.0 };
+        let p = AoParams { directions: 64, falloff, stack_capacity: Some(64), ..Default::default() };
+        let (_, pats) = patterns(&depth, &p).unwrap();
+        let a = a as f64;
+        let occluded: f64 = pattern_azimuths(&pats)
+            .iter()
+            .map(|u| {
+                let ux = u[0] / u[0].hypot(u[1]);
+                a * ux.abs() / (1.0 + a * a * ux * ux).sqrt()
+            })
+            .sum();
+        let want = 1.0 - occluded / pats.len() as f64;
+        let bottom = ((h / 2) * w + x0) as usize;
+        let cpu = sweep_cpu(&depth, &p).unwrap()[bottom] as f64;
+        println!("V-groove slope {a}: sweep {cpu:.5}, closed form {want:.5}");
+        assert!((cpu - want).abs() <= 1e-3, "slope {a}: CPU twin {cpu} vs {want}");
+        if let Some(ctx) = &ctx {
+            let gpu = sweep(ctx, &depth, &p).unwrap().ao[bottom] as f64;
+            assert!((gpu - want).abs() <= 1e-3, "slope {a}: GPU {gpu} vs {want}");
+        }
+    }
+}

@@ -59,6 +59,10 @@ pub(crate) struct AoArgs {
     /// during the sweep (direct; snap pattern with spacing 1 only), or direct where it applies.
     #[arg(long, value_enum, default_value_t = AccumulationArg::Auto)]
     accumulation: AccumulationArg,
+    /// Keep each sample at its pixel centre's depth instead of interpolating occluders onto
+    /// the exact line through each pixel (faster, less accurate on slopes).
+    #[arg(long)]
+    nearest: bool,
     /// Samples per ray segment on the GPU (0: one thread per whole ray); default: whole rays
     /// on CPU devices, else segments that fill the GPU.
     #[arg(long)]
@@ -180,6 +184,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             AccumulationArg::Auto => AoAccumulation::Auto,
         },
         segment_steps: args.segment,
+        interpolate: !args.nearest,
         stack_capacity: args.stack,
         ..Default::default()
     };

@@ -71,8 +71,8 @@ pub(crate) fn run(args: &BenchArgs) -> Result<(), Failure> {
     if !args.json {
         println!("device: {} ({})", ctx.summary.name, ctx.summary.backend);
         println!(
-            "{:<10} {:<9} {:>5} {:>7} {:<9} {:>8} {:>10} {:>8} {:>8}",
-            "size", "method", "dirs", "spacing", "accum", "segment", "GPU ms", "RMSE", "max err"
+            "{:<10} {:<9} {:>5} {:>7} {:<9} {:>8} {:>6} {:>10} {:>8} {:>8}",
+            "size", "method", "dirs", "spacing", "accum", "segment", "interp", "GPU ms", "RMSE", "max err"
         );
     }
     let print = |r: &AoBenchRow| {

@@ -12,6 +12,9 @@ use crate::space::CellGrid;
 pub struct Sample {
     /// Position in cell coordinates.
     pub position: Vec<f64>,
+    /// Offset from `position` to the ray's exact straight line, cell units
+    /// ([`SweepPattern::line_offset`]).
+    pub line_offset: Vec<f64>,
     /// Linear index of the cell holding the sample, if it lies in the grid.
     pub cell: Option<usize>,
     /// 0-based index of the sample along its ray.
@@ -75,6 +78,7 @@ pub fn sample_of(grid: &CellGrid, pattern: &SweepPattern, direction: usize, ray:
     };
     Sample {
         position,
+        line_offset: pattern.line_offset(ray, step),
         cell,
         step,
         direction,

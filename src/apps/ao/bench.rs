@@ -1,6 +1,6 @@
 //! The AO speed-vs-accuracy benchmark that `cargo bench --bench ao` and `lscli bench ao` run:
-//! the line sweep (both estimators; spacing 1 and 2; two-pass and direct accumulation; on GPUs
-//! also whole rays against ray segments) and the brute-force march (a fixed 1-pixel-step
+//! the line sweep (both estimators; spacing 1 and 2; two-pass and direct accumulation; with and
+//! without interpolation onto exact lines; on GPUs also whole rays against ray segments) and the brute-force march (a fixed 1-pixel-step
 //! per-pixel sampler, the usual screen-space method) on the built-in scene, each timed by GPU
 //! timestamps (median of [`AoBenchConfig::runs`] after one untimed run) and compared by RMSE with the brute-force
 //! `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on the same device.
@@ -54,6 +54,9 @@ pub struct AoBenchRow {
     pub accumulation: String,
     /// Samples per ray segment (0: whole rays; brute force: 0).
     pub segment_steps: u32,
+    /// Whether occluders were interpolated onto exact lines (the sweep) or the depth sampled
+    /// bilinearly (brute force); false: pixel-centre depths.
+    pub interpolate: bool,
     /// Median GPU time (sweep + gather + finish, or the march), ms; wall time without
     /// timestamps.
     pub gpu_ms: f64,
@@ -126,20 +129,22 @@ pub fn run_ao_bench(
         for estimator in [Estimator::Integral, Estimator::Largest] {
             for &directions in &config.directions {
                 let mut variants = vec![
-                    (1, AoAccumulation::TwoPass, None),
-                    (1, AoAccumulation::Direct, None),
-                    (2, AoAccumulation::TwoPass, None),
+                    (1, AoAccumulation::TwoPass, None, true),
+                    (1, AoAccumulation::Direct, None, true),
+                    (1, AoAccumulation::Direct, None, false),
+                    (2, AoAccumulation::TwoPass, None, true),
                 ];
                 if gpu {
-                    variants.push((1, AoAccumulation::Direct, Some(0)));
+                    variants.push((1, AoAccumulation::Direct, Some(0), true));
                 }
-                for (spacing, accumulation, segment_steps) in variants {
+                for (spacing, accumulation, segment_steps, interpolate) in variants {
                     let p = AoParams {
                         estimator,
                         directions,
                         pattern: AoPattern::SnapToGrid { spacing },
                         accumulation,
                         segment_steps,
+                        interpolate,
                         ..base.clone()
                     };
                     let mut times = Vec::new();
@@ -166,6 +171,7 @@ pub fn run_ao_bench(
                         }
                         .into(),
                         segment_steps: segments,
+                        interpolate,
                         gpu_ms: median(times),
                         rmse,
                         max_error,
@@ -190,6 +196,7 @@ pub fn run_ao_bench(
                 spacing: 1,
                 accumulation: "-".into(),
                 segment_steps: 0,
+                interpolate: true,
                 gpu_ms: median(times),
                 rmse,
                 max_error,

@@ -5,6 +5,7 @@ use linesweep_core::pattern::SweepPattern;
 use rayon::prelude::*;
 
 use super::estimator::{Camera, Estimator, Walk, depth_valid, distance_f32, obscurance};
+use super::occluder::{Occluder, snap_minor_axis};
 use super::{AoError, AoParams, DepthMap};
 use crate::context::GpuContext;
 use crate::pointwise::run_pointwise;
@@ -81,6 +82,39 @@ pub fn brute(
     })
 }
 
+/// The shader's `interpolated_depth`: depth at point `q` (pixel coordinates) interpolated
+/// bilinearly between pixel centres (relative to the pixel holding `q`, so that a constant
+/// depth interpolates exactly), or the depth of the pixel holding `q` where a corner with
+/// non-zero weight lies outside the image or is no geometry.
+pub fn interpolated_depth(depth: &DepthMap, q: [f32; 2], invalid_below: f32) -> f32 {
+    let (nx, ny) = (
+        q[0].floor().clamp(0.0, (depth.width - 1) as f32),
+        q[1].floor().clamp(0.0, (depth.height - 1) as f32),
+    );
+    let nearest = depth.at(nx as u32, ny as u32);
+    let (gx, gy) = (q[0] - 0.5, q[1] - 0.5);
+    let (cx, cy) = (gx.floor(), gy.floor());
+    let (fx, fy) = (gx - cx, gy - cy);
+    let mut sum = 0.0;
+    for k in 0..4u32 {
+        let (dx, dy) = (k & 1, k >> 1);
+        let w = if dx == 1 { fx } else { 1.0 - fx } * if dy == 1 { fy } else { 1.0 - fy };
+        if w == 0.0 {
+            continue;
+        }
+        let (x, y) = (cx as i64 + dx as i64, cy as i64 + dy as i64);
+        if x < 0 || y < 0 || x >= depth.width as i64 || y >= depth.height as i64 {
+            return nearest;
+        }
+        let z = depth.at(x as u32, y as u32);
+        if !depth_valid(z, invalid_below) {
+            return nearest;
+        }
+        sum += w * (z - nearest);
+    }
+    nearest + sum
+}
+
 /// The obscurance of one pixel along one azimuth, marching with step vector `s`.
 fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estimator: Estimator) -> f64 {
     let zp = depth.at(x, y);
@@ -100,7 +134,7 @@ fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estim
             break;
         }
         let d = d as f64;
-        let zq = depth.at(qx as u32, qy as u32);
+        let zq = interpolated_depth(depth, [qx as f32, qy as f32], invalid_below);
         if depth_valid(zq, invalid_below) {
             walk.visit(-(zq as f64) - hp, d, params.falloff.weight(d));
         }
@@ -152,6 +186,8 @@ pub fn brute_along_patterns_at(
             depth.width, depth.height
         )));
     }
+    let valid_from = params.no_geometry_below();
+    let dims = [depth.width, depth.height];
     Ok(pixels
         .par_iter()
         .map(|&(x, y)| {
@@ -159,7 +195,7 @@ pub fn brute_along_patterns_at(
                 return f32::NAN;
             }
             let zp = depth.at(x, y);
-            let hp = -(zp as f64);
+            let hp = -zp;
             let pixel = params.camera.pixel_size_at(zp) as f64;
             let centre = [x as f64 + 0.5, y as f64 + 0.5];
             let total: f64 = patterns
@@ -168,6 +204,8 @@ pub fn brute_along_patterns_at(
                     let Some((ray, step)) = pattern.nearest_sample(&centre) else {
                         return 0.0;
                     };
+                    let minor = snap_minor_axis(pattern, params.interpolate);
+                    let rho = minor.map_or(0.0, |a| pattern.line_offset(ray, step)[a] as f32);
                     let mut walk = Walk::new(params.estimator);
                     for j in (0..step).rev() {
                         let d = distance_f32(step - j, pattern.step_length(), pixel);
@@ -181,8 +219,12 @@ pub fn brute_along_patterns_at(
                             continue;
                         }
                         let zq = depth.at(qx as u32, qy as u32);
-                        if depth_valid(zq, params.no_geometry_below()) {
-                            walk.visit(-(zq as f64) - hp, d, params.falloff.weight(d));
+                        if depth_valid(zq, valid_from) {
+                            let cell = qy as usize * depth.width as usize + qx as usize;
+                            let line = minor.map(|a| (a, pattern.line_offset(ray, j)[a] as f32));
+                            let valid = |z| depth_valid(z, valid_from);
+                            let o = Occluder::at(&depth.depth, dims, cell, line, valid);
+                            walk.visit((o.height(rho) - hp) as f64, d, params.falloff.weight(d));
                         }
                     }
                     walk.occlusion()

@@ -18,6 +18,7 @@ pub mod bench;
 pub mod brute;
 pub mod directional;
 pub mod estimator;
+pub mod occluder;
 pub mod scene;
 pub mod sweep;
 
@@ -45,6 +46,13 @@ pub const MAX_STACK: u32 = 1024;
 pub const SEGMENT_THREADS: u64 = 1 << 18;
 /// Shortest automatic ray segment in samples: shorter ones spend most of their time warming up.
 pub const MIN_SEGMENT: u32 = 64;
+
+/// Automatic ray segment on CPU devices. On lavapipe (Mesa 22.3.6, LLVM 15) two-pass sweeps
+/// of rays thousands of samples long lost the sweep data of whole runs of samples (seen at
+/// 4096x4096 with 128-entry stacks, and with 1024- and 2048-sample segments), while
+/// 512-sample segments and direct accumulation matched the CPU twin everywhere tried; the
+/// cause is not known. The warm-up costs the CPU little.
+pub const CPU_SEGMENT: u32 = 512;
 
 /// Largest stack [`AoParams::capacity_on`] picks by itself on lavapipe. On lavapipe (Mesa
 /// 22.3.6, LLVM 15) stacks of 256 entries or more left the tails of whole 8-lane groups of
@@ -151,6 +159,12 @@ pub struct AoParams {
     pub stack_capacity: Option<u32>,
     /// Accumulation mode.
     pub accumulation: AoAccumulation,
+    /// Whether the snap pattern's occluders are moved onto the exact straight line through
+    /// each receiver by linear interpolation across the ray (see [`occluder`]): exact for
+    /// surfaces linear between pixel centres, at about twice the sweep's cost on lavapipe.
+    /// Without it each sample keeps the depth of its pixel centre, up to a pixel beside the
+    /// line (`--nearest`).
+    pub interpolate: bool,
     /// Samples per ray segment on the GPU (`Some(0)`: one thread walks each whole ray).
     /// `None` picks by device (see [`AoParams::segments_on`]). Segments start their walk one
     /// falloff reach early, so they give exactly the whole ray's result when the stack holds
@@ -170,6 +184,7 @@ impl Default for AoParams {
             seed: 7,
             stack_capacity: None,
             accumulation: AoAccumulation::Auto,
+            interpolate: true,
             segment_steps: None,
         }
     }
@@ -218,20 +233,23 @@ impl AoParams {
     }
 
     /// Samples per ray segment on the adapter `summary` for a run over `depth` of `samples`
-    /// samples in all: the one asked for, else whole rays (0) on CPU devices such as lavapipe,
-    /// where more threads only add the warm-up's work, or where the reach is unbounded or does
-    /// not fit the stack; else segments of at least [`MIN_SEGMENT`] samples that give the GPU
-    /// about [`SEGMENT_THREADS`] threads.
+    /// samples in all: the one asked for; else whole rays (0) where the reach is unbounded or
+    /// does not fit the stack; else [`CPU_SEGMENT`] on CPU devices such as lavapipe; else
+    /// segments of at least [`MIN_SEGMENT`] samples that give the GPU about
+    /// [`SEGMENT_THREADS`] threads.
     pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
         }
         let capacity = self.capacity_on(&summary.name, depth);
         let reach_fits = self.reach_pixels(depth).is_some_and(|r| r + 2.0 <= capacity as f64);
-        if summary.device_type == "Cpu" || !reach_fits {
-            return 0;
+        match (reach_fits, summary.device_type == "Cpu") {
+            (false, _) => 0,
+            (true, true) => CPU_SEGMENT,
+            (true, false) => {
+                samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32
+            }
         }
-        samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32
     }
 
     /// Depth below this is "no geometry": `invalid_below`, and under the pinhole camera every
@@ -285,6 +303,14 @@ impl AoParams {
 /// The sweep patterns of an AO run over `depth`.
 pub fn patterns(depth: &DepthMap, params: &AoParams) -> Result<(CellGrid, Vec<SweepPattern>), AoError> {
     params.validate()?;
+    if depth.width.max(depth.height) >= occluder::MAX_RAY_STEPS {
+        return Err(AoError::Input(format!(
+            "a {}x{} depth map is too large: the AO kernel takes at most {} pixels per side",
+            depth.width,
+            depth.height,
+            occluder::MAX_RAY_STEPS - 1
+        )));
+    }
     let grid = CellGrid::new(vec![depth.width, depth.height])?;
     let directions = DirectionSet::spread(
         2,
@@ -321,9 +347,11 @@ pub struct AoOutput {
 fn parts<'a>(
     depth: &'a DepthMap,
     params: &AoParams,
+    patterns: &[SweepPattern],
     capacity: u32,
     max_binding_bytes: u64,
 ) -> (ObscuranceCondenser<'a>, ObscuranceAccumulator<'a>) {
+    let snap_minor_axis = patterns.iter().map(|p| occluder::snap_minor_axis(p, params.interpolate)).collect();
     (
         ObscuranceCondenser {
             depth: &depth.depth,
@@ -333,6 +361,9 @@ fn parts<'a>(
             reach_cells: params.reach_pixels(depth),
             invalid_below: params.no_geometry_below(),
             capacity,
+            dims: [depth.width, depth.height],
+            interpolate: params.interpolate,
+            snap_minor_axis,
             max_binding_bytes,
         },
         ObscuranceAccumulator {
@@ -360,6 +391,7 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
     let (condenser, accumulator) = parts(
         depth,
         params,
+        &patterns,
         params.capacity_on(&ctx.summary.name, depth),
         ctx.plan_limits().max_binding_bytes,
     );
@@ -424,6 +456,7 @@ pub fn directional_occlusion(
     let (condenser, _) = parts(
         depth,
         &params,
+        &patterns,
         params.capacity_on(&ctx.summary.name, depth),
         ctx.plan_limits().max_binding_bytes,
     );
@@ -451,7 +484,7 @@ pub fn directional_occlusion_cpu(
 ) -> Result<Vec<f32>, AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(depth, &params, params.capacity(depth), u64::MAX);
+    let (condenser, _) = parts(depth, &params, &patterns, params.capacity(depth), u64::MAX);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
@@ -466,7 +499,7 @@ pub fn directional_occlusion_cpu(
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
 pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params, params.capacity(depth), u64::MAX);
+    let (condenser, accumulator) = parts(depth, params, &patterns, params.capacity(depth), u64::MAX);
     let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
     Ok(linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &accumulator))
 }

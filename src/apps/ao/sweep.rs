@@ -18,6 +18,7 @@ use linesweep_wgsl::{
 };
 
 use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
+use super::occluder::{OCCLUDER_WGSL, Occluder, pack_entry, unpack_entry};
 
 /// The AO condenser over a depth map of `width * height` pixels.
 #[derive(Debug, Clone)]
@@ -37,6 +38,15 @@ pub struct ObscuranceCondenser<'a> {
     pub invalid_below: f32,
     /// Ring capacity of the occluder stack (a power of two).
     pub capacity: u32,
+    /// Image width and height in pixels.
+    pub dims: [u32; 2],
+    /// Whether occluders are interpolated onto the exact line (else each sample keeps its
+    /// pixel centre's depth).
+    pub interpolate: bool,
+    /// Per direction, the minor axis of its SnapToGrid pattern (`None` for Uniform or without
+    /// interpolation), along which occluders are interpolated onto the exact line. The CPU twin reads it here; the
+    /// kernel reads the same from its part records.
+    pub snap_minor_axis: Vec<Option<usize>>,
     /// Largest buffer binding of the device: the depth map is split into buffers of this size.
     pub max_binding_bytes: u64,
 }
@@ -122,12 +132,20 @@ fn falloff_weight(d: f32) -> f32 {
     return FALLOFF_R / (FALLOFF_R + d * d);
 }
 
-// Pushes height hp seen at ray step `step` onto the occluder stack: pops every entry no
-// higher (it can never occlude a later pixel), and drops the farthest when the ring is full.
-fn stack_push(state: ptr<function, CondenserState>, hp: f32, step: u32) {
+fn stack_entry(state: ptr<function, CondenserState>, slot: u32) -> Occluder {
+    return Occluder((*state).h[slot], (*state).fwd[slot], (*state).bwd[slot], entry_offset((*state).tag[slot]));
+}
+
+// Pushes the occluder of `sample` (geometry) onto the stack: pops every entry that is no
+// higher for any receiver (it can never occlude a later pixel), and drops the farthest when
+// the ring is full.
+fn stack_push(state: ptr<function, CondenserState>, sample: Sample) {
     let mask = STACK_CAPACITY - 1u;
+    let o = occluder_at(sample.cell, line_offset_of(sample), sample.part);
     loop {
-        if ((*state).len == 0u || (*state).h[((*state).base + (*state).len - 1u) & mask] > hp) { break; }
+        if ((*state).len == 0u) { break; }
+        let top = ((*state).base + (*state).len - 1u) & mask;
+        if (!dominated_by(stack_entry(state, top), o)) { break; }
         (*state).len -= 1u;
     }
     if ((*state).len == STACK_CAPACITY) {
@@ -135,29 +153,31 @@ fn stack_push(state: ptr<function, CondenserState>, hp: f32, step: u32) {
         (*state).len -= 1u;
     }
     let slot = ((*state).base + (*state).len) & mask;
-    (*state).h[slot] = hp;
-    (*state).at[slot] = step;
+    (*state).h[slot] = o.h;
+    (*state).fwd[slot] = o.fwd;
+    (*state).bwd[slot] = o.bwd;
+    (*state).tag[slot] = pack_entry(sample.step, o.res);
     (*state).len += 1u;
 }
 "#;
 
 const WARM_UP: &str = r#"if (sample.cell == NO_CELL) { return; }
-let z = depth_at(sample.cell);
-if (!depth_valid(z)) { return; }
-stack_push(state, -z, sample.step);"#;
+if (!depth_valid(depth_at(sample.cell))) { return; }
+stack_push(state, sample);"#;
 
 const DIGEST: &str = r#"(*state).occlusion = 0.0;
 if (sample.cell == NO_CELL) { return; }
 let z = depth_at(sample.cell);
 if (!depth_valid(z)) { return; }
 let hp = -z;
+let rho = line_offset_of(sample);
 let step_world = sample.step_length * receiver_pixel_size(z);
 let mask = STACK_CAPACITY - 1u;
 var sin_star = 0.0;
 var occlusion = 0.0;
 for (var i = 0u; i < (*state).len; i++) {
     let slot = ((*state).base + (*state).len - 1u - i) & mask;
-    let back = sample.step - (*state).at[slot];
+    let back = sample.step - entry_step((*state).tag[slot]);
     let d = f32(back) * step_world;
     if (d > MAX_DISTANCE) {
         // Beyond every receiver's reach (the nearest receiver's, in pinhole mode): drop it
@@ -169,7 +189,7 @@ for (var i = 0u; i < (*state).len; i++) {
         break;
     }
     let w = falloff_weight(d);
-    let dh = (*state).h[slot] - hp;
+    let dh = occluder_height(stack_entry(state, slot), rho) - hp;
     if (dh > 0.0) {
         let sin_phi = dh / sqrt(dh * dh + d * d);
         if (ESTIMATOR == 0u) {
@@ -185,7 +205,7 @@ for (var i = 0u; i < (*state).len; i++) {
     }
 }
 (*state).occlusion = occlusion;
-stack_push(state, hp, sample.step);"#;
+stack_push(state, sample);"#;
 
 impl Condenser for ObscuranceCondenser<'_> {
     fn name(&self) -> &str {
@@ -194,7 +214,9 @@ impl Condenser for ObscuranceCondenser<'_> {
     fn state(&self) -> StructDef {
         StructDef::new("State")
             .field("h", WgslType::Array(Box::new(WgslType::F32), self.capacity))
-            .field("at", WgslType::Array(Box::new(WgslType::U32), self.capacity))
+            .field("fwd", WgslType::Array(Box::new(WgslType::F32), self.capacity))
+            .field("bwd", WgslType::Array(Box::new(WgslType::F32), self.capacity))
+            .field("tag", WgslType::Array(Box::new(WgslType::U32), self.capacity))
             .field("base", WgslType::U32)
             .field("len", WgslType::U32)
             .field("occlusion", WgslType::F32)
@@ -222,6 +244,7 @@ impl Condenser for ObscuranceCondenser<'_> {
             // WGSL constants are finite; f32::MIN accepts every finite depth just as -inf does.
             Parameter::new("INVALID_BELOW", ParameterValue::F32(self.invalid_below.max(f32::MIN))),
             Parameter::new("STACK_CAPACITY", ParameterValue::U32(self.capacity)),
+            Parameter::new("INTERPOLATE", ParameterValue::Bool(self.interpolate)),
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
@@ -233,7 +256,7 @@ impl Condenser for ObscuranceCondenser<'_> {
         )]
     }
     fn helpers(&self) -> String {
-        HELPERS.into()
+        format!("{HELPERS}\n{OCCLUDER_WGSL}")
     }
     fn memory(&self) -> RayMemory {
         // Entries beyond the falloff cutoff are dropped by the next digest's walk, so a pixel's
@@ -275,11 +298,37 @@ impl Accumulator for ObscuranceAccumulator<'_> {
     }
 }
 
-/// CPU state of the condenser: the occluder stack (front = farthest) and the last result.
+/// CPU state of the condenser: the occluder stack (front = farthest; each entry the occluder
+/// and the word of ray step and line offset, as the kernel keeps them) and the last result.
 #[derive(Debug, Clone)]
 pub struct StackState {
-    stack: VecDeque<(f64, u32)>,
+    stack: VecDeque<(Occluder, u32)>,
     occlusion: f64,
+}
+
+impl ObscuranceCondenser<'_> {
+    /// The kernel's `occluder_at` for direction `direction`.
+    fn occluder(&self, direction: usize, cell: usize, res: f32) -> Occluder {
+        let line = self.snap_minor_axis[direction].map(|a| (a, res));
+        Occluder::at(self.depth, self.dims, cell, line, |z| depth_valid(z, self.invalid_below))
+    }
+
+    /// The kernel's `line_offset_of`.
+    fn line_offset_of(&self, sample: &Sample) -> f32 {
+        self.snap_minor_axis[sample.direction].map_or(0.0, |a| sample.line_offset[a] as f32)
+    }
+
+    /// The kernel's `stack_push`.
+    fn push(&self, state: &mut StackState, sample: &Sample, cell: usize) {
+        let o = self.occluder(sample.direction, cell, self.line_offset_of(sample));
+        while state.stack.back().is_some_and(|(top, _)| top.dominated_by(&o)) {
+            state.stack.pop_back();
+        }
+        if state.stack.len() == self.capacity as usize {
+            state.stack.pop_front();
+        }
+        state.stack.push_back((o, pack_entry(sample.step, o.res)));
+    }
 }
 
 impl CpuCondenser for ObscuranceCondenser<'_> {
@@ -292,18 +341,21 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
 
     fn digest(&self, state: &mut StackState, sample: &Sample) {
         state.occlusion = 0.0;
-        let Some(z) = sample.cell.map(|c| self.depth[c]) else {
+        let Some(cell) = sample.cell else {
             return;
         };
+        let z = self.depth[cell];
         if !depth_valid(z, self.invalid_below) {
             return;
         }
-        let hp = -(z as f64);
+        let hp = -z;
+        let rho = self.line_offset_of(sample);
         let pixel = self.camera.pixel_size_at(z) as f64;
         let pinhole = matches!(self.camera, Camera::Pinhole { .. });
         let mut walk = Walk::new(self.estimator);
         let mut keep = state.stack.len();
-        for (i, &(h, at)) in state.stack.iter().rev().enumerate() {
+        for (i, (o, word)) in state.stack.iter().rev().enumerate() {
+            let at = unpack_entry(*word).0;
             let back = sample.step - at;
             let d = distance_f32(back, sample.step_length, pixel);
             if self.falloff.beyond(d) {
@@ -313,18 +365,12 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
                 break;
             }
             let d = d as f64;
-            walk.visit(h - hp, d, self.falloff.weight(d));
+            walk.visit((o.height(rho) - hp) as f64, d, self.falloff.weight(d));
         }
         let drop = state.stack.len() - keep;
         state.stack.drain(..drop);
         state.occlusion = walk.occlusion();
-        while state.stack.back().is_some_and(|&(h, _)| h <= hp) {
-            state.stack.pop_back();
-        }
-        if state.stack.len() == self.capacity as usize {
-            state.stack.pop_front();
-        }
-        state.stack.push_back((hp, sample.step));
+        self.push(state, sample, cell);
     }
 
     fn emit(&self, state: &StackState, _sample: &Sample) -> f64 {

@@ -300,6 +300,16 @@ impl SweepPattern {
         }
     }
 
+    /// Offset from [`Self::sample_position`] to the ray's exact straight line, cell units:
+    /// SnapToGrid's rounding residual on the minor axes (see
+    /// [`SnapGeometry::line_offset`]), zero for Uniform, whose samples lie on the line.
+    pub fn line_offset(&self, ray: usize, step: u32) -> Vec<f64> {
+        match &self.geometry {
+            PatternGeometry::Uniform(_) => vec![0.0; self.dim()],
+            PatternGeometry::Snap(g) => g.line_offset(self.rays[ray].first_step as i64 + step as i64),
+        }
+    }
+
     /// Projects point `p` (cell coordinates) into the pattern's frame: `[step, lattice...]`
     /// in lattice units, continuous. Rounding each coordinate gives the nearest sample;
     /// floor/ceil give its neighbours for interpolation.

@@ -68,6 +68,22 @@ impl SnapGeometry {
         self.step().iter().map(|x| x * x).sum::<f64>().sqrt() * self.spacing as f64
     }
 
+    /// Offset from the centre of sample `t`'s cell to the ray's exact straight line at that
+    /// layer, cell units: the rounding residual `k p_j / q - R_j(k)` in [-1/2, 1/2) on each
+    /// minor axis, 0 on the major axis. The same for every ray of the pattern.
+    pub fn line_offset(&self, t: i64) -> Vec<f64> {
+        let k = self.spacing * t;
+        (0..self.box_lo.len())
+            .map(|a| match a == self.major {
+                true => 0.0,
+                false => {
+                    let q = SNAP_DENOMINATOR;
+                    (k * self.numerators[a] - q * self.base_offset(a, k)) as f64 / q as f64
+                }
+            })
+            .collect()
+    }
+
     /// Cell (integer coordinates) of sample `t` of the ray with lattice coordinates `w`.
     pub fn cell(&self, w: &[i64], t: i64) -> Vec<i64> {
         let k = self.spacing * t;

@@ -1,0 +1,173 @@
+//! Occluders on exact lines: SnapToGrid samples sit on pixel centres up to half a pixel beside
+//! their ray's straight line, and a receiver sits up to half a pixel beside it too. An
+//! occluder keeps its cell's height, the height steps to its two neighbours along the minor
+//! axis and its offset from the line, so that its height on the exact straight line through
+//! any receiver can be interpolated linearly (exact for surfaces that are linear between
+//! pixel centres, such as a V-groove). A stack entry is 16 bytes: the three heights and one
+//! word packing the ray step with the offset. The CPU twin of [`OCCLUDER_WGSL`].
+
+use linesweep_core::pattern::{PatternGeometry, SweepPattern};
+
+/// One occluder (all heights in world units, offsets in pixels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Occluder {
+    /// Height `-depth` of the sample's cell.
+    pub h: f32,
+    /// `h(+1) - h` towards the next cell along the minor axis (0 where it is outside the
+    /// image or no geometry).
+    pub fwd: f32,
+    /// `h - h(-1)` towards the previous cell along the minor axis (0 likewise).
+    pub bwd: f32,
+    /// Offset from the cell centre to the ray's exact line along the minor axis.
+    pub res: f32,
+}
+
+impl Occluder {
+    /// The occluder at `cell` (linear, row-major in a `dims[0] x dims[1]` image; its depth must
+    /// be geometry), with line offset `res` along minor axis `axis` (0 = x, 1 = y); `None`
+    /// for the axis makes a plain occluder that is never interpolated (the Uniform pattern,
+    /// whose samples already lie on the line).
+    pub fn at(
+        depth: &[f32],
+        dims: [u32; 2],
+        cell: usize,
+        line: Option<(usize, f32)>,
+        valid: impl Fn(f32) -> bool,
+    ) -> Self {
+        let h = -depth[cell];
+        let mut o = Occluder { h, fwd: 0.0, bwd: 0.0, res: 0.0 };
+        let Some((axis, res)) = line else {
+            return o;
+        };
+        let width = dims[0] as usize;
+        let (coord, stride) = if axis == 0 { (cell % width, 1) } else { (cell / width, width) };
+        if coord + 1 < dims[axis] as usize && valid(depth[cell + stride]) {
+            o.fwd = -depth[cell + stride] - h;
+        }
+        if coord > 0 && valid(depth[cell - stride]) {
+            o.bwd = h + depth[cell - stride];
+        }
+        o.res = res;
+        o
+    }
+
+    /// Height on the exact line through a receiver whose own line offset is `rho`: the cell
+    /// height moved by `e = res - rho` (|e| < 1) towards the neighbour on that side.
+    pub fn height(&self, rho: f32) -> f32 {
+        let e = self.res - rho;
+        self.h + e * if e > 0.0 { self.fwd } else { self.bwd }
+    }
+
+    /// Whether `self` (older, farther) is nowhere higher than `newer` for any receiver offset
+    /// in [-1/2, 1/2], so that `newer` shadows it for every later receiver. Both heights are
+    /// piecewise linear in the offset with kinks at their own `res`, so checking the interval's
+    /// ends and the two kinks decides it exactly.
+    pub fn dominated_by(&self, newer: &Occluder) -> bool {
+        [-0.5, 0.5, self.res, newer.res].iter().all(|&rho| self.height(rho) <= newer.height(rho))
+    }
+}
+
+/// The WGSL of [`Occluder`] (struct, constructor from a cell, line offset of a sample, height
+/// and dominance), in the AO condenser's helpers.
+pub const OCCLUDER_WGSL: &str = r#"// The occluder a sample makes (see src/apps/ao/occluder.rs, its CPU twin).
+struct Occluder {
+    h: f32,
+    fwd: f32,
+    bwd: f32,
+    res: f32,
+}
+
+// The occluder at `cell` (geometry) with line offset `res`, swept by part `part`.
+fn occluder_at(cell: u32, res: f32, part: u32) -> Occluder {
+    let h = -depth_at(cell);
+    var o = Occluder(h, 0.0, 0.0, 0.0);
+    if (!INTERPOLATE || parts[part].kind != KIND_SNAP) {
+        return o;
+    }
+    let axis = 1u - parts[part].major;
+    let width = params.dims[0];
+    let coord = select(cell / width, cell % width, axis == 0u);
+    let stride = select(width, 1u, axis == 0u);
+    if (coord + 1u < params.dims[axis]) {
+        let z = depth_at(cell + stride);
+        if (depth_valid(z)) {
+            o.fwd = -z - h;
+        }
+    }
+    if (coord > 0u) {
+        let z = depth_at(cell - stride);
+        if (depth_valid(z)) {
+            o.bwd = h + z;
+        }
+    }
+    o.res = res;
+    return o;
+}
+
+// The sample's offset from its ray's exact line along the minor axis (0 off the snap pattern
+// or without interpolation).
+fn line_offset_of(sample: Sample) -> f32 {
+    if (!INTERPOLATE || parts[sample.part].kind != KIND_SNAP) {
+        return 0.0;
+    }
+    return sample.line_offset[1u - parts[sample.part].major];
+}
+
+fn occluder_height(o: Occluder, rho: f32) -> f32 {
+    let e = o.res - rho;
+    return o.h + e * select(o.bwd, o.fwd, e > 0.0);
+}
+
+// A stack entry's second word: ray step (low 20 bits) and line offset (high 12 bits, in
+// units of 1/4096 plus 2048).
+fn pack_entry(step: u32, res: f32) -> u32 {
+    return step | (u32(i32(res * 4096.0) + 2048) << 20u);
+}
+
+fn entry_step(word: u32) -> u32 {
+    return word & 0xfffffu;
+}
+
+fn entry_offset(word: u32) -> f32 {
+    return f32(i32(word >> 20u) - 2048) / 4096.0;
+}
+
+// Whether older occluder a is nowhere higher than newer b for any receiver offset in
+// [-1/2, 1/2] (checked at the interval's ends and both kinks, where the piecewise-linear
+// difference peaks).
+fn dominated_by(a: Occluder, b: Occluder) -> bool {
+    return occluder_height(a, -0.5) <= occluder_height(b, -0.5)
+        && occluder_height(a, 0.5) <= occluder_height(b, 0.5)
+        && occluder_height(a, a.res) <= occluder_height(b, a.res)
+        && occluder_height(a, b.res) <= occluder_height(b, b.res);
+}
+"#;
+
+/// The axis along which a 2-D pattern's occluders are interpolated onto the exact line: the
+/// minor axis of a SnapToGrid pattern when `interpolate`; `None` for Uniform, whose samples
+/// lie on the line, and without interpolation.
+pub fn snap_minor_axis(pattern: &SweepPattern, interpolate: bool) -> Option<usize> {
+    match pattern.geometry() {
+        PatternGeometry::Snap(g) if interpolate => Some(1 - g.major),
+        _ => None,
+    }
+}
+
+/// Line offsets are multiples of 1/4096 (the snap denominator) in [-1/2, 1/2): 12 bits.
+const OFFSET_BITS: u32 = 12;
+/// Ray steps a stack entry can hold beside its offset: 20 bits.
+pub const MAX_RAY_STEPS: u32 = 1 << (32 - OFFSET_BITS);
+
+/// A stack entry's second word: ray step (low 20 bits) and line offset (high 12 bits), as
+/// the kernel's `pack_entry`.
+pub fn pack_entry(step: u32, res: f32) -> u32 {
+    let q = (res * 4096.0) as i32 + 2048;
+    step | ((q as u32) << (32 - OFFSET_BITS))
+}
+
+/// The ray step and line offset of [`pack_entry`]'s word.
+pub fn unpack_entry(word: u32) -> (u32, f32) {
+    let step = word & (MAX_RAY_STEPS - 1);
+    let q = (word >> (32 - OFFSET_BITS)) as i32 - 2048;
+    (step, q as f32 / 4096.0)
+}
