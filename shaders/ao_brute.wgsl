@@ -20,6 +20,8 @@ struct BruteParams {
 @group(0) @binding(1) var<storage, read> steps: array<vec2<f32>>;
 @group(0) @binding(2) var<storage, read> depth: array<f32>;
 @group(0) @binding(3) var<storage, read_write> output: array<f32>;
+// First thread (pixel) of this dispatch: CPU devices get the image in several dispatches.
+@group(0) @binding(4) var<storage, read> first: u32;
 
 fn depth_valid(z: f32) -> bool {
     return (bitcast<u32>(z) & 0x7f800000u) != 0x7f800000u && z >= params.invalid_below;
@@ -66,7 +68,7 @@ fn interpolated_depth(q: vec2<f32>) -> f32 {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let index = gid.x + gid.y * groups.x * 64u;
+    let index = first + gid.x + gid.y * groups.x * 64u;
     if (index >= params.width * params.height) {
         return;
     }

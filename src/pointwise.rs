@@ -2,9 +2,11 @@
 //! methods (brute-force marches) that are not line sweeps.
 //!
 //! The shader declares `@group(0) @binding(0)` as its read-only parameters, bindings
-//! `1..=n` as read-only inputs and binding `n + 1` as the `read_write` output, and an entry
-//! point `main` with `@workgroup_size(64)` that computes its index as
-//! `gid.x + gid.y * groups.x * 64u`.
+//! `1..=n` as read-only inputs, binding `n + 1` as the `read_write` output and binding `n + 2`
+//! as a read-only `u32`, the first thread of the dispatch, and an entry point `main` with
+//! `@workgroup_size(64)` that computes its index as `first + gid.x + gid.y * groups.x * 64u`.
+//! On CPU devices the threads are split into dispatches of [`CPU_DISPATCH_THREADS`], each
+//! submitted and waited for on its own, so that no wait outlasts the runtime's timeout.
 
 use std::time::Instant;
 
@@ -16,6 +18,10 @@ use crate::gpu::{Timer, dispatch_size, read_buffer, storage_buffer, storage_entr
 
 /// Workgroup size every pointwise shader declares.
 pub const POINTWISE_WORKGROUP: u32 = 64;
+
+/// Threads per dispatch on CPU devices (lavapipe): a 256-azimuth brute force over a 1080p
+/// image takes minutes there in one dispatch.
+pub const CPU_DISPATCH_THREADS: u64 = 1 << 16;
 
 /// The output of a pointwise run.
 #[derive(Debug, Clone)]
@@ -63,8 +69,9 @@ pub fn run_pointwise(
         label: Some(what),
         source: wgpu::ShaderSource::Wgsl(source.into()),
     });
-    let count = inputs.len() as u32 + 2;
-    let entries: Vec<_> = (0..count).map(|b| storage_entry(b, b + 1 < count)).collect();
+    let count = inputs.len() as u32 + 3;
+    let output_binding = inputs.len() as u32 + 1;
+    let entries: Vec<_> = (0..count).map(|b| storage_entry(b, b != output_binding)).collect();
     let layout = device
         .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(what), entries: &entries });
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -88,44 +95,58 @@ pub fn run_pointwise(
     let mut buffers = vec![storage_buffer(ctx, "params", &pad(params))];
     buffers.extend(inputs.iter().map(|i| storage_buffer(ctx, "input", &pad(i))));
     buffers.push(zeroed_buffer(ctx, "output", output_bytes));
-    let group_entries: Vec<_> = buffers
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-        .collect();
-    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(what),
-        layout: &layout,
-        entries: &group_entries,
-    });
-    let timer = Timer::new(ctx, 2);
+    let output = buffers.last().expect("output buffer").clone();
+    let per_dispatch = if ctx.summary.device_type == "Cpu" { CPU_DISPATCH_THREADS } else { threads.max(1) };
+    let mut gpu_ms = None;
+    for first in (0..threads).step_by(per_dispatch as usize) {
+        let first_buffer = storage_buffer(ctx, "first thread", bytemuck::bytes_of(&(first as u32)));
+        let group_entries: Vec<_> = buffers
+            .iter()
+            .chain([&first_buffer])
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .collect();
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(what),
+            layout: &layout,
+            entries: &group_entries,
+        });
+        let timer = Timer::new(ctx, 2);
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(what) });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(what),
+                timestamp_writes: timer.as_ref().map(|t| t.writes(0)),
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            let n = per_dispatch.min(threads - first);
+            let (x, y) =
+                dispatch_size(n, POINTWISE_WORKGROUP, ctx.summary.max_compute_workgroups_per_dimension);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        if let Some(t) = &timer {
+            t.resolve(&mut encoder);
+        }
+        ctx.queue.submit([encoder.finish()]);
+        match &timer {
+            Some(t) => {
+                let ms = t.read(ctx)?.first().copied();
+                gpu_ms = ms.map(|ms| gpu_ms.unwrap_or(0.0) + ms);
+            }
+            None => ctx.wait()?,
+        }
+    }
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("pointwise readback"),
-        size: buffers[buffers.len() - 1].size(),
+        size: output.size(),
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(what) });
-    {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(what),
-            timestamp_writes: timer.as_ref().map(|t| t.writes(0)),
-        });
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, &group, &[]);
-        let (x, y) =
-            dispatch_size(threads, POINTWISE_WORKGROUP, ctx.summary.max_compute_workgroups_per_dimension);
-        pass.dispatch_workgroups(x, y, 1);
-    }
-    if let Some(t) = &timer {
-        t.resolve(&mut encoder);
-    }
-    encoder.copy_buffer_to_buffer(&buffers[buffers.len() - 1], 0, &readback, 0, readback.size());
+    encoder.copy_buffer_to_buffer(&output, 0, &readback, 0, readback.size());
     ctx.queue.submit([encoder.finish()]);
-    let gpu_ms = match &timer {
-        Some(t) => t.read(ctx)?.first().copied(),
-        None => None,
-    };
     let mut output = read_buffer(ctx, &readback)?;
     output.truncate(output_bytes as usize);
     if let Some(e) = pollster::block_on(scope.pop()) {

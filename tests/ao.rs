@@ -71,10 +71,11 @@ fn gpu_sweep_matches_cpu_twin() {
 #[test]
 fn gpu_brute_matches_cpu_brute() {
     let Some(ctx) = common::gpu() else { return };
-    let depth = builtin_scene(80, 56);
+    // 73,920 pixels: more than one dispatch on CPU devices (CPU_DISPATCH_THREADS).
+    let depth = builtin_scene(336, 220);
     for estimator in [Estimator::Integral, Estimator::Largest] {
-        let p = params(estimator, 16);
-        let az = uniform_azimuths(16, 1.0);
+        let p = params(estimator, 4);
+        let az = uniform_azimuths(4, 1.0);
         let err = max_error(&brute(&ctx, &depth, &p, &az).unwrap().ao, &brute_cpu(&depth, &p, &az).unwrap());
         assert!(err <= 1e-5, "{estimator:?}: {err}");
     }
