@@ -7,6 +7,8 @@ use std::time::Instant;
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{AoParams, sweep as ao_sweep, sweep_cpu};
+use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
+use linesweep::apps::inpaint::{InpaintParams, compare, inpaint, inpaint_cpu};
 use linesweep::core::cpu::{run_direct, run_two_pass};
 use linesweep::core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
 use linesweep::core::plan::{PlanLimits, SweepPlan};
@@ -191,6 +193,43 @@ fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry,
     })
 }
 
+/// Two-sided line-sweep inpainting of the built-in scene (32 directions): GPU vs CPU twin,
+/// error against the exact Laplace solution over the unknown pixels, and the picture
+/// `inpaint.png` in `out`.
+fn diffusion_inpainting(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry, Failure> {
+    let (image, mask) = linesweep::apps::inpaint::scene::builtin_scene(256, 192);
+    let params = InpaintParams { directions: 32, ..Default::default() };
+    let t = Instant::now();
+    let cpu = inpaint_cpu(&image, &mask, &params)?.image;
+    let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (result, gpu, gpu_vs_cpu) = match ctx {
+        Some(ctx) => {
+            let run = inpaint(ctx, &image, &mask, &params)?;
+            let diff =
+                run.image.data.iter().zip(&cpu.data).map(|(g, c)| (g - c).abs() as f64).fold(0.0, f64::max);
+            (run.image, run.report.runs.into_iter().next(), Some(diff))
+        }
+        None => (cpu, None, None),
+    };
+    let reference = solve(&image, &mask, &LaplaceOptions::default())?.image;
+    let rmse = compare(&result, &reference, &mask)?.rmse;
+    let picture = out.join("inpaint.png");
+    write_raster(&picture, &result, &WriteOptions::default())
+        .map_err(|e| Failure { code: 1, message: e.to_string() })?;
+    Ok(DemoEntry {
+        name: "inpainting".into(),
+        pattern: "snap-to-grid",
+        gpu_vs_cpu,
+        cpu_ms,
+        gpu,
+        accuracy: Some(Accuracy {
+            reference: "exact discrete Laplace solution".into(),
+            rmse,
+            picture: picture.display().to_string(),
+        }),
+    })
+}
+
 fn ms(x: Option<f64>) -> String {
     x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())
 }
@@ -210,6 +249,7 @@ pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
         running_max(ctx, vec![64, 64, 64], 16)?,
         sample_count(ctx, vec![64, 64, 64], 16)?,
         ambient_obscurance(ctx, out)?,
+        diffusion_inpainting(ctx, out)?,
     ];
     let device = ctx
         .map(|c| format!("{} ({})", c.summary.name, c.summary.backend))

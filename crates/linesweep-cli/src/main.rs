@@ -2,6 +2,7 @@
 
 mod ao;
 mod demo;
+mod inpaint;
 mod output;
 
 use std::process::ExitCode;
@@ -27,6 +28,8 @@ enum Command {
     },
     /// Line-sweep ambient obscurance of a depth map.
     Ao(Box<ao::AoArgs>),
+    /// Diffusion inpainting of an image by line sweeping (or its Laplace reference).
+    Inpaint(Box<inpaint::InpaintArgs>),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
     /// reference and print the time of each pass.
     Demo {
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info { json } => info(json),
         Command::Ao(args) => ao::run(&args),
+        Command::Inpaint(args) => inpaint::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
     match result {

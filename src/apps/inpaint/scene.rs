@@ -35,14 +35,37 @@ pub fn disc_mask(width: u32, height: u32, cx: f64, cy: f64, radius: f64) -> Mask
     Mask { width, height, unknown }
 }
 
-/// The built-in scene at `width x height`: [`smooth_image`] in RGB and a mask with a large
+/// Colour of the scene's shapes at `(u, v)` (fractions of the image; `sx`, `sy` the shorter
+/// side over width and height): a dark bar across the image and two flat-coloured discs.
+fn shape_colour(u: f64, v: f64, sx: f64, sy: f64) -> Option<[f32; 3]> {
+    let bar = ((u - 0.5) / sx * 0.6 - (v - 0.5) / sy * 0.8).abs() < 0.035;
+    let disc = |cx: f64, cy: f64, r: f64| ((u - cx) / sx).powi(2) + ((v - cy) / sy).powi(2) < r * r;
+    if disc(0.22, 0.3, 0.12) {
+        Some([0.95, 0.85, 0.2])
+    } else if disc(0.7, 0.68, 0.1) {
+        Some([0.15, 0.35, 0.85])
+    } else if bar {
+        Some([0.12, 0.1, 0.14])
+    } else {
+        None
+    }
+}
+
+/// The built-in scene at `width x height`: [`smooth_image`] in RGB with a dark bar and two
+/// flat-coloured discs on it, and a mask with a large
 /// disc, an ellipse, a rectangle touching the right border, two thin strokes (a sine wave 3
 /// pixels wide and a 1-pixel diagonal) and a grid of small squares, in all about a fifth of
 /// the image.
 pub fn builtin_scene(width: u32, height: u32) -> (Raster, Mask) {
-    let image = smooth_image(width, height, 3);
     let (w, h) = (width as f64, height as f64);
     let s = w.min(h);
+    let mut image = smooth_image(width, height, 3);
+    for (i, px) in image.data.chunks_exact_mut(3).enumerate() {
+        let (px_x, px_y) = ((i % width as usize) as f64 + 0.5, (i / width as usize) as f64 + 0.5);
+        if let Some(c) = shape_colour(px_x / w, px_y / h, s / w, s / h) {
+            px.copy_from_slice(&c);
+        }
+    }
     let unknown = (0..height)
         .flat_map(|y| (0..width).map(move |x| (x, y)))
         .map(|(x, y)| {

@@ -1,0 +1,261 @@
+//! `lscli inpaint`: diffusion inpainting of an image by line sweeping, or its exact Laplace
+//! reference.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, ValueEnum};
+use linesweep::GpuContext;
+use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
+use linesweep::apps::inpaint::scene::builtin_scene;
+use linesweep::apps::inpaint::{InpaintError, InpaintParams, Mask, Weight, compare, inpaint, inpaint_cpu};
+use linesweep::io::{Raster, RasterFormat, WriteOptions, read_raster, write_raster};
+use serde_json::{Value, json};
+
+use crate::Failure;
+
+/// Diffusion inpainting: fill the unknown pixels of an image from the known ones.
+#[derive(Debug, Args)]
+pub(crate) struct InpaintArgs {
+    /// Image: PNG, JPEG, EXR, NPY or PFM, grey or colour. Without --mask its alpha channel
+    /// (grey+alpha or RGBA) marks the unknown pixels (alpha = 0) and the output has the colour
+    /// channels only. Without an image, the built-in scene of --scene size is used.
+    input: Option<PathBuf>,
+    /// Mask image of the same size: a pixel is unknown where any channel is non-zero.
+    #[arg(long)]
+    mask: Option<PathBuf>,
+    /// Output image: .png (the input's bit depth; 16-bit for float inputs), .exr or .npy
+    /// (float32, (H, W, C)).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Weighting of the hits: the mean (uniform), by 1/distance (inverse), or linear
+    /// interpolation along each line (two-sided, Gordon–Wixom).
+    #[arg(long, value_enum, default_value_t = WeightArg::TwoSided)]
+    weight: WeightArg,
+    /// Number of sweep directions (even for two-sided weights).
+    #[arg(long, default_value_t = 64)]
+    directions: usize,
+    /// Ray and step spacing of the sweep in pixels (a whole number).
+    #[arg(long, default_value_t = 1)]
+    spacing: u32,
+    /// Method: the line sweep, or the exact discrete Laplace solution.
+    #[arg(long, value_enum, default_value_t = MethodArg::Sweep)]
+    method: MethodArg,
+    /// Also compute a reference and report RMSE and max error over the unknown pixels.
+    #[arg(long, value_enum)]
+    compare: Option<CompareArg>,
+    /// Relative residual the Laplace solver stops at.
+    #[arg(long, default_value_t = 1e-6)]
+    tolerance: f64,
+    /// Largest buffer binding the sweep plan may use, bytes (default: the device's limit).
+    #[arg(long)]
+    max_binding_bytes: Option<u64>,
+    /// Size of the built-in scene, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x384")]
+    scene: String,
+    /// Run the sweep on the CPU reference executor instead of the GPU.
+    #[arg(long)]
+    cpu: bool,
+    /// Print a JSON report.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum WeightArg {
+    Uniform,
+    Inverse,
+    TwoSided,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    Sweep,
+    Laplace,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum CompareArg {
+    Laplace,
+}
+
+fn usage(message: impl Into<String>) -> Failure {
+    Failure { code: 2, message: message.into() }
+}
+
+fn runtime(message: impl std::fmt::Display) -> Failure {
+    Failure { code: 1, message: message.to_string() }
+}
+
+impl From<InpaintError> for Failure {
+    fn from(e: InpaintError) -> Self {
+        match e {
+            InpaintError::Runtime(r) => r.into(),
+            InpaintError::Input(_)
+            | InpaintError::SizeMismatch { .. }
+            | InpaintError::NothingToDiffuseFrom
+            | InpaintError::Sweep(_) => usage(e.to_string()),
+            InpaintError::NotConverged { .. } | InpaintError::Codegen(_) => runtime(e),
+        }
+    }
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
+    let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
+    match parsed {
+        Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
+        _ => Err(usage(format!("--scene must be WIDTHxHEIGHT, got {s:?}"))),
+    }
+}
+
+/// The image, its mask and where the mask came from.
+fn load(args: &InpaintArgs) -> Result<(Raster, Mask, String), Failure> {
+    let read = |p: &Path| read_raster(p).map_err(|e| usage(e.to_string()));
+    match (&args.input, &args.mask) {
+        (None, None) => {
+            let (w, h) = parse_size(&args.scene)?;
+            let (image, mask) = builtin_scene(w, h);
+            Ok((image, mask, "built-in scene".into()))
+        }
+        (None, Some(_)) => Err(usage("--mask needs an input image")),
+        (Some(input), Some(mask_path)) => {
+            let image = read(input)?;
+            let mask = Mask::from_raster(&read(mask_path)?);
+            Ok((image, mask, mask_path.display().to_string()))
+        }
+        (Some(input), None) => {
+            let (colour, mask) = Mask::split_alpha(&read(input)?)?;
+            Ok((colour, mask, "alpha = 0".into()))
+        }
+    }
+}
+
+fn params(args: &InpaintArgs) -> Result<InpaintParams, Failure> {
+    let p = InpaintParams {
+        directions: args.directions,
+        weight: match args.weight {
+            WeightArg::Uniform => Weight::Uniform,
+            WeightArg::Inverse => Weight::Inverse,
+            WeightArg::TwoSided => Weight::TwoSided,
+        },
+        spacing: args.spacing,
+        max_binding_bytes: args.max_binding_bytes,
+        ..Default::default()
+    };
+    p.validate()?;
+    Ok(p)
+}
+
+/// Runs `lscli inpaint`.
+pub(crate) fn run(args: &InpaintArgs) -> Result<(), Failure> {
+    let start = Instant::now();
+    if let Some(out) = &args.out {
+        RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
+    }
+    let p = params(args)?;
+    let options = LaplaceOptions { tolerance: args.tolerance, ..Default::default() };
+    let (image, mask, mask_source) = load(args)?;
+    let gpu = args.method == MethodArg::Sweep && !args.cpu;
+    let ctx = if gpu { Some(GpuContext::new()?) } else { None };
+    let (result, sweep_report, laplace_report) = match (args.method, &ctx) {
+        (MethodArg::Sweep, Some(ctx)) => {
+            let out = inpaint(ctx, &image, &mask, &p)?;
+            (out.image, Some(out.report), None)
+        }
+        (MethodArg::Sweep, None) => {
+            let out = inpaint_cpu(&image, &mask, &p)?;
+            (out.image, Some(out.report), None)
+        }
+        (MethodArg::Laplace, _) => {
+            let out = solve(&image, &mask, &options)?;
+            (out.image, None, Some(out.report))
+        }
+    };
+    let comparison = match args.compare {
+        Some(CompareArg::Laplace) => {
+            let reference = match args.method {
+                MethodArg::Laplace => None,
+                MethodArg::Sweep => Some(solve(&image, &mask, &options)?),
+            };
+            let c = compare(&result, reference.as_ref().map_or(&result, |r| &r.image), &mask)?;
+            Some(json!({
+                "reference": "discrete 5-point Laplace, known pixels fixed, zero gradient at the image border",
+                "rmse": c.rmse, "max_error": c.max_error, "pixels": c.pixels,
+                "laplace": reference.map(|r| r.report),
+            }))
+        }
+        None => None,
+    };
+    if let Some(out) = &args.out {
+        write_raster(out, &result, &WriteOptions::matching(&image)).map_err(runtime)?;
+    }
+    let device = match (&ctx, args.method) {
+        (Some(ctx), _) => ctx.summary.name.clone(),
+        (None, MethodArg::Sweep) => "CPU reference executor".into(),
+        (None, MethodArg::Laplace) => "CPU (Laplace solver)".into(),
+    };
+    let report = json!({
+        "app": "inpaint",
+        "input": args.input.as_ref().map_or_else(|| format!("built-in scene {}", args.scene), |p| p.display().to_string()),
+        "mask": mask_source,
+        "size": [image.width, image.height],
+        "channels": image.channels,
+        "unknown": mask.unknown_count(),
+        "method": format!("{:?}", args.method).to_lowercase(),
+        "parameters": if args.method == MethodArg::Sweep { serde_json::to_value(&p).unwrap_or_default() } else { json!(options) },
+        "device": device,
+        "gpu_ms": sweep_report.as_ref().and_then(|r| r.gpu_ms),
+        "sweep": sweep_report,
+        "laplace": laplace_report,
+        "compare_laplace": comparison,
+        "wall_ms": start.elapsed().as_secs_f64() * 1e3,
+        "output": args.out.as_ref().map(|p| p.display().to_string()),
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+    } else {
+        print_summary(&report);
+    }
+    Ok(())
+}
+
+fn print_summary(report: &Value) {
+    let size = &report["size"];
+    println!(
+        "inpaint: {}x{}, {} channels, {} unknown pixels, {} on {}",
+        size[0],
+        size[1],
+        report["channels"],
+        report["unknown"],
+        report["method"].as_str().unwrap_or(""),
+        report["device"].as_str().unwrap_or("")
+    );
+    if let Some(s) = report["sweep"].as_object() {
+        let region = &s["swept"];
+        println!(
+            "swept {}x{} pixels ({:.1}% of the image), {} directions, GPU {} ms, wall {:.1} ms, {} unreached",
+            region["width"],
+            region["height"],
+            100.0 * s["swept_fraction"].as_f64().unwrap_or(0.0),
+            s["directions"],
+            s["gpu_ms"].as_f64().map_or_else(|| "-".into(), |v| format!("{v:.3}")),
+            s["wall_ms"].as_f64().unwrap_or(0.0),
+            s["unreached"]
+        );
+    }
+    if let Some(l) = report["laplace"].as_object() {
+        println!(
+            "laplace: {} unknowns, iterations {}, {:.1} ms",
+            l["unknowns"],
+            l["iterations"],
+            l["wall_ms"].as_f64().unwrap_or(0.0)
+        );
+    }
+    if let Some(c) = report["compare_laplace"].as_object() {
+        println!(
+            "vs Laplace: RMSE {:.5}, max error {:.5}",
+            c["rmse"].as_f64().unwrap_or(f64::NAN),
+            c["max_error"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+}
