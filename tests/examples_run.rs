@@ -8,6 +8,9 @@ mod custom_condenser;
 #[path = "../examples/ambient_obscurance.rs"]
 mod ambient_obscurance;
 
+#[path = "../examples/inpainting.rs"]
+mod inpainting;
+
 #[test]
 fn custom_condenser_example_runs_on_the_gpu() {
     let Some(ctx) = common::gpu() else { return };
@@ -26,4 +29,15 @@ fn ambient_obscurance_example_runs_on_the_gpu() {
     let scene = linesweep::apps::ao::scene::builtin_scene(64, 48);
     let ao = ambient_obscurance::obscurance(&ctx, &scene).unwrap();
     assert!(ao.iter().all(|v| (0.0..=1.0).contains(v)) && ao.iter().any(|&v| v < 0.9));
+}
+
+#[test]
+fn inpainting_example_runs_on_the_gpu() {
+    let Some(ctx) = common::gpu() else { return };
+    let (image, mask) = linesweep::apps::inpaint::scene::builtin_scene(80, 60);
+    let (result, rmse) = inpainting::fill(&ctx, &image, &mask).unwrap();
+    assert!(rmse < 0.02, "RMSE {rmse} vs Laplace");
+    let known = |i: &usize| !mask.unknown[*i / 3];
+    assert!((0..image.data.len()).filter(known).all(|i| result.data[i] == image.data[i]));
+    assert!(result.data.iter().all(|v| v.is_finite()));
 }
