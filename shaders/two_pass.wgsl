@@ -1,5 +1,6 @@
 // Two-pass accumulation (thesis alg. 3-4): the sweep stores sweep data per sample, `gather`
-// adds every direction's nearest sample at each cell into the persistent accumulator state,
+// adds every direction's nearest sample at each cell into the persistent accumulator state
+// (cells `accumulator_gathers` declines keep the state `accumulator_begin` gave them),
 // and `finish` turns the state into output after the last batch. `gather` and `finish` run
 // over the cells [cell_offset, cell_offset + cell_count); `acc_state` and `output` are bound
 // as windows starting at cell_offset, so grids larger than one binding are done in chunks.
@@ -20,6 +21,12 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     }
     let cell = params.cell_offset + local;
     var coords = cell_coords(cell);
+    if (!accumulator_gathers(cell)) {
+        if (params.first_batch != 0u) {
+            acc_state[local] = accumulator_begin(cell, cell_centre(&coords));
+        }
+        return;
+    }
     var acc: AccumulatorState;
     if (params.first_batch != 0u) {
         acc = accumulator_begin(cell, cell_centre(&coords));

@@ -30,11 +30,13 @@ fn gpu_matches_cpu_twin() {
     for weight in WEIGHTS {
         for spacing in [1, 2] {
             let p = InpaintParams { spacing, ..params(weight, 12) };
-            let gpu = inpaint(&ctx, &image, &mask, &p).unwrap();
             let cpu = inpaint_cpu(&image, &mask, &p).unwrap();
-            let diff = max_difference(&gpu.image, &cpu.image);
-            assert!(diff <= 1e-5, "{weight:?} spacing {spacing}: |gpu - cpu| = {diff}");
-            assert_eq!(gpu.report.unreached, cpu.report.unreached);
+            for interleave in [None, Some(32)] {
+                let gpu = inpaint(&ctx, &image, &mask, &InpaintParams { interleave, ..p.clone() }).unwrap();
+                let diff = max_difference(&gpu.image, &cpu.image);
+                assert!(diff <= 1e-5, "{weight:?} spacing {spacing} {interleave:?}: |gpu - cpu| = {diff}");
+                assert_eq!(gpu.report.unreached, cpu.report.unreached);
+            }
         }
     }
 }

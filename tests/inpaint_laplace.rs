@@ -116,7 +116,10 @@ fn converges_in_few_iterations_on_the_builtin_scene() {
     let (image, mask) = builtin_scene(240, 180);
     let out = solve(&image, &mask, &LaplaceOptions::default()).unwrap();
     let r = &out.report;
-    println!("{} unknowns, {} levels, iterations {:?}, residual {:?}", r.unknowns, r.levels, r.iterations, r.relative_residual);
+    println!(
+        "{} unknowns, {} levels, iterations {:?}, residual {:?}",
+        r.unknowns, r.levels, r.iterations, r.relative_residual
+    );
     assert_eq!(r.iterations.len(), 3);
     assert!(r.relative_residual.iter().all(|&x| x <= 1e-6), "{:?}", r.relative_residual);
     assert!(r.iterations.iter().all(|&i| (1..60).contains(&i)), "{:?}", r.iterations);

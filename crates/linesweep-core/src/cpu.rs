@@ -52,6 +52,11 @@ pub trait CpuAccumulator: Sync {
     fn add(&self, state: &mut Self::State, data: &Self::Data, direction: usize);
     /// Output from the final state.
     fn finish(&self, state: &Self::State, cell: usize) -> Self::Output;
+    /// Whether the gather reads sweep data at `cell` (twin of `accumulator_gathers`;
+    /// default: every cell).
+    fn gathers(&self, _cell: usize) -> bool {
+        true
+    }
 }
 
 /// Rust twin of a WGSL direct-mode store: writes sweep data into the output as it is made.
@@ -144,20 +149,22 @@ where
                 storage[(part.storage_base + index - part.storage.start) as usize] = Some(data);
             }
         }
-        states.par_iter_mut().enumerate().for_each(|(cell, state)| {
-            let centre: Vec<f64> = grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
-            for part in &batch.parts {
-                let Some(index) = patterns[part.direction].storage_index(&centre) else {
-                    continue;
-                };
-                if !part.storage.contains(&index) {
-                    continue;
+        states.par_iter_mut().enumerate().filter(|(cell, _)| accumulator.gathers(*cell)).for_each(
+            |(cell, state)| {
+                let centre: Vec<f64> = grid.coords(cell).iter().map(|&c| c as f64 + 0.5).collect();
+                for part in &batch.parts {
+                    let Some(index) = patterns[part.direction].storage_index(&centre) else {
+                        continue;
+                    };
+                    if !part.storage.contains(&index) {
+                        continue;
+                    }
+                    if let Some(data) = &storage[(part.storage_base + index - part.storage.start) as usize] {
+                        accumulator.add(state, data, part.direction);
+                    }
                 }
-                if let Some(data) = &storage[(part.storage_base + index - part.storage.start) as usize] {
-                    accumulator.add(state, data, part.direction);
-                }
-            }
-        });
+            },
+        );
     }
     states.into_par_iter().enumerate().map(|(c, s)| accumulator.finish(&s, c)).collect()
 }

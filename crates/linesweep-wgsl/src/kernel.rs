@@ -449,6 +449,12 @@ pub fn two_pass(
         "fn accumulator_finish(state: AccumulatorState, cell: u32) -> Output",
         &accumulator.finish(),
     );
+    function(
+        &mut asm,
+        format!("{who}: gathers"),
+        "fn accumulator_gathers(cell: u32) -> bool",
+        &accumulator.gathers(),
+    );
     let sizes = (
         crate::types::stride_of(&condenser.sweep_data()) as u64,
         crate::types::stride_of(&accumulator.state()) as u64,

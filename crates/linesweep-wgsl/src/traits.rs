@@ -11,6 +11,7 @@
 //! | [`Accumulator::begin`] | `fn accumulator_begin(cell: u32, centre: Vec) -> AccumulatorState` |
 //! | [`Accumulator::add`] | `fn accumulator_add(state: ptr<function, AccumulatorState>, data: SweepData, direction: u32)` |
 //! | [`Accumulator::finish`] | `fn accumulator_finish(state: AccumulatorState, cell: u32) -> Output` |
+//! | [`Accumulator::gathers`] | `fn accumulator_gathers(cell: u32) -> bool` |
 //! | [`DirectStore::store`] | `fn direct_store(sample: Sample, data: SweepData)` |
 //! | [`DirectFinish::finish`] | `fn direct_finish(cell: u32) -> FinishOutput` |
 //!
@@ -197,6 +198,13 @@ pub trait Accumulator {
     fn add(&self) -> String;
     /// Body of `accumulator_finish`.
     fn finish(&self) -> String;
+    /// Body of `fn accumulator_gathers(cell: u32) -> bool`: whether the gather reads any sweep
+    /// data at `cell` (default: every cell). A cell it skips keeps the state `begin` gave it
+    /// and still gets `finish`, so cells whose output does not depend on the sweep save the
+    /// lookups of every direction.
+    fn gathers(&self) -> String {
+        "return true;".into()
+    }
     /// Static parameters.
     fn parameters(&self) -> Vec<Parameter> {
         Vec::new()

@@ -149,11 +149,21 @@ pub struct InpaintParams {
     /// GPU, [`CPU_BINDING_BYTES`] on the CPU); smaller values split the sweep into more
     /// batches.
     pub max_binding_bytes: Option<u64>,
+    /// Sweep-data layout: `None` stores each ray's samples contiguously; `Some(w)` interleaves
+    /// groups of `w` rays so that neighbouring threads write neighbouring words (thesis 8.1).
+    pub interleave: Option<u32>,
 }
 
 impl Default for InpaintParams {
     fn default() -> Self {
-        Self { directions: 64, weight: Weight::TwoSided, spacing: 1, rotation: 0.0, max_binding_bytes: None }
+        Self {
+            directions: 64,
+            weight: Weight::TwoSided,
+            spacing: 1,
+            rotation: 0.0,
+            max_binding_bytes: None,
+            interleave: None,
+        }
     }
 }
 
@@ -172,6 +182,9 @@ impl InpaintParams {
         }
         if self.spacing == 0 {
             return bad("spacing must be at least 1 pixel".into());
+        }
+        if self.interleave == Some(0) {
+            return bad("an interleave width must be at least 1 ray".into());
         }
         if !self.rotation.is_finite() {
             return bad(format!("rotation {} must be finite", self.rotation));
@@ -244,7 +257,9 @@ pub struct InpaintOutput {
 fn patterns(p: &Problem, params: &InpaintParams) -> Result<Vec<SweepPattern>, InpaintError> {
     let dirs = directions(params)?;
     let kind = PatternKind::SnapToGrid { spacing: params.spacing };
-    Ok(build_patterns(&p.grid, &p.grid.space(), &dirs, kind, StorageLayout::Contiguous)?)
+    let layout =
+        params.interleave.map_or(StorageLayout::Contiguous, |width| StorageLayout::Interleaved { width });
+    Ok(build_patterns(&p.grid, &p.grid.space(), &dirs, kind, layout)?)
 }
 
 /// Runs `group` (the region values of channels `[first, first + count)`, 4 per cell) for
@@ -306,7 +321,6 @@ pub fn inpaint(
         let condenser = LastKnown { known_bits: &known_bits };
         let accumulator = HitMean {
             weight: params.weight,
-            channels: count,
             colours: &colours,
             width: p.width(),
             known: condenser.clone(),
@@ -351,7 +365,6 @@ pub fn inpaint_cpu(
         let condenser = LastKnown { known_bits: &known_bits };
         let accumulator = HitMean {
             weight: params.weight,
-            channels: count,
             colours: &colours,
             width: p.width(),
             known: condenser.clone(),

@@ -87,9 +87,13 @@ impl Problem {
         bits
     }
 
-    /// Channels `[first, first + count)` of the region's colours, `count` per cell.
+    /// Channels `[first, first + count)` (`count` <= 4) of the region's colours, padded
+    /// with zeros to 4 per cell.
     pub(super) fn channel_group(&self, first: usize, count: usize) -> Vec<f32> {
-        self.colours.chunks_exact(self.channels).flat_map(|px| px[first..first + count].to_vec()).collect()
+        self.colours
+            .chunks_exact(self.channels)
+            .flat_map(|px| std::array::from_fn::<f32, 4, _>(|k| if k < count { px[first + k] } else { 0.0 }))
+            .collect()
     }
 
     /// Fills the unknown region cells that `values` (`channels` per cell) leaves NaN, which

@@ -37,14 +37,13 @@ impl LastKnown<'_> {
 }
 
 /// Accumulator: the weighted mean of the hits of all directions (or lines, for two-sided
-/// weights); known pixels keep their colour; NaN where no direction hit anything.
+/// weights); known pixels keep their colour and are not gathered at all; NaN where no
+/// direction hit anything.
 #[derive(Debug, Clone)]
 pub struct HitMean<'a> {
     /// The weighting.
     pub weight: Weight,
-    /// Channels per cell in `colours` (1 to 4).
-    pub channels: usize,
-    /// Region colours, `channels` per cell, row-major.
+    /// Region colours, 4 channels per cell (unused channels 0), row-major.
     pub colours: &'a [f32],
     /// Region width in cells (to turn indices into positions).
     pub width: usize,
@@ -101,17 +100,12 @@ fn state_struct() -> StructDef {
 }
 
 const ACCUMULATOR_HELPERS: &str = r#"fn hit_colour(hit: u32) -> vec4<f32> {
-    var c = vec4<f32>(0.0);
-    for (var k = 0u; k < CHANNELS; k++) {
-        c[k] = colours_at(hit * CHANNELS + k);
-    }
-    return c;
+    return colours_at(hit);
 }
 
 fn hit_distance(cell: u32, hit: u32) -> f32 {
-    let w = params.dims[0];
-    let dx = f32(i32(hit % w) - i32(cell % w));
-    let dy = f32(i32(hit / w) - i32(cell / w));
+    let dx = f32(i32(hit % REGION_WIDTH) - i32(cell % REGION_WIDTH));
+    let dy = f32(i32(hit / REGION_WIDTH) - i32(cell / REGION_WIDTH));
     return sqrt(dx * dx + dy * dy);
 }
 
@@ -134,8 +128,7 @@ fn add_line(state: ptr<function, InpaintState>, behind: u32, ahead: u32) {
 }
 "#;
 
-const ADD: &str = r#"if ((*state).known != 0u) { return; }
-if (WEIGHT == 2u) {
+const ADD: &str = r#"if (WEIGHT == 2u) {
     if ((direction & 1u) == 0u) {
         (*state).pending = data;
         (*state).pending_direction = direction;
@@ -176,17 +169,20 @@ impl Accumulator for HitMean<'_> {
     fn finish(&self) -> String {
         FINISH.into()
     }
+    fn gathers(&self) -> String {
+        "return !is_known(cell);".into()
+    }
     fn parameters(&self) -> Vec<Parameter> {
         vec![
             Parameter::new("WEIGHT", ParameterValue::U32(self.weight.tag())),
-            Parameter::new("CHANNELS", ParameterValue::U32(self.channels as u32)),
+            Parameter::new("REGION_WIDTH", ParameterValue::U32(self.width as u32)),
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
         vec![Binding::read_chunked_for(
             "colours",
-            WgslType::F32,
-            self.colours.len() as u64,
+            WgslType::VecF32(4),
+            self.colours.len() as u64 / 4,
             self.max_binding_bytes,
         )]
     }
@@ -223,11 +219,7 @@ pub struct HitMeanState {
 
 impl HitMean<'_> {
     fn colour(&self, hit: usize) -> [f64; 4] {
-        let mut c = [0.0; 4];
-        for (k, v) in c.iter_mut().enumerate().take(self.channels) {
-            *v = self.colours[hit * self.channels + k] as f64;
-        }
-        c
+        std::array::from_fn(|k| self.colours[hit * 4 + k] as f64)
     }
 
     fn distance(&self, cell: usize, hit: usize) -> f64 {
@@ -269,9 +261,6 @@ impl CpuAccumulator for HitMean<'_> {
     }
 
     fn add(&self, state: &mut HitMeanState, data: &u32, direction: usize) {
-        if state.known {
-            return;
-        }
         match self.weight {
             Weight::TwoSided if direction % 2 == 0 => state.pending = Some((direction, *data)),
             Weight::TwoSided => {
@@ -298,5 +287,9 @@ impl CpuAccumulator for HitMean<'_> {
         } else {
             [f32::NAN; 4]
         }
+    }
+
+    fn gathers(&self, cell: usize) -> bool {
+        !self.known.is_known(cell)
     }
 }
