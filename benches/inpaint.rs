@@ -5,8 +5,9 @@
 //! default 3) and compared by RMSE and max error over the unknown pixels against the exact
 //! Laplace solution, whose solve is timed in the same run (wall time on the CPU, all cores).
 //!
-//! Writes `target/bench/inpaint.json` and, for the peer script `scripts/inpaint_peers.py`,
-//! each size's image, mask and Laplace solution as NPY under `target/bench/inpaint/`. Run with
+//! Writes `target/bench/inpaint.json` and, for the peer script `scripts/inpaint_peers.py` and
+//! the figure of `scripts/plot_inpaint_bench.py`, each size's image, mask, Laplace solution
+//! and two-sided sweep at the most directions as NPY under `target/bench/inpaint/`. Run with
 //! `cargo bench --bench inpaint`.
 
 use std::path::Path;
@@ -102,6 +103,10 @@ fn main() {
                     last = Some(out);
                 }
                 let out = last.expect("at least one run");
+                let best = cases(size).iter().map(|c| c.0).max() == Some(directions);
+                if weight == Weight::TwoSided && spacing == 1 && interleave.is_none() && best {
+                    write(format!("{name}_sweep.npy"), &out.image);
+                }
                 let c = compare(&out.image, &reference.image, &mask).expect("compare");
                 let run = &out.report.runs[0];
                 let sweep: f64 = run.batches.iter().filter_map(|b| b.sweep_ms).sum();

@@ -7,12 +7,18 @@ Sweeps are timed by GPU timestamps, the Laplace solvers and OpenCV by CPU wall t
 machine that ran them; the solvers' error is 0 by definition (they are the reference), so
 they are drawn as vertical lines at their time.
 
-Usage: python3 scripts/plot_inpaint_bench.py [target/bench] [docs/inpaint_error_vs_time.png]
-Needs matplotlib (a bench helper, not a dependency of the crate).
+With the bench's NPY files of a size present, it also draws `SIZE` input (unknown pixels
+as a checkerboard), two-sided sweep and Laplace solution side by side into the same folder as
+the chart, named inpaint_builtin_scene.png.
+
+Usage: python3 scripts/plot_inpaint_bench.py [target/bench] [docs/inpaint_error_vs_time.png] [1155x866]
+Needs matplotlib and numpy (bench helpers, not dependencies of the crate).
 """
 import json
 import os
 import sys
+
+import numpy as np
 
 import matplotlib
 
@@ -68,6 +74,34 @@ def main() -> None:
     fig.suptitle("Diffusion inpainting: error vs time (numbers: sweep directions)")
     fig.tight_layout()
     fig.savefig(target, dpi=110)
+    print(f"wrote {target}")
+    figure_size = sys.argv[3] if len(sys.argv) > 3 else "1155x866"
+    scene_figure(root, figure_size, os.path.join(os.path.dirname(target) or ".", "inpaint_builtin_scene.png"),
+                 [r for r in report["rows"] if r["size"] == figure_size])
+
+
+def scene_figure(root, size, target, rows):
+    """Input with checkered holes | two-sided sweep | Laplace, from the bench's NPY files."""
+    files = [os.path.join(root, "inpaint", f"{size}_{k}.npy") for k in ("image", "mask", "sweep", "laplace")]
+    if not all(os.path.exists(f) for f in files):
+        return
+    image, mask, sweep, laplace = (np.load(f) for f in files)
+    h, w = mask.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    checker = np.where(((yy // 8 + xx // 8) % 2)[..., None] == 0, 0.8, 0.55)
+    shown = np.where(mask[..., None] != 0, checker, image)
+    best = [r for r in rows if r["method"] == "sweep" and r["weight"] == "two-sided" and r["spacing"] == 1
+            and not r.get("interleave")]
+    best = max(best, key=lambda r: r["directions"]) if best else None
+    label = f'two-sided sweep, {best["directions"]} directions (RMSE {best["rmse"]:.4f})' if best else "sweep"
+    fig, axes = plt.subplots(1, 3, figsize=(15, 15 * h / w / 3 + 0.6))
+    for ax, img, title in zip(axes, (shown, sweep, laplace),
+                              (f"built-in scene {size}, unknown pixels checkered", label, "exact Laplace solution")):
+        ax.imshow(np.clip(img, 0, 1))
+        ax.set_title(title, fontsize=10)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(target, dpi=90)
     print(f"wrote {target}")
 
 
