@@ -78,12 +78,11 @@ fn dense_solution(image: &Raster, mask: &Mask) -> Vec<f64> {
     for col in 0..n {
         let pivot = (col..n).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs())).unwrap();
         a.swap(col, pivot);
-        for row in 0..n {
-            if row != col {
-                let factor = a[row][col] / a[col][col];
-                for k in col..=n {
-                    a[row][k] -= factor * a[col][k];
-                }
+        let pivot_row = a[col].clone();
+        for (_, values) in a.iter_mut().enumerate().filter(|(row, _)| *row != col) {
+            let factor = values[col] / pivot_row[col];
+            for (v, p) in values.iter_mut().zip(&pivot_row).skip(col) {
+                *v -= factor * p;
             }
         }
     }

@@ -87,7 +87,7 @@ pub fn solve(image: &Raster, mask: &Mask, options: &LaplaceOptions) -> Result<La
         })
         .collect();
     if let Some((c, (_, iterations, residual))) =
-        solved.iter().enumerate().find(|(_, (_, _, r))| !(*r <= options.tolerance))
+        solved.iter().enumerate().find(|(_, (_, _, r))| r.is_nan() || *r > options.tolerance)
     {
         return Err(InpaintError::NotConverged {
             channel: c,

@@ -174,7 +174,7 @@ impl InpaintParams {
         if self.directions == 0 {
             return bad("at least one direction is needed".into());
         }
-        if self.weight == Weight::TwoSided && self.directions % 2 != 0 {
+        if self.weight == Weight::TwoSided && !self.directions.is_multiple_of(2) {
             return bad(format!(
                 "two-sided weights sweep lines both ways, so the number of directions must be even, got {}",
                 self.directions
@@ -200,7 +200,7 @@ impl InpaintParams {
 pub fn directions(params: &InpaintParams) -> Result<DirectionSet, InpaintError> {
     params.validate()?;
     let k = params.directions;
-    let vectors: Vec<Vec<f64>> = if k % 2 == 0 {
+    let vectors: Vec<Vec<f64>> = if k.is_multiple_of(2) {
         (0..k / 2)
             .flat_map(|j| {
                 let a = params.rotation + std::f64::consts::PI * j as f64 / (k / 2) as f64;

@@ -262,7 +262,7 @@ impl CpuAccumulator for HitMean<'_> {
 
     fn add(&self, state: &mut HitMeanState, data: &u32, direction: usize) {
         match self.weight {
-            Weight::TwoSided if direction % 2 == 0 => state.pending = Some((direction, *data)),
+            Weight::TwoSided if direction.is_multiple_of(2) => state.pending = Some((direction, *data)),
             Weight::TwoSided => {
                 let behind = match state.pending.take() {
                     Some((d, hit)) if d + 1 == direction => hit,
