@@ -9,8 +9,8 @@ use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, Falloff, directional_occlusion,
-    directional_occlusion_cpu, sweep, sweep_cpu,
+    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff,
+    directional_occlusion, directional_occlusion_cpu, sweep, sweep_cpu,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde_json::json;
@@ -26,7 +26,9 @@ pub(crate) struct AoArgs {
     /// Output obscurance: .npy (float32), .exr (float) or .png (16-bit).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Camera: `ortho:S` with S world units per pixel (pinhole is not implemented yet).
+    /// Camera: `ortho:S` with S world units per pixel, or `pinhole:F` with focal length F
+    /// pixels (depth along the optical axis; each pixel measures distances at its own depth,
+    /// z / F world units per pixel).
     #[arg(long, default_value = "ortho:1")]
     camera: String,
     /// Number of sweep directions (azimuths).
@@ -57,6 +59,14 @@ pub(crate) struct AoArgs {
     /// during the sweep (direct; snap pattern with spacing 1 only), or direct where it applies.
     #[arg(long, value_enum, default_value_t = AccumulationArg::Auto)]
     accumulation: AccumulationArg,
+    /// Samples per ray segment on the GPU (0: one thread per whole ray); default: whole rays
+    /// on CPU devices, else segments that fill the GPU.
+    #[arg(long)]
+    segment: Option<u32>,
+    /// Occluder stack entries per ray (a power of two, 2..=1024); default: enough for the
+    /// falloff reach.
+    #[arg(long)]
+    stack: Option<u32>,
     /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
     /// 0..2pi, rows = elevation from the zenith down to the horizon); the output is RGB.
     #[arg(long)]
@@ -125,15 +135,14 @@ impl From<AoError> for Failure {
 }
 
 fn params(args: &AoArgs) -> Result<AoParams, Failure> {
-    let pixel_size = match args.camera.split_once(':') {
-        Some(("ortho", s)) => {
-            s.parse::<f64>().map_err(|_| usage(format!("--camera ortho:S needs a number, got {s:?}")))?
-        }
-        Some(("pinhole", _)) => {
-            return Err(usage("--camera pinhole is not implemented yet; use ortho:S"));
-        }
+    let number = |kind: &str, v: &str| {
+        v.parse::<f64>().map_err(|_| usage(format!("--camera {kind}:X needs a number, got {v:?}")))
+    };
+    let camera = match args.camera.split_once(':') {
+        Some(("ortho", s)) => Camera::Ortho { pixel_size: number("ortho", s)? },
+        Some(("pinhole", f)) => Camera::Pinhole { focal: number("pinhole", f)? },
         _ => {
-            return Err(usage(format!("--camera must be ortho:S, got {:?}", args.camera)));
+            return Err(usage(format!("--camera must be ortho:S or pinhole:F, got {:?}", args.camera)));
         }
     };
     let radius_sq = match args.falloff.as_str() {
@@ -161,7 +170,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             EstimatorArg::Largest => Estimator::Largest,
             EstimatorArg::Horizon => Estimator::Horizon,
         },
-        pixel_size,
+        camera,
         falloff: Falloff { radius_sq, cutoff: args.cutoff },
         pattern,
         invalid_below: args.invalid_below.unwrap_or(f32::NEG_INFINITY),
@@ -170,13 +179,15 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             AccumulationArg::Direct => AoAccumulation::Direct,
             AccumulationArg::Auto => AoAccumulation::Auto,
         },
+        segment_steps: args.segment,
+        stack_capacity: args.stack,
         ..Default::default()
     };
     p.validate()?;
     Ok(p)
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
     let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
     match parsed {
         Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),

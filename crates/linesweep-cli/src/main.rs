@@ -1,6 +1,7 @@
 //! `lscli`: the linesweep command line.
 
 mod ao;
+mod bench;
 mod demo;
 mod inpaint;
 mod output;
@@ -30,6 +31,8 @@ enum Command {
     Ao(Box<ao::AoArgs>),
     /// Diffusion inpainting of an image by line sweeping (or its Laplace reference).
     Inpaint(Box<inpaint::InpaintArgs>),
+    /// Speed-vs-accuracy benchmark of an application (JSON report in a folder).
+    Bench(bench::BenchArgs),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
     /// reference and print the time of each pass.
     Demo {
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::Info { json } => info(json),
         Command::Ao(args) => ao::run(&args),
         Command::Inpaint(args) => inpaint::run(&args),
+        Command::Bench(args) => bench::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
     match result {
