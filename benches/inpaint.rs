@@ -4,13 +4,16 @@
 //! directions, spacing 1), each timed by GPU timestamps (median of `LINESWEEP_BENCH_RUNS`,
 //! default 3) and compared by RMSE and max error over the unknown pixels against the exact
 //! Laplace solution, whose solve is timed in the same run (wall time on the CPU, all cores).
+//! `LINESWEEP_BENCH_SIZES` (default `1155x866,512x512`) picks other sizes; sizes other than
+//! 1155x866 get the 8-128 direction rows.
 //!
-//! Writes `target/bench/inpaint.json` and, for the peer script `scripts/inpaint_peers.py` and
-//! the figure of `scripts/plot_inpaint_bench.py`, each size's image, mask, Laplace solution
-//! and two-sided sweep at the most directions as NPY under `target/bench/inpaint/`. Run with
+//! Writes `inpaint.json` and, for the peer script `scripts/inpaint_peers.py` and the figure
+//! of `scripts/plot_inpaint_bench.py`, each size's image, mask, Laplace solution and two-sided
+//! sweep at the most directions as NPY under `inpaint/`, both in `LINESWEEP_BENCH_OUT`
+//! (default `target/bench`); `LINESWEEP_BENCH_NPY=0` leaves the NPY files out. Run with
 //! `cargo bench --bench inpaint`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use linesweep::GpuContext;
 use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
@@ -48,7 +51,9 @@ fn main() {
     };
     let runs: usize =
         std::env::var("LINESWEEP_BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    let root = std::env::var_os("LINESWEEP_BENCH_OUT")
+        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench"), PathBuf::from);
+    let npy = std::env::var("LINESWEEP_BENCH_NPY").map_or(true, |v| v != "0");
     let inputs = root.join("inpaint");
     let mut rows: Vec<Value> = Vec::new();
     println!("device: {} ({}), median of {runs}", ctx.summary.name, ctx.summary.backend);
@@ -56,7 +61,14 @@ fn main() {
         "{:<9} {:<9} {:>5} {:>4} {:>6} {:>10} {:>9} {:>9} {:>7} {:>8} {:>8}",
         "size", "method", "dirs", "px", "inter", "GPU ms", "sweep", "gather", "batch", "RMSE", "max err"
     );
-    for size in [(1155u32, 866u32), (512, 512)] {
+    let sizes = std::env::var("LINESWEEP_BENCH_SIZES").unwrap_or_else(|_| "1155x866,512x512".into());
+    for size in sizes.split(',') {
+        let Some(size) =
+            size.split_once('x').and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+        else {
+            eprintln!("bad size {size:?} in LINESWEEP_BENCH_SIZES (want WIDTHxHEIGHT,...)");
+            std::process::exit(2);
+        };
         let name = format!("{}x{}", size.0, size.1);
         let (image, mask) = builtin_scene(size.0, size.1);
         let mut laplace_ms = Vec::new();
@@ -86,7 +98,9 @@ fn main() {
         rows.push(json!({ "size": name, "method": "laplace", "wall_ms": median(laplace_ms), "unknowns": r.unknowns,
                           "iterations": r.iterations, "relative_residual": r.relative_residual, "rmse": 0.0, "max_error": 0.0 }));
         let write = |file: String, raster: &Raster| {
-            write_raster(inputs.join(file), raster, &WriteOptions::default()).expect("write bench input")
+            if npy {
+                write_raster(inputs.join(file), raster, &WriteOptions::default()).expect("write bench input");
+            }
         };
         write(format!("{name}_image.npy"), &image);
         let flags = mask.unknown.iter().map(|&u| if u { 1.0 } else { 0.0 }).collect();
@@ -142,7 +156,10 @@ fn main() {
     let path = root.join("inpaint.json");
     std::fs::create_dir_all(&root).expect("create target/bench");
     std::fs::write(&path, serde_json::to_string_pretty(&report).expect("json")).expect("write inpaint.json");
-    println!("wrote {} and the peer inputs in {}", path.display(), inputs.display());
+    println!("wrote {}", path.display());
+    if npy {
+        println!("wrote the peer inputs in {}", inputs.display());
+    }
 }
 
 /// CPU threads available (the Laplace solver runs its channels in parallel).
