@@ -94,7 +94,6 @@ fn state_struct() -> StructDef {
         .field("sum", WgslType::VecF32(4))
         .field("weight", WgslType::F32)
         .field("cell", WgslType::U32)
-        .field("known", WgslType::U32)
         .field("pending", WgslType::U32)
         .field("pending_direction", WgslType::U32)
 }
@@ -146,7 +145,7 @@ if (WEIGHT == 1u) { w = 1.0 / hit_distance((*state).cell, data); }
 (*state).sum += w * hit_colour(data);
 (*state).weight += w;"#;
 
-const FINISH: &str = r#"if (state.known != 0u) { return hit_colour(cell); }
+const FINISH: &str = r#"if (is_known(cell)) { return hit_colour(cell); }
 if (state.weight > 0.0) { return state.sum / state.weight; }
 return vec4<f32>(bitcast<f32>(0x7fc00000u));"#;
 
@@ -161,7 +160,7 @@ impl Accumulator for HitMean<'_> {
         WgslType::VecF32(4)
     }
     fn begin(&self) -> String {
-        "return InpaintState(vec4<f32>(0.0), 0.0, cell, u32(is_known(cell)), NO_HIT, NO_HIT);".into()
+        "return InpaintState(vec4<f32>(0.0), 0.0, cell, NO_HIT, NO_HIT);".into()
     }
     fn add(&self) -> String {
         ADD.into()
@@ -213,7 +212,6 @@ pub struct HitMeanState {
     sum: [f64; 4],
     weight: f64,
     cell: usize,
-    known: bool,
     pending: Option<(usize, u32)>,
 }
 
@@ -257,7 +255,7 @@ impl CpuAccumulator for HitMean<'_> {
     type Output = [f32; 4];
 
     fn begin(&self, cell: usize) -> HitMeanState {
-        HitMeanState { sum: [0.0; 4], weight: 0.0, cell, known: self.known.is_known(cell), pending: None }
+        HitMeanState { sum: [0.0; 4], weight: 0.0, cell, pending: None }
     }
 
     fn add(&self, state: &mut HitMeanState, data: &u32, direction: usize) {
@@ -280,7 +278,7 @@ impl CpuAccumulator for HitMean<'_> {
     }
 
     fn finish(&self, state: &HitMeanState, cell: usize) -> [f32; 4] {
-        if state.known {
+        if self.known.is_known(cell) {
             self.colour(cell).map(|v| v as f32)
         } else if state.weight > 0.0 {
             state.sum.map(|s| (s / state.weight) as f32)
