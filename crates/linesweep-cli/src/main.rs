@@ -3,6 +3,7 @@
 mod ao;
 mod bench;
 mod demo;
+mod inpaint;
 mod output;
 
 use std::process::ExitCode;
@@ -28,6 +29,8 @@ enum Command {
     },
     /// Line-sweep ambient obscurance of a depth map.
     Ao(Box<ao::AoArgs>),
+    /// Diffusion inpainting of an image by line sweeping (or its Laplace reference).
+    Inpaint(Box<inpaint::InpaintArgs>),
     /// Speed-vs-accuracy benchmark of an application (JSON report in a folder).
     Bench(bench::BenchArgs),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info { json } => info(json),
         Command::Ao(args) => ao::run(&args),
+        Command::Inpaint(args) => inpaint::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
