@@ -1,3 +1,4 @@
 //! Applications built on the line-sweep framework, one module each.
 
 pub mod ao;
+pub mod inside;

@@ -1,0 +1,2 @@
+//! Inside-outside voxelisation bench (filled in below).
+fn main() {}

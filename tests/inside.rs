@@ -1,0 +1,130 @@
+//! Inside-outside voxelisation: accuracy against the generalised winding number, rays through
+//! edges and vertices, and GPU against the CPU reference executor.
+
+mod common;
+
+use linesweep::apps::inside::shapes::{Builtin, axis_box};
+use linesweep::apps::inside::winding::{self, WindingMethod};
+use linesweep::apps::inside::{
+    InsideParams, InsidePattern, Mesh, Resolution, VoxelGrid, agreement, voxelise, voxelise_cpu,
+};
+
+fn params(n: u32, directions: usize) -> InsideParams {
+    InsideParams { resolution: Resolution::Longest(n), directions, ..Default::default() }
+}
+
+/// Agreement of the GPU voxelisation with the winding-number reference, and the mismatches.
+fn gpu_agreement(ctx: &linesweep::GpuContext, mesh: &Mesh, p: &InsideParams) -> (f64, usize, WindingMethod) {
+    let out = voxelise(ctx, mesh, p).unwrap();
+    let (w, method) = winding::reference(mesh, &out.votes.grid).unwrap();
+    let reference = winding::occupancy(&w);
+    let ours = out.votes.occupancy();
+    let wrong = ours.iter().zip(&reference).filter(|(a, b)| a != b).count();
+    (agreement(&ours, &reference), wrong, method)
+}
+
+#[test]
+fn closed_meshes_agree_with_the_winding_number() {
+    let Some(ctx) = common::gpu() else { return };
+    for shape in [Builtin::BoxWithHole, Builtin::Torus, Builtin::OverlappingShapes] {
+        let (a, wrong, method) = gpu_agreement(&ctx, &shape.mesh(), &params(40, 12));
+        assert_eq!(method, WindingMethod::Crossings, "{shape:?} is closed and oriented");
+        assert!(a >= 0.9999, "{shape:?}: agreement {a} ({wrong} voxels differ)");
+    }
+}
+
+#[test]
+fn the_large_closed_mesh_agrees_with_the_winding_number() {
+    let Some(ctx) = common::gpu() else { return };
+    let mesh = Builtin::TorusKnot.mesh();
+    assert!(mesh.triangles.len() >= 50_000);
+    let (a, wrong, _) = gpu_agreement(&ctx, &mesh, &params(64, 8));
+    assert!(a >= 0.9999, "torus knot: agreement {a} ({wrong} voxels differ)");
+}
+
+#[test]
+fn open_meshes_agree_on_at_least_99_5_percent() {
+    let Some(ctx) = common::gpu() else { return };
+    for shape in [Builtin::OpenOctahedron, Builtin::HoledSphere] {
+        let (a, wrong, method) = gpu_agreement(&ctx, &shape.mesh(), &params(40, 32));
+        assert_eq!(method, WindingMethod::SolidAngles, "{shape:?} is open");
+        assert!(a >= 0.995, "{shape:?}: agreement {a} ({wrong} voxels differ)");
+    }
+}
+
+#[test]
+fn rays_along_edges_and_through_vertices_of_an_axis_aligned_box_are_exact() {
+    let Some(ctx) = common::gpu() else { return };
+    // Corners on voxel corners: axis rays through voxel centres hit the face diagonals, the
+    // (1, 1, 0) rays cross the box's edges and the (1, 1, 1) rays pass through its corners.
+    let mesh = axis_box([0.0; 3], [10.0, 8.0, 6.0]);
+    let p = InsideParams {
+        resolution: Resolution::Dims([12, 10, 8]),
+        padding: 1,
+        directions: 26,
+        pattern: InsidePattern::Snap { denominator: Some(1) },
+        ..Default::default()
+    };
+    let out = voxelise(&ctx, &mesh, &p).unwrap();
+    let grid = out.votes.grid;
+    assert_eq!(grid.voxel, [1.0; 3]);
+    for (i, w) in out.votes.packed.iter().enumerate() {
+        let c = [i as u32 % 12, i as u32 / 12 % 10, i as u32 / 120];
+        let inside = (1..11).contains(&c[0]) && (1..9).contains(&c[1]) && (1..7).contains(&c[2]);
+        let expected = if inside { (26 << 16) | 26 } else { 26 << 16 };
+        assert_eq!(*w, expected, "voxel {c:?}: {} of {} inside votes", w & 0xffff, w >> 16);
+    }
+}
+
+#[test]
+fn gpu_equals_the_cpu_reference_executor() {
+    let Some(ctx) = common::gpu() else { return };
+    let cases = [
+        (Builtin::BoxWithHole, InsideParams { trust_normals: false, ..params(24, 12) }),
+        (Builtin::OpenOctahedron, InsideParams { trust_normals: true, ..params(24, 16) }),
+        (
+            Builtin::HoledSphere,
+            InsideParams { pattern: InsidePattern::Snap { denominator: Some(4) }, ..params(20, 8) },
+        ),
+        (Builtin::Torus, InsideParams { pattern: InsidePattern::Uniform { grid: 1.0 }, ..params(20, 6) }),
+    ];
+    for (shape, p) in cases {
+        let mesh = shape.mesh();
+        let gpu = voxelise(&ctx, &mesh, &p).unwrap();
+        let cpu = voxelise_cpu(&mesh, &p).unwrap();
+        assert_eq!(gpu.votes.grid, cpu.votes.grid);
+        let differ = gpu.votes.packed.iter().zip(&cpu.votes.packed).filter(|(a, b)| a != b).count();
+        assert_eq!(differ, 0, "{shape:?} {p:?}: {differ} voxels differ");
+    }
+}
+
+#[test]
+fn crossings_and_solid_angles_give_the_same_winding_numbers() {
+    for shape in [Builtin::Torus, Builtin::OverlappingShapes] {
+        let mesh = shape.mesh();
+        let (lo, hi) = mesh.bounds();
+        let grid = VoxelGrid::around(lo, hi, Resolution::Longest(20), 2).unwrap();
+        let a = winding::winding_numbers(&mesh, &grid);
+        let b = winding::winding_numbers_by_crossings(&mesh, &grid).unwrap();
+        let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+        assert!(worst < 1e-3, "{shape:?}: largest difference {worst}");
+        assert!(b.iter().any(|&w| w == 1.0) && b.iter().any(|&w| w == 0.0));
+    }
+}
+
+#[test]
+fn built_in_closed_meshes_face_outward() {
+    for shape in [Builtin::BoxWithHole, Builtin::Torus, Builtin::OverlappingShapes, Builtin::TorusKnot] {
+        let mesh = shape.mesh();
+        let volume: f64 = (0..mesh.triangles.len())
+            .map(|i| {
+                let [a, b, c] = mesh.corners(i).map(|p| p.map(f64::from));
+                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
+                    / 6.0
+            })
+            .sum();
+        assert!(volume > 0.0, "{shape:?} has signed volume {volume}");
+        assert!(mesh.cleaned().unwrap().1.oriented_closed, "{shape:?}");
+    }
+}
