@@ -31,6 +31,7 @@ use std::path::Path;
 
 pub use error::{IoError, RasterError};
 pub use format::RasterFormat;
+pub use npy::NpyData;
 pub use openexr::ExrChannel;
 pub use png_jpeg::PngDepth;
 pub use raster::Raster;
@@ -88,4 +89,11 @@ pub fn write_raster(path: impl AsRef<Path>, raster: &Raster, options: &WriteOpti
         // `for_writing` accepts neither.
         RasterFormat::Jpeg | RasterFormat::Pfm => Err(format::not_writable(path)),
     }
+}
+
+/// Writes an array of any `shape` (C order: the last axis fastest) of `|u1` or `<f4` elements
+/// as a NumPy `.npy` file, atomically like [`write_raster`] (e.g. a voxel volume of shape
+/// (NZ, NY, NX)). Fails before touching the disk when the shape does not hold the data.
+pub fn write_npy(path: impl AsRef<Path>, shape: &[u64], data: NpyData<'_>) -> Result<(), IoError> {
+    npy::write_array(path.as_ref(), shape, data)
 }

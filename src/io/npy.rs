@@ -1,5 +1,6 @@
 //! NumPy `.npy` files: a small reader (little-endian float32, float64, uint8, uint16; shape
-//! (H, W) or (H, W, C); C order) and a float32 writer.
+//! (H, W) or (H, W, C); C order), a float32 raster writer and a writer of uint8 or float32
+//! arrays of any shape ([`write_array`]).
 
 use std::io::Write;
 use std::path::Path;
@@ -139,26 +140,57 @@ pub(crate) fn read(path: &Path) -> Result<Raster, IoError> {
 
 /// Writes `raster` as a float32 NPY file: shape (H, W) for one channel, else (H, W, C).
 pub(crate) fn write(path: &Path, raster: &Raster) -> Result<(), IoError> {
-    let shape = if raster.channels == 1 {
-        format!("({}, {})", raster.height, raster.width)
-    } else {
-        format!("({}, {}, {})", raster.height, raster.width, raster.channels)
+    let mut shape = vec![raster.height as u64, raster.width as u64];
+    if raster.channels != 1 {
+        shape.push(raster.channels as u64);
+    }
+    write_array(path, &shape, NpyData::F32(&raster.data))
+}
+
+/// The elements of an array for [`write_array`], C order.
+#[derive(Debug, Clone, Copy)]
+pub enum NpyData<'a> {
+    /// `|u1`
+    U8(&'a [u8]),
+    /// `<f4`
+    F32(&'a [f32]),
+}
+
+impl NpyData<'_> {
+    fn len(&self) -> usize {
+        match self {
+            NpyData::U8(d) => d.len(),
+            NpyData::F32(d) => d.len(),
+        }
+    }
+}
+
+/// Writes an array of any shape (C order, last axis fastest) as an NPY file, atomically.
+pub(crate) fn write_array(path: &Path, shape: &[u64], data: NpyData<'_>) -> Result<(), IoError> {
+    let encode = |detail: String| IoError::Encode { path: path.to_path_buf(), detail };
+    if shape.iter().product::<u64>() != data.len() as u64 {
+        return Err(encode(format!("shape {} does not hold {} elements", format_shape(shape), data.len())));
+    }
+    let descr = match data {
+        NpyData::U8(_) => "|u1",
+        NpyData::F32(_) => "<f4",
     };
-    let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape}, }}");
+    let mut header =
+        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {}, }}", format_shape(shape));
     // Pad with spaces and end with a newline so that the data starts at a multiple of 64 bytes.
     let unpadded = MAGIC.len() + 4 + header.len() + 1;
     header.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
     header.push('\n');
-    let header_len = u16::try_from(header.len())
-        .map_err(|_| IoError::Encode { path: path.to_path_buf(), detail: "NPY header too long".into() })?;
+    let header_len = u16::try_from(header.len()).map_err(|_| encode("NPY header too long".into()))?;
 
-    let mut bytes = Vec::with_capacity(MAGIC.len() + 4 + header.len() + raster.data.len() * 4);
+    let mut bytes = Vec::with_capacity(MAGIC.len() + 4 + header.len() + data.len() * 4);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&[1, 0]);
     bytes.extend_from_slice(&header_len.to_le_bytes());
     bytes.extend_from_slice(header.as_bytes());
-    for value in &raster.data {
-        bytes.extend_from_slice(&value.to_le_bytes());
+    match data {
+        NpyData::U8(d) => bytes.extend_from_slice(d),
+        NpyData::F32(d) => d.iter().for_each(|v| bytes.extend_from_slice(&v.to_le_bytes())),
     }
     write_atomically(path, |file| {
         file.write_all(&bytes).map_err(|source| IoError::Write { path: path.to_path_buf(), source })

@@ -2,6 +2,7 @@
 
 mod ao;
 mod demo;
+mod inside;
 mod output;
 
 use std::process::ExitCode;
@@ -27,6 +28,8 @@ enum Command {
     },
     /// Line-sweep ambient obscurance of a depth map.
     Ao(Box<ao::AoArgs>),
+    /// Inside-outside voxelisation of a triangle mesh (OBJ or built-in).
+    Inside(Box<inside::InsideArgs>),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
     /// reference and print the time of each pass.
     Demo {
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info { json } => info(json),
         Command::Ao(args) => ao::run(&args),
+        Command::Inside(args) => inside::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
     match result {

@@ -36,7 +36,7 @@ pub const VOTE_INSIDE: u32 = (1 << 16) | 1;
 pub struct DirectionFrame {
     /// Position change from one sample to the next, cell units.
     pub step: [f32; 3],
-    /// Straight sub-lines the ray's samples lie on (1 for Uniform rays).
+    /// Straight sub-lines the ray's samples lie on (a power of two; 1 for Uniform rays).
     pub lines: u32,
 }
 
@@ -79,12 +79,16 @@ fn segment_agrees(bits: u32, id: u32, dir: vec3<f32>) -> bool {
 }
 "#;
 
-const DIGEST: &str = r#"let frame = sweep_frames[1u + sample.direction];
-let dir = frame.xyz;
-let lines = bitcast<u32>(frame.w);
-let r = sample.step % lines;
+const INIT: &str = r#"var s: CondenserState;
+let frame = sweep_frames[1u + ray.direction];
+s.dir = frame.xyz;
+s.line_mask = bitcast<u32>(frame.w) - 1u;
+return s;"#;
+
+const DIGEST: &str = r#"let dir = (*state).dir;
+let r = sample.step & (*state).line_mask & (MAX_LINES - 1u);
 let t_here = f32(sample.step - r);
-if (sample.step < lines) {
+if (sample.step <= (*state).line_mask) {
     let pos = sample.position + sweep_frames[0].xyz;
     let h = next_hit(ray_frame(pos, dir), T_START, NO_HIT);
     (*state).line[r] = vec4<f32>(pos, h.t);
@@ -125,13 +129,15 @@ impl Condenser for InsideCondenser<'_> {
             .field("next", WgslType::Array(Box::new(WgslType::U32), lines))
             .field("bits", WgslType::Array(Box::new(WgslType::U32), lines))
             .field("votes", WgslType::Array(Box::new(WgslType::U32), lines))
+            .field("dir", WgslType::VecF32(3))
+            .field("line_mask", WgslType::U32)
             .field("vote", WgslType::U32)
     }
     fn sweep_data(&self) -> WgslType {
         WgslType::U32
     }
     fn init(&self) -> String {
-        "var s: CondenserState;\nreturn s;".into()
+        INIT.into()
     }
     fn digest(&self) -> String {
         DIGEST.into()
@@ -141,6 +147,7 @@ impl Condenser for InsideCondenser<'_> {
     }
     fn parameters(&self) -> Vec<Parameter> {
         vec![
+            Parameter::new("MAX_LINES", ParameterValue::U32(self.max_lines)),
             Parameter::new("BVH_STACK", ParameterValue::U32(self.bvh.depth.max(1) + 1)),
             Parameter::new("T_START", ParameterValue::F32(self.t_start)),
             Parameter::new("T_END", ParameterValue::F32(T_END)),
@@ -228,7 +235,7 @@ impl CpuCondenser for InsideCondenser<'_> {
     fn digest(&self, state: &mut InsideState, sample: &Sample) {
         let frame = self.frames[sample.direction];
         let dir = frame.step;
-        let r = (sample.step % frame.lines) as usize;
+        let r = (sample.step & (frame.lines - 1)) as usize;
         let t_here = (sample.step - r as u32) as f32;
         if sample.step < frame.lines {
             let pos: [f32; 3] = std::array::from_fn(|a| sample.position[a] as f32 + self.offset[a]);
