@@ -8,6 +8,9 @@ mod custom_condenser;
 #[path = "../examples/ambient_obscurance.rs"]
 mod ambient_obscurance;
 
+#[path = "../examples/voxelise.rs"]
+mod voxelise;
+
 #[test]
 fn custom_condenser_example_runs_on_the_gpu() {
     let Some(ctx) = common::gpu() else { return };
@@ -26,4 +29,14 @@ fn ambient_obscurance_example_runs_on_the_gpu() {
     let scene = linesweep::apps::ao::scene::builtin_scene(64, 48);
     let ao = ambient_obscurance::obscurance(&ctx, &scene).unwrap();
     assert!(ao.iter().all(|v| (0.0..=1.0).contains(v)) && ao.iter().any(|&v| v < 0.9));
+}
+
+#[test]
+fn voxelise_example_runs_on_the_gpu() {
+    let Some(ctx) = common::gpu() else { return };
+    let mesh = linesweep::apps::inside::shapes::axis_box([0.0; 3], [2.0, 1.0, 1.0]);
+    let (occ, grid) = voxelise::occupancy(&ctx, &mesh, 20).unwrap();
+    assert_eq!(grid.dims, [20, 11, 11], "18 voxels over the box, 1 of padding on each side");
+    let inside = occ.iter().filter(|&&o| o == 1).count();
+    assert_eq!(inside, 18 * 9 * 9, "the box covers exactly 18 x 9 x 9 voxel centres");
 }

@@ -7,6 +7,9 @@ use std::time::Instant;
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{AoParams, sweep as ao_sweep, sweep_cpu};
+use linesweep::apps::inside::shapes::Builtin;
+use linesweep::apps::inside::winding;
+use linesweep::apps::inside::{InsideParams, Resolution, voxelise, voxelise_cpu};
 use linesweep::core::cpu::{run_direct, run_two_pass};
 use linesweep::core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
 use linesweep::core::plan::{PlanLimits, SweepPlan};
@@ -43,7 +46,12 @@ struct DemoEntry {
 #[derive(Debug, Serialize)]
 struct Accuracy {
     reference: String,
-    rmse: f64,
+    /// Root-mean-square error (continuous outputs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rmse: Option<f64>,
+    /// Fraction of cells that agree (binary outputs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    agreement: Option<f64>,
     picture: String,
 }
 
@@ -185,8 +193,44 @@ fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry,
         gpu,
         accuracy: Some(Accuracy {
             reference: "brute-force integral, 64 azimuths".into(),
-            rmse,
+            rmse: Some(rmse),
+            agreement: None,
             picture: picture.display().to_string(),
+        }),
+    })
+}
+
+/// Inside-outside voxelisation of the built-in box with a hole (64^3, 12 directions): GPU vs
+/// CPU twin (voxels whose votes differ), agreement with the winding number, and the central
+/// cross sections `slice_[xyz].png` in `out/inside`.
+fn inside_outside(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry, Failure> {
+    let mesh = Builtin::BoxWithHole.mesh();
+    let params = InsideParams { resolution: Resolution::Longest(64), directions: 12, ..Default::default() };
+    let t = Instant::now();
+    let cpu = voxelise_cpu(&mesh, &params)?;
+    let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (votes, gpu, gpu_vs_cpu) = match ctx {
+        Some(ctx) => {
+            let run = voxelise(ctx, &mesh, &params)?;
+            let differ = run.votes.packed.iter().zip(&cpu.votes.packed).filter(|(a, b)| a != b).count();
+            (run.votes, run.report.runs.into_iter().next(), Some(differ as f64))
+        }
+        None => (cpu.votes, None, None),
+    };
+    let (w, _) = winding::reference(&mesh, &votes.grid)?;
+    let agreement = linesweep::apps::inside::agreement(&votes.occupancy(), &winding::occupancy(&w));
+    let slices = crate::inside::write_slices(&out.join("inside"), &votes.grid, &votes.insideness())?;
+    Ok(DemoEntry {
+        name: "inside (box with hole)".into(),
+        pattern: "snap-to-grid",
+        gpu_vs_cpu,
+        cpu_ms,
+        gpu,
+        accuracy: Some(Accuracy {
+            reference: "generalised winding number >= 0.5".into(),
+            rmse: None,
+            agreement: Some(agreement),
+            picture: slices.join(", "),
         }),
     })
 }
@@ -210,6 +254,7 @@ pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
         running_max(ctx, vec![64, 64, 64], 16)?,
         sample_count(ctx, vec![64, 64, 64], 16)?,
         ambient_obscurance(ctx, out)?,
+        inside_outside(ctx, out)?,
     ];
     let device = ctx
         .map(|c| format!("{} ({})", c.summary.name, c.summary.backend))
@@ -241,13 +286,19 @@ fn print_table(report: &DemoReport) {
         let r = e.gpu.as_ref();
         let sweep = r.and_then(|r| r.batches.iter().map(|b| b.sweep_ms).sum::<Option<f64>>());
         let gather = r.and_then(|r| r.batches.iter().map(|b| b.gather_ms).sum::<Option<f64>>());
-        let mut check = match (e.gpu_vs_cpu, e.name.starts_with("sample count")) {
+        let counts_cells = e.name.starts_with("sample count") || e.name.starts_with("inside");
+        let mut check = match (e.gpu_vs_cpu, counts_cells) {
             (Some(d), true) => format!("{d} cells differ"),
             (Some(d), false) => format!("max |diff| {d:.1e}"),
             (None, _) => "no GPU".into(),
         };
         if let Some(a) = &e.accuracy {
-            check.push_str(&format!("; RMSE {:.4} vs {} ({})", a.rmse, a.reference, a.picture));
+            let error = match (a.rmse, a.agreement) {
+                (Some(r), _) => format!("RMSE {r:.4}"),
+                (None, Some(g)) => format!("agreement {g:.6}"),
+                (None, None) => String::new(),
+            };
+            check.push_str(&format!("; {error} vs {} ({})", a.reference, a.picture));
         }
         println!(
             "{:<18} {:>5} {:>9} {:>8} {:>10} {:>10} {:>10} {:>10} {:>10.1}  {check}",

@@ -146,7 +146,7 @@ fn check_npy(path: &Option<PathBuf>, flag: &str) -> Result<(), Failure> {
 }
 
 /// Three central cross sections (z, y, x) of `values` in [0, 1] as 8-bit PNGs in `dir`.
-fn write_slices(dir: &Path, grid: &VoxelGrid, values: &[f32]) -> Result<Vec<String>, Failure> {
+pub(crate) fn write_slices(dir: &Path, grid: &VoxelGrid, values: &[f32]) -> Result<Vec<String>, Failure> {
     let [nx, ny, nz] = grid.dims;
     let at = |x: u32, y: u32, z: u32| values[((z * ny + y) * nx + x) as usize].clamp(0.0, 1.0);
     let cuts: [(&str, u32, u32, Box<dyn Fn(u32, u32) -> f32>); 3] = [

@@ -387,11 +387,23 @@ fn counts(patterns: &[SweepPattern]) -> (u64, u64) {
     (patterns.iter().map(|p| p.rays().len() as u64).sum(), patterns.iter().map(|p| p.samples()).sum())
 }
 
-/// Voxelises `mesh` on the GPU.
+/// Voxelises `mesh` on the GPU. Grids whose votes exceed one storage binding (128 MiB on
+/// lavapipe: 320^3 voxels) are swept in z-slabs, with the same votes as in one piece: each
+/// vote depends only on the straight line through its voxel centre.
 pub fn voxelise(ctx: &GpuContext, mesh: &Mesh, params: &InsideParams) -> Result<Voxelisation, InsideError> {
+    voxelise_within(ctx, mesh, params, ctx.plan_limits())
+}
+
+/// [`voxelise`] with bindings of at most `budget` (capped by the device's own limits).
+pub fn voxelise_within(
+    ctx: &GpuContext,
+    mesh: &Mesh,
+    params: &InsideParams,
+    budget: PlanLimits,
+) -> Result<Voxelisation, InsideError> {
     let start = Instant::now();
     let setup = Setup::new(mesh, params)?;
-    let limits = ctx.plan_limits();
+    let limits = PlanLimits::binding(budget.max_binding_bytes.min(ctx.plan_limits().max_binding_bytes));
     let mut packed = Vec::with_capacity(setup.grid.len());
     let mut runs = Vec::new();
     let (mut rays, mut samples) = (0, 0);
