@@ -108,7 +108,7 @@ fn crossings_and_solid_angles_give_the_same_winding_numbers() {
         let b = winding::winding_numbers_by_crossings(&mesh, &grid).unwrap();
         let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
         assert!(worst < 1e-3, "{shape:?}: largest difference {worst}");
-        assert!(b.iter().any(|&w| w == 1.0) && b.iter().any(|&w| w == 0.0));
+        assert!(b.contains(&1.0) && b.contains(&0.0));
     }
 }
 
@@ -127,4 +127,25 @@ fn built_in_closed_meshes_face_outward() {
         assert!(volume > 0.0, "{shape:?} has signed volume {volume}");
         assert!(mesh.cleaned().unwrap().1.oriented_closed, "{shape:?}");
     }
+}
+
+#[test]
+fn trusted_normals_withhold_votes_only_behind_holes() {
+    let Some(ctx) = common::gpu() else { return };
+    let trusted = |shape: Builtin| {
+        let p = InsideParams { trust_normals: true, ..params(32, 16) };
+        voxelise(&ctx, &shape.mesh(), &p).unwrap()
+    };
+    // A closed, outward mesh never contradicts its normals: every voxel gets all 16 votes.
+    let closed = trusted(Builtin::Torus);
+    assert!(closed.votes.packed.iter().all(|w| w >> 16 == 16));
+    let plain = voxelise(&ctx, &Builtin::Torus.mesh(), &params(32, 16)).unwrap();
+    assert_eq!(closed.votes.occupancy(), plain.votes.occupancy());
+    // Through a hole of the sphere a ray contradicts its next hit and stops voting there.
+    let open = trusted(Builtin::HoledSphere);
+    let withheld = open.votes.packed.iter().filter(|w| *w >> 16 < 16).count();
+    assert!(withheld > 0 && withheld < open.votes.packed.len() / 2, "{withheld} voxels lack votes");
+    let (w, _) = winding::reference(&Builtin::HoledSphere.mesh(), &open.votes.grid).unwrap();
+    let a = agreement(&open.votes.occupancy(), &winding::occupancy(&w));
+    assert!(a >= 0.995, "agreement {a}");
 }

@@ -145,11 +145,14 @@ fn check_npy(path: &Option<PathBuf>, flag: &str) -> Result<(), Failure> {
     }
 }
 
+/// A cross section: file name, width, height and the value at pixel `(u, v)`.
+type Cut<'a> = (&'static str, u32, u32, Box<dyn Fn(u32, u32) -> f32 + 'a>);
+
 /// Three central cross sections (z, y, x) of `values` in [0, 1] as 8-bit PNGs in `dir`.
 pub(crate) fn write_slices(dir: &Path, grid: &VoxelGrid, values: &[f32]) -> Result<Vec<String>, Failure> {
     let [nx, ny, nz] = grid.dims;
     let at = |x: u32, y: u32, z: u32| values[((z * ny + y) * nx + x) as usize].clamp(0.0, 1.0);
-    let cuts: [(&str, u32, u32, Box<dyn Fn(u32, u32) -> f32>); 3] = [
+    let cuts: [Cut<'_>; 3] = [
         ("slice_z.png", nx, ny, Box::new(|u, v| at(u, ny - 1 - v, nz / 2))),
         ("slice_y.png", nx, nz, Box::new(|u, v| at(u, ny / 2, nz - 1 - v))),
         ("slice_x.png", ny, nz, Box::new(|u, v| at(nx / 2, u, nz - 1 - v))),
