@@ -10,6 +10,8 @@ mod ambient_obscurance;
 
 #[path = "../examples/inpainting.rs"]
 mod inpainting;
+#[path = "../examples/voxelise.rs"]
+mod voxelise;
 
 #[test]
 fn custom_condenser_example_runs_on_the_gpu() {
@@ -40,4 +42,14 @@ fn inpainting_example_runs_on_the_gpu() {
     let known = |i: &usize| !mask.unknown[*i / 3];
     assert!((0..image.data.len()).filter(known).all(|i| result.data[i] == image.data[i]));
     assert!(result.data.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn voxelise_example_runs_on_the_gpu() {
+    let Some(ctx) = common::gpu() else { return };
+    let mesh = linesweep::apps::inside::shapes::axis_box([0.0; 3], [2.0, 1.0, 1.0]);
+    let (occ, grid) = voxelise::occupancy(&ctx, &mesh, 20).unwrap();
+    assert_eq!(grid.dims, [20, 11, 11], "18 voxels over the box, 1 of padding on each side");
+    let inside = occ.iter().filter(|&&o| o == 1).count();
+    assert_eq!(inside, 18 * 9 * 9, "the box covers exactly 18 x 9 x 9 voxel centres");
 }

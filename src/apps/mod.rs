@@ -2,3 +2,4 @@
 
 pub mod ao;
 pub mod inpaint;
+pub mod inside;

@@ -4,6 +4,7 @@ mod ao;
 mod bench;
 mod demo;
 mod inpaint;
+mod inside;
 mod output;
 
 use std::process::ExitCode;
@@ -33,6 +34,8 @@ enum Command {
     Inpaint(Box<inpaint::InpaintArgs>),
     /// Speed-vs-accuracy benchmark of an application (JSON report in a folder).
     Bench(bench::BenchArgs),
+    /// Inside-outside voxelisation of a triangle mesh (OBJ or built-in).
+    Inside(Box<inside::InsideArgs>),
     /// Run the demonstration kernels on a built-in scene, check them against the CPU
     /// reference and print the time of each pass.
     Demo {
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Ao(args) => ao::run(&args),
         Command::Inpaint(args) => inpaint::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Inside(args) => inside::run(&args),
         Command::Demo { out, json } => demo::run_demo(&out, json),
     };
     match result {
