@@ -1,7 +1,9 @@
 // Brute-force ambient obscurance from a depth map (height field; orthographic camera, or
 // pinhole with distances measured at each receiver's depth): for every pixel and azimuth, march outward from the pixel centre with a fixed step, sampling
 // the depth bilinearly, and evaluate the `integral` or `largest` estimator exactly as defined in
-// linesweep::apps::ao. The reference the line sweep is measured against.
+// linesweep::apps::ao. The reference the line sweep is measured against. Each pixel's output is
+// the sum of its per-azimuth obscurance over this dispatch's azimuths (NaN where the pixel is
+// no geometry); the host adds the dispatches up and forms 1 - sum / k.
 
 struct BruteParams {
     width: u32,
@@ -122,5 +124,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
         total += occlusion;
     }
-    output[index] = clamp(1.0 - total / f32(params.azimuths), 0.0, 1.0);
+    output[index] = total;
 }

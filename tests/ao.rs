@@ -79,6 +79,12 @@ fn gpu_brute_matches_cpu_brute() {
         let err = max_error(&brute(&ctx, &depth, &p, &az).unwrap().ao, &brute_cpu(&depth, &p, &az).unwrap());
         assert!(err <= 1e-5, "{estimator:?}: {err}");
     }
+    // Many azimuths: several dispatches of CPU_AZIMUTHS on CPU devices, summed on the host.
+    let small = builtin_scene(64, 48);
+    let az = uniform_azimuths(100, 1.0);
+    let p = params(Estimator::Integral, 100);
+    let err = max_error(&brute(&ctx, &small, &p, &az).unwrap().ao, &brute_cpu(&small, &p, &az).unwrap());
+    assert!(err <= 1e-5, "100 azimuths: {err}");
 }
 
 #[test]

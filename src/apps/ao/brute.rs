@@ -43,6 +43,9 @@ fn check(azimuths: &[[f64; 2]]) -> Result<(), AoError> {
     Ok(())
 }
 
+/// Azimuths per dispatch of the GPU brute force on CPU devices.
+pub const CPU_AZIMUTHS: usize = 32;
+
 /// Brute force on the GPU over the step vectors `azimuths` (pixels per step).
 pub fn brute(
     ctx: &GpuContext,
@@ -52,34 +55,45 @@ pub fn brute(
 ) -> Result<BruteOutput, AoError> {
     check(azimuths)?;
     params.validate()?;
-    let mut p: Vec<u32> = vec![depth.width, depth.height, azimuths.len() as u32, params.estimator.tag()];
-    for x in [
-        params.camera.pixel_size_at(0.0),
-        match params.camera {
-            Camera::Ortho { .. } => 0.0,
-            Camera::Pinhole { focal } => focal as f32,
-        },
-        params.falloff.radius_sq.unwrap_or(0.0) as f32,
-        params.falloff.max_distance_f32(),
-        params.no_geometry_below(),
-    ] {
-        p.push(x.to_bits());
+    // On CPU devices (lavapipe) marches of more than 64 azimuths per pixel in one dispatch came
+    // back with too little occlusion; dispatches of CPU_AZIMUTHS azimuths each matched the CPU
+    // twin.
+    let per_dispatch = if ctx.summary.device_type == "Cpu" { CPU_AZIMUTHS } else { azimuths.len() };
+    let mut total = vec![0.0f32; depth.depth.len()];
+    let (mut gpu_ms, mut wall_ms) = (Some(0.0), 0.0);
+    for chunk in azimuths.chunks(per_dispatch) {
+        let mut p: Vec<u32> = vec![depth.width, depth.height, chunk.len() as u32, params.estimator.tag()];
+        for x in [
+            params.camera.pixel_size_at(0.0),
+            match params.camera {
+                Camera::Ortho { .. } => 0.0,
+                Camera::Pinhole { focal } => focal as f32,
+            },
+            params.falloff.radius_sq.unwrap_or(0.0) as f32,
+            params.falloff.max_distance_f32(),
+            params.no_geometry_below(),
+        ] {
+            p.push(x.to_bits());
+        }
+        let steps: Vec<f32> = chunk.iter().flat_map(|s| [s[0] as f32, s[1] as f32]).collect();
+        let out = run_pointwise(
+            ctx,
+            "shaders/ao_brute.wgsl",
+            SHADER,
+            bytemuck::cast_slice(&p),
+            &[bytemuck::cast_slice(&steps), bytemuck::cast_slice(&depth.depth)],
+            depth.depth.len() as u64 * 4,
+            depth.depth.len() as u64,
+        )?;
+        let sums: Vec<f32> = bytemuck::pod_collect_to_vec(&out.output);
+        total.iter_mut().zip(sums).for_each(|(t, s)| *t += s);
+        gpu_ms = gpu_ms.zip(out.gpu_ms).map(|(a, b)| a + b);
+        wall_ms += out.wall_ms;
     }
-    let steps: Vec<f32> = azimuths.iter().flat_map(|s| [s[0] as f32, s[1] as f32]).collect();
-    let out = run_pointwise(
-        ctx,
-        "shaders/ao_brute.wgsl",
-        SHADER,
-        bytemuck::cast_slice(&p),
-        &[bytemuck::cast_slice(&steps), bytemuck::cast_slice(&depth.depth)],
-        depth.depth.len() as u64 * 4,
-        depth.depth.len() as u64,
-    )?;
-    Ok(BruteOutput {
-        ao: bytemuck::pod_collect_to_vec(&out.output),
-        gpu_ms: out.gpu_ms,
-        wall_ms: out.wall_ms,
-    })
+    let k = azimuths.len();
+    let ao =
+        total.iter().map(|&t| if t.is_nan() { f32::NAN } else { obscurance(t as f64, k) as f32 }).collect();
+    Ok(BruteOutput { ao, gpu_ms, wall_ms })
 }
 
 /// The shader's `interpolated_depth`: depth at point `q` (pixel coordinates) interpolated
