@@ -147,7 +147,7 @@ pub(crate) fn write(path: &Path, raster: &Raster) -> Result<(), IoError> {
     write_array(path, &shape, NpyData::F32(&raster.data))
 }
 
-/// The elements of an array for [`write_array`], C order.
+/// The elements of an array for `write_array`, C order.
 #[derive(Debug, Clone, Copy)]
 pub enum NpyData<'a> {
     /// `|u1`

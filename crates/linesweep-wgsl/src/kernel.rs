@@ -47,7 +47,7 @@ pub struct KernelOptions {
     pub snap_denominator: u32,
     /// Samples per ray segment, or 0 to walk every ray in one thread. With segments, one
     /// thread walks each run of `segment_steps` samples of a ray, first warming its state up
-    /// over the condenser's [`RayMemory`](crate::RayMemory) — more threads for the GPU at the
+    /// over the condenser's [`RayMemory`] — more threads for the GPU at the
     /// price of the warm-up. Needs a condenser with bounded memory.
     pub segment_steps: u32,
 }

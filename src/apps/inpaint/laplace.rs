@@ -5,7 +5,7 @@
 //! image border (a neighbour outside the image is left out, which is the Neumann condition
 //! of the cell-centred discretisation). Every channel is solved separately, in f64, by
 //! conjugate gradients preconditioned with an aggregation multigrid V-cycle
-//! ([`super::multigrid`]) until `||b - A x|| <= tolerance ||b||` (recomputed at the end).
+//! (`multigrid`) until `||b - A x|| <= tolerance ||b||` (recomputed at the end).
 //! The system is positive definite whenever a pixel is known: every connected set of unknown
 //! pixels smaller than the image borders on a known one.
 

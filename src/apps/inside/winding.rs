@@ -5,7 +5,7 @@
 //! voxel: exact for any mesh, `O(voxels x triangles)`. For a closed, consistently oriented mesh
 //! the winding number is the signed count of surface crossings along any ray from the point,
 //! so [`winding_numbers_by_crossings`] counts them along each x-row of voxel centres instead:
-//! the same numbers, `O(rows x triangles per row)`. [`reference`] picks the applicable one.
+//! the same numbers, `O(rows x triangles per row)`. [`reference()`] picks the applicable one.
 
 use rayon::prelude::*;
 
@@ -13,7 +13,7 @@ use super::InsideError;
 use super::grid::VoxelGrid;
 use super::mesh::{Mesh, cross, dot, sub};
 
-/// Which evaluation [`reference`] used.
+/// Which evaluation [`reference()`] used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum WindingMethod {
     /// Solid angles of all triangles summed at each voxel.
