@@ -142,23 +142,6 @@ impl System {
     }
 }
 
-impl Problem {
-    /// Region cells that are 4-neighbours of `cell` inside the image. Since the region holds
-    /// every unknown pixel's neighbours, a neighbour missing here is outside the image.
-    fn image_neighbours(&self, cell: usize) -> impl Iterator<Item = usize> {
-        let (w, h) = (self.width(), self.height());
-        let (x, y) = (cell % w, cell / w);
-        [
-            (x > 0).then(|| cell - 1),
-            (x + 1 < w).then(|| cell + 1),
-            (y > 0).then(|| cell - w),
-            (y + 1 < h).then(|| cell + w),
-        ]
-        .into_iter()
-        .flatten()
-    }
-}
-
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }

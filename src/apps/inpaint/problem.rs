@@ -96,6 +96,21 @@ impl Problem {
             .collect()
     }
 
+    /// Region cells that are 4-neighbours of `cell` inside the image. Since the region holds
+    /// every unknown pixel's neighbours, a neighbour missing here is outside the image.
+    pub(super) fn image_neighbours(&self, cell: usize) -> impl Iterator<Item = usize> {
+        let (w, h) = (self.width(), self.height());
+        let (x, y) = (cell % w, cell / w);
+        [
+            (x > 0).then(|| cell - 1),
+            (x + 1 < w).then(|| cell + 1),
+            (y > 0).then(|| cell - w),
+            (y + 1 < h).then(|| cell + w),
+        ]
+        .into_iter()
+        .flatten()
+    }
+
     /// Fills the unknown region cells that `values` (`channels` per cell) leaves NaN, which
     /// are the cells no sweep direction found a known pixel from: in breadth-first order
     /// from the filled cells, each takes the mean of its already filled 4-neighbours.
@@ -103,17 +118,7 @@ impl Problem {
     pub(super) fn fill_unreached(&self, values: &mut [f32], channels: usize) -> usize {
         let (w, h) = (self.width(), self.height());
         let mut filled: Vec<bool> = values.chunks_exact(channels).map(|px| !px[0].is_nan()).collect();
-        let neighbours = |cell: usize| {
-            let (x, y) = (cell % w, cell / w);
-            [
-                (x > 0).then(|| cell - 1),
-                (x + 1 < w).then(|| cell + 1),
-                (y > 0).then(|| cell - w),
-                (y + 1 < h).then(|| cell + w),
-            ]
-            .into_iter()
-            .flatten()
-        };
+        let neighbours = |cell: usize| self.image_neighbours(cell);
         let mut queued = filled.clone();
         let mut queue = VecDeque::new();
         for cell in 0..w * h {
