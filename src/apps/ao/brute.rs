@@ -4,7 +4,7 @@
 use linesweep_core::pattern::SweepPattern;
 use rayon::prelude::*;
 
-use super::estimator::{Camera, Estimator, Walk, depth_valid, distance_f32, obscurance};
+use super::estimator::{Estimator, Walk, depth_valid, distance_f32, obscurance};
 use super::occluder::{Occluder, snap_minor_axis};
 use super::{AoError, AoParams, DepthMap};
 use crate::context::GpuContext;
@@ -59,22 +59,18 @@ pub fn brute(
     // back with too little occlusion; dispatches of CPU_AZIMUTHS azimuths each matched the CPU
     // twin.
     let per_dispatch = if ctx.summary.device_type == "Cpu" { CPU_AZIMUTHS } else { azimuths.len() };
+    let scalars = [
+        params.camera.pixel_size_at(0.0),
+        params.camera.focal() as f32,
+        params.falloff.radius_sq.unwrap_or(0.0) as f32,
+        params.falloff.max_distance_f32(),
+        params.no_geometry_below(),
+    ];
     let mut total = vec![0.0f32; depth.depth.len()];
     let (mut gpu_ms, mut wall_ms) = (Some(0.0), 0.0);
     for chunk in azimuths.chunks(per_dispatch) {
         let mut p: Vec<u32> = vec![depth.width, depth.height, chunk.len() as u32, params.estimator.tag()];
-        for x in [
-            params.camera.pixel_size_at(0.0),
-            match params.camera {
-                Camera::Ortho { .. } => 0.0,
-                Camera::Pinhole { focal } => focal as f32,
-            },
-            params.falloff.radius_sq.unwrap_or(0.0) as f32,
-            params.falloff.max_distance_f32(),
-            params.no_geometry_below(),
-        ] {
-            p.push(x.to_bits());
-        }
+        p.extend(scalars.map(f32::to_bits));
         let steps: Vec<f32> = chunk.iter().flat_map(|s| [s[0] as f32, s[1] as f32]).collect();
         let out = run_pointwise(
             ctx,

@@ -144,6 +144,14 @@ impl Camera {
         }
     }
 
+    /// Focal length in pixels, 0 for the orthographic camera (as the kernels' `FOCAL`).
+    pub fn focal(self) -> f64 {
+        match self {
+            Camera::Ortho { .. } => 0.0,
+            Camera::Pinhole { focal } => focal,
+        }
+    }
+
     /// The smallest [`Self::pixel_size_at`] over the valid depths of `depth` (1 if none is).
     pub fn smallest_pixel(self, depth: &[f32], invalid_below: f32) -> f64 {
         match self {

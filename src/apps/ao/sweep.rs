@@ -52,14 +52,6 @@ pub struct ObscuranceCondenser<'a> {
 }
 
 impl ObscuranceCondenser<'_> {
-    /// Focal length in pixels, 0 for the orthographic camera.
-    fn focal(&self) -> f64 {
-        match self.camera {
-            Camera::Ortho { .. } => 0.0,
-            Camera::Pinhole { focal } => focal,
-        }
-    }
-
     /// The reach in pixels as the kernels compare it (`f32::MAX` without a cutoff).
     fn reach_cells_f32(&self) -> f32 {
         self.reach_cells.map_or(f32::MAX, |r| r as f32)
@@ -237,7 +229,7 @@ impl Condenser for ObscuranceCondenser<'_> {
         vec![
             Parameter::new("ESTIMATOR", ParameterValue::U32(self.estimator.tag())),
             Parameter::new("PIXEL_SIZE", ParameterValue::F32(self.camera.pixel_size_at(0.0))),
-            Parameter::new("FOCAL", ParameterValue::F32(self.focal() as f32)),
+            Parameter::new("FOCAL", ParameterValue::F32(self.camera.focal() as f32)),
             Parameter::new("MAX_REACH_CELLS", ParameterValue::F32(self.reach_cells_f32())),
             Parameter::new("FALLOFF_R", ParameterValue::F32(self.falloff.radius_sq.unwrap_or(0.0) as f32)),
             Parameter::new("MAX_DISTANCE", ParameterValue::F32(self.falloff.max_distance_f32())),
