@@ -104,12 +104,24 @@ impl GpuContext {
                 adapter: info.name.clone(),
                 message: e.to_string(),
             })?;
+        Ok(Self::from_device(device, queue, &info))
+    }
+
+    /// Wraps a device and queue the application already owns (bring your own device): the
+    /// runtime uses the limits and features the device was created with, as `device.limits()`
+    /// and `device.features()` report them, and never creates a device of its own. `info` is
+    /// the adapter's description (`adapter.get_info()`), used for reports and for
+    /// adapter-specific limits (e.g. lavapipe's). Float atomics and timestamps are used when
+    /// the device has `SHADER_FLOAT32_ATOMIC` / `TIMESTAMP_QUERY`; neither is required.
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, info: &wgpu::AdapterInfo) -> Self {
+        let limits = device.limits();
+        let features = device.features();
         let summary = AdapterSummary {
-            name: info.name,
+            name: info.name.clone(),
             backend: format!("{:?}", info.backend),
             device_type: format!("{:?}", info.device_type),
-            driver: info.driver,
-            driver_info: info.driver_info,
+            driver: info.driver.clone(),
+            driver_info: info.driver_info.clone(),
             max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
             max_buffer_size: limits.max_buffer_size,
             max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
@@ -118,7 +130,7 @@ impl GpuContext {
             float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
         };
-        Ok(Self { device, queue, summary })
+        Self { device, queue, summary }
     }
 
     /// Plan limits of this device: one binding may hold at most

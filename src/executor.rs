@@ -2,19 +2,21 @@
 //! two-pass mode) a gather pass, then a finish pass; GPU timestamps per pass where available.
 
 use std::ops::Range;
+use std::sync::Arc;
 use std::time::Instant;
 
 use linesweep_core::pattern::{PatternGeometry, SweepPattern};
 use linesweep_core::plan::{Batch, SweepPlan};
 use linesweep_core::space::CellGrid;
-use linesweep_wgsl::kernel::{KIND_SNAP, KIND_UNIFORM, part_record, sweep_params};
+use linesweep_wgsl::kernel::{KIND_SNAP, KIND_UNIFORM, part_record};
 use linesweep_wgsl::types::stride_of;
-use linesweep_wgsl::{Access, Binding, Kernel, Mode, StructWriter};
+use linesweep_wgsl::{Binding, Kernel, Mode, StructWriter};
 use serde::Serialize;
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::gpu::{Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, zeroed_buffer};
+use crate::gpu::{Timer, read_buffer, storage_buffer};
+use crate::prepared::{SweepCore, SweepPipelines, SweepShape};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
 /// (bind group 1, in the kernel's binding order, as raw bytes).
@@ -28,6 +30,13 @@ pub struct SweepJob<'a> {
     pub plan: &'a SweepPlan,
     /// Contents of the user bindings.
     pub inputs: &'a [&'a [u8]],
+}
+
+impl<'a> SweepJob<'a> {
+    /// The grid, patterns and plan, without the inputs.
+    pub fn shape(&self) -> SweepShape<'a> {
+        SweepShape { grid: self.grid, patterns: self.patterns, plan: self.plan }
+    }
 }
 
 /// Timing and memory of one batch.
@@ -102,7 +111,7 @@ impl RunOutput {
     }
 }
 
-fn to_u32(x: u64, what: &str) -> Result<u32, RuntimeError> {
+pub(crate) fn to_u32(x: u64, what: &str) -> Result<u32, RuntimeError> {
     u32::try_from(x).map_err(|_| RuntimeError::Input(format!("{what} {x} exceeds 32-bit GPU arithmetic")))
 }
 
@@ -128,13 +137,13 @@ fn segments_per_ray(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -
 }
 
 /// Threads of the sweep dispatch of `batch`.
-fn sweep_threads(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> u64 {
+pub(crate) fn sweep_threads(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> u64 {
     let per_ray = segments_per_ray(kernel, patterns, batch);
     batch.parts.iter().zip(per_ray).map(|(p, s)| (p.rays.end - p.rays.start) as u64 * s).sum()
 }
 
 /// Bytes of the batch's part records, ray records and lattice tables.
-fn batch_tables(
+pub(crate) fn batch_tables(
     kernel: &Kernel,
     patterns: &[SweepPattern],
     batch: &Batch,
@@ -227,7 +236,13 @@ pub fn run(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<RunO
     result
 }
 
-fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<(), RuntimeError> {
+/// Checks that the grid, patterns and plan suit `kernel` and fit `ctx`'s device.
+pub(crate) fn validate_shape(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    job: &SweepShape<'_>,
+) -> Result<(), RuntimeError> {
+    let limit = ctx.plan_limits().max_binding_bytes;
     if job.grid.dim() != kernel.options.dim {
         return Err(RuntimeError::Input(format!(
             "grid has {} dimensions but the kernel was built for {}",
@@ -241,36 +256,6 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
             p.dim(),
             kernel.options.dim
         )));
-    }
-    if job.inputs.len() != kernel.user_bindings.len() {
-        return Err(RuntimeError::Input(format!(
-            "kernel has {} user bindings ({}), got {} inputs",
-            kernel.user_bindings.len(),
-            kernel.user_bindings.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
-            job.inputs.len()
-        )));
-    }
-    let limit = ctx.plan_limits().max_binding_bytes;
-    for (bytes, b) in job.inputs.iter().zip(&kernel.user_bindings) {
-        let capacity = match &b.chunking {
-            Some(c) => c.chunks as u64 * c.elements_per_chunk as u64 * stride_of(&c.element) as u64,
-            None => u64::MAX,
-        };
-        if bytes.len() as u64 > capacity {
-            return Err(RuntimeError::Input(format!(
-                "input `{}` has {} bytes, more than its {} chunks hold ({capacity} bytes)",
-                b.name,
-                bytes.len(),
-                b.buffers()
-            )));
-        }
-        if let Some(big) = split_input(bytes, b).iter().map(|p| p.len() as u64).find(|&n| n > limit) {
-            return Err(RuntimeError::Input(format!(
-                "input `{}` needs a buffer of {big} bytes, more than one binding ({limit} bytes) holds; \
-                 declare it with Binding::read_chunked_for",
-                b.name
-            )));
-        }
     }
     if kernel.mode == Mode::TwoPass && job.plan.bytes_per_sample != kernel.sweep_data_bytes {
         return Err(RuntimeError::Input(format!(
@@ -305,6 +290,42 @@ fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result
     Ok(())
 }
 
+/// Checks the job's shape and that its inputs match the kernel's user bindings.
+fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<(), RuntimeError> {
+    validate_shape(ctx, kernel, &job.shape())?;
+    let limit = ctx.plan_limits().max_binding_bytes;
+    if job.inputs.len() != kernel.user_bindings.len() {
+        return Err(RuntimeError::Input(format!(
+            "kernel has {} user bindings ({}), got {} inputs",
+            kernel.user_bindings.len(),
+            kernel.user_bindings.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
+            job.inputs.len()
+        )));
+    }
+    for (bytes, b) in job.inputs.iter().zip(&kernel.user_bindings) {
+        let capacity = match &b.chunking {
+            Some(c) => c.chunks as u64 * c.elements_per_chunk as u64 * stride_of(&c.element) as u64,
+            None => u64::MAX,
+        };
+        if bytes.len() as u64 > capacity {
+            return Err(RuntimeError::Input(format!(
+                "input `{}` has {} bytes, more than its {} chunks hold ({capacity} bytes)",
+                b.name,
+                bytes.len(),
+                b.buffers()
+            )));
+        }
+        if let Some(big) = split_input(bytes, b).iter().map(|p| p.len() as u64).find(|&n| n > limit) {
+            return Err(RuntimeError::Input(format!(
+                "input `{}` needs a buffer of {big} bytes, more than one binding ({limit} bytes) holds; \
+                 declare it with Binding::read_chunked_for",
+                b.name
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The buffers' contents of one user binding: the whole input, or one slice per chunk of a
 /// chunked binding (empty slices for chunks past the end of the data).
 fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
@@ -319,180 +340,12 @@ fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
     }
 }
 
-struct Pipelines {
-    sweep: wgpu::ComputePipeline,
-    gather: Option<wgpu::ComputePipeline>,
-    finish: Option<wgpu::ComputePipeline>,
-    frame_layout: wgpu::BindGroupLayout,
-    user_layout: wgpu::BindGroupLayout,
-}
-
-fn pipelines(ctx: &GpuContext, kernel: &Kernel) -> Pipelines {
-    let device = &ctx.device;
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("linesweep kernel"),
-        source: wgpu::ShaderSource::Wgsl(kernel.source.as_str().into()),
-    });
-    let frame_bindings = match kernel.mode {
-        Mode::TwoPass => 7,
-        Mode::Direct if kernel.direct_finish => 6,
-        Mode::Direct => 5,
-    };
-    let frame_entries: Vec<_> = (0..frame_bindings).map(|b| storage_entry(b, b < 4)).collect();
-    let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("linesweep frame"),
-        entries: &frame_entries,
-    });
-    let user_entries: Vec<_> = kernel
-        .user_bindings
-        .iter()
-        .flat_map(|b| std::iter::repeat_n(b.access == Access::Read, b.buffers() as usize))
-        .enumerate()
-        .map(|(i, read_only)| storage_entry(i as u32, read_only))
-        .collect();
-    let user_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("linesweep user inputs"),
-        entries: &user_entries,
-    });
-    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some("linesweep"),
-        bind_group_layouts: &[Some(&frame_layout), Some(&user_layout)],
-        immediate_size: 0,
-    });
-    let make = |entry: &str| {
-        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(entry),
-            layout: Some(&layout),
-            module: &module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            cache: None,
-        })
-    };
-    let two_pass = kernel.mode == Mode::TwoPass;
-    Pipelines {
-        sweep: make("sweep"),
-        gather: two_pass.then(|| make("gather")),
-        finish: (two_pass || kernel.direct_finish).then(|| make("finish")),
-        frame_layout,
-        user_layout,
-    }
-}
-
-fn params_bytes(
-    kernel: &Kernel,
-    grid: &CellGrid,
-    batch: &Batch,
-    threads: u64,
-    first: bool,
-    cells: &Range<u64>,
-) -> Vec<u8> {
-    let layout = sweep_params(&kernel.options).layout();
-    let mut w = StructWriter::new(&layout);
-    w.u32s("dims", grid.dims())
-        .u32s("cell_offset", &[cells.start as u32])
-        .u32s("cell_count", &[(cells.end - cells.start) as u32])
-        .u32s("part_count", &[batch.parts.len() as u32])
-        .u32s("ray_count", &[batch.rays() as u32])
-        .u32s("thread_count", &[threads as u32])
-        .u32s("first_batch", &[first as u32]);
-    w.finish()
-}
-
-/// Cell ranges whose accumulator state and output each fit one binding of `limit` bytes,
-/// with every range's byte offset a multiple of `align` (the storage offset alignment).
-fn cell_chunks(cells: u64, bytes_per_cell: u64, limit: u64, align: u64) -> Vec<Range<u64>> {
-    let step = align.max(4).div_ceil(4);
-    let per_chunk = (limit / bytes_per_cell.max(1) / step * step).max(step);
-    (0..cells.div_ceil(per_chunk)).map(|i| i * per_chunk..((i + 1) * per_chunk).min(cells)).collect()
-}
-
-/// A window of `buffer` covering `cells` cells of `bytes` each.
-fn window<'a>(buffer: &'a wgpu::Buffer, cells: &Range<u64>, bytes: u64) -> wgpu::BindingResource<'a> {
-    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-        buffer,
-        offset: cells.start * bytes,
-        size: wgpu::BufferSize::new(((cells.end - cells.start) * bytes).max(4)),
-    })
-}
-
-/// Records one compute pass of `threads` threads.
-fn encode_pass(
-    encoder: &mut wgpu::CommandEncoder,
-    pipeline: &wgpu::ComputePipeline,
-    groups: [&wgpu::BindGroup; 2],
-    threads: u64,
-    dispatch: (u32, u32),
-    timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
-) {
-    let mut pass = encoder
-        .begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: timestamps });
-    pass.set_pipeline(pipeline);
-    pass.set_bind_group(0, groups[0], &[]);
-    pass.set_bind_group(1, groups[1], &[]);
-    let (x, y) = dispatch_size(threads, dispatch.0, dispatch.1);
-    pass.dispatch_workgroups(x, y, 1);
-}
-
-/// Buffers that live for the whole run.
-struct RunBuffers {
-    sweep_data: wgpu::Buffer,
-    acc_state: wgpu::Buffer,
-    output: wgpu::Buffer,
-}
-
-/// The frame bind group of one batch, with the accumulator state and output windowed to `cells`.
-fn frame_group(
-    ctx: &GpuContext,
-    p: &Pipelines,
-    kernel: &Kernel,
-    tables: &[wgpu::Buffer; 4],
-    run: &RunBuffers,
-    cells: &Range<u64>,
-) -> wgpu::BindGroup {
-    let mut entries: Vec<wgpu::BindGroupEntry> = tables
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-        .collect();
-    match kernel.mode {
-        Mode::TwoPass => {
-            entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.sweep_data.as_entire_binding() });
-            entries.push(wgpu::BindGroupEntry {
-                binding: 5,
-                resource: window(&run.acc_state, cells, kernel.state_bytes),
-            });
-            entries.push(wgpu::BindGroupEntry {
-                binding: 6,
-                resource: window(&run.output, cells, kernel.output_bytes),
-            });
-        }
-        // With a finish pass the store's atomics live in `acc_state` and `output` is the result.
-        Mode::Direct if kernel.direct_finish => {
-            entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.acc_state.as_entire_binding() });
-            entries.push(wgpu::BindGroupEntry { binding: 5, resource: run.output.as_entire_binding() });
-        }
-        Mode::Direct => {
-            entries.push(wgpu::BindGroupEntry { binding: 4, resource: run.output.as_entire_binding() })
-        }
-    }
-    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("linesweep frame"),
-        layout: &p.frame_layout,
-        entries: &entries,
-    })
-}
-
 fn execute(
     ctx: &GpuContext,
     kernel: &Kernel,
     job: &SweepJob<'_>,
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
-    let device = &ctx.device;
-    let p = pipelines(ctx, kernel);
-    let cells = job.grid.len() as u64;
-    let two_pass = kernel.mode == Mode::TwoPass;
     let user_buffers: Vec<wgpu::Buffer> = job
         .inputs
         .iter()
@@ -504,73 +357,21 @@ fn execute(
             storage_buffer(ctx, "user input", &padded)
         })
         .collect();
-    let user_entries: Vec<wgpu::BindGroupEntry> = user_buffers
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-        .collect();
-    let user_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("linesweep user inputs"),
-        layout: &p.user_layout,
-        entries: &user_entries,
-    });
-    let max_sweep = job.plan.batches.iter().map(|b| b.sweep_bytes).max().unwrap_or(0);
-    let run = RunBuffers {
-        sweep_data: zeroed_buffer(ctx, "sweep data", max_sweep),
-        acc_state: zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes),
-        output: zeroed_buffer(ctx, "output", cells * kernel.output_bytes),
-    };
-    let chunks = if two_pass {
-        let align = device.limits().min_storage_buffer_offset_alignment as u64;
-        let limit = ctx.plan_limits().max_binding_bytes.min(job.plan.limits.max_binding_bytes);
-        cell_chunks(cells, kernel.state_bytes.max(kernel.output_bytes), limit, align)
-    } else {
-        std::iter::once(0..cells).collect()
-    };
-    let dispatch = (kernel.options.workgroup_size, ctx.summary.max_compute_workgroups_per_dimension);
+    let shape = job.shape();
+    let pipelines = Arc::new(SweepPipelines::new(ctx, kernel));
+    let core = SweepCore::new(ctx, kernel, pipelines, &shape, &user_buffers.iter().collect::<Vec<_>>());
     let mut batches = Vec::new();
     let mut finish_ms = None;
+    let total = job.patterns.len() as u32;
     for (index, batch) in job.plan.batches.iter().enumerate() {
-        let [parts, rays, table] = batch_tables(kernel, job.patterns, batch)?;
-        let threads = sweep_threads(kernel, job.patterns, batch);
-        to_u32(threads, "sweep threads")?;
-        let (parts, rays, table) = (
-            storage_buffer(ctx, "parts", &parts),
-            storage_buffer(ctx, "rays", &rays),
-            storage_buffer(ctx, "cell_ray", &table),
-        );
-        let groups: Vec<wgpu::BindGroup> = chunks
-            .iter()
-            .map(|c| {
-                let params = storage_buffer(
-                    ctx,
-                    "params",
-                    &params_bytes(kernel, job.grid, batch, threads, index == 0, c),
-                );
-                frame_group(ctx, &p, kernel, &[params, parts.clone(), rays.clone(), table.clone()], &run, c)
-            })
-            .collect();
         let last = index + 1 == job.plan.batches.len();
-        let gathers = if p.gather.is_some() { chunks.len() } else { 0 };
-        let finishes = if p.finish.is_some() && last { chunks.len() } else { 0 };
-        let passes = 1 + gathers + finishes;
-        let timer = Timer::new(ctx, 2 * passes as u32);
-        let slot = |i: usize| timer.as_ref().map(|t| t.writes(i as u32));
+        // One submission per batch: its timestamps are read before the next batch starts.
+        let resources = core.batch(ctx, kernel, &shape, index, total)?;
+        let passes = core.passes(last);
+        let timer = Timer::new(ctx, 2 * passes.total() as u32);
         let mut encoder =
-            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
-        encode_pass(&mut encoder, &p.sweep, [&groups[0], &user_group], threads, dispatch, slot(0));
-        if let Some(gather) = &p.gather {
-            for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
-                encode_pass(&mut encoder, gather, [g, &user_group], c.end - c.start, dispatch, slot(1 + i));
-            }
-        }
-        let first_finish_slot = 1 + gathers;
-        if let (Some(finish), true) = (&p.finish, last) {
-            for (i, (c, g)) in chunks.iter().zip(&groups).enumerate() {
-                let at = slot(first_finish_slot + i);
-                encode_pass(&mut encoder, finish, [g, &user_group], c.end - c.start, dispatch, at);
-            }
-        }
+            ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
+        core.record_batch(&mut encoder, &resources, last, &|i| timer.as_ref().map(|t| t.writes(i as u32)));
         if let Some(t) = &timer {
             t.resolve(&mut encoder);
         }
@@ -583,19 +384,20 @@ fn execute(
             }
         };
         let span = |r: Range<usize>| (times.len() >= r.end).then(|| times[r].iter().sum::<f64>());
-        if finishes > 0 {
-            finish_ms = span(first_finish_slot..first_finish_slot + finishes);
+        let first_finish = 1 + passes.gathers;
+        if passes.finishes > 0 {
+            finish_ms = span(first_finish..first_finish + passes.finishes);
         }
         batches.push(BatchReport {
             parts: batch.parts.len(),
             rays: batch.rays(),
-            threads,
+            threads: resources.threads,
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
-            gather_ms: if gathers > 0 { span(1..1 + gathers) } else { None },
+            gather_ms: if passes.gathers > 0 { span(1..first_finish) } else { None },
         });
     }
-    finalize(ctx, kernel, job, &run.output, (batches, chunks.len()), finish_ms, start)
+    finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), finish_ms, start)
 }
 
 fn finalize(

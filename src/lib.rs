@@ -2,7 +2,9 @@
 //!
 //! This facade re-exports [`core`] (problem spaces, directions, sweep patterns, plans, CPU
 //! reference executor) and [`wgsl`] (the kernel generator), and adds the wgpu runtime:
-//! [`GpuContext`] picks and opens an adapter, [`executor::run`] executes a plan.
+//! [`GpuContext`] picks and opens an adapter (or wraps the application's own device),
+//! [`executor::run`] executes a plan, and [`PreparedSweep`] records one into the
+//! application's command encoders, frame after frame.
 
 pub mod apps;
 pub mod context;
@@ -12,9 +14,11 @@ pub mod executor;
 mod gpu;
 pub mod io;
 pub mod pointwise;
+pub mod prepared;
 
 pub use context::{AdapterSummary, GpuContext};
 pub use error::RuntimeError;
 pub use executor::{RunOutput, RunReport, SweepJob, run};
 pub use linesweep_core as core;
 pub use linesweep_wgsl as wgsl;
+pub use prepared::{PreparedSweep, SweepPipelines, SweepShape, TimestampSpan};

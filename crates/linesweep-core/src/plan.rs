@@ -78,6 +78,11 @@ pub struct SweepPlan {
     pub limits: PlanLimits,
     /// The batches in execution order.
     pub batches: Vec<Batch>,
+    /// Progressive steps: consecutive ranges of `batches`, each finishing a set of directions
+    /// spread over the whole direction set, so a normalised partial result after any step is
+    /// an estimate of the full one (thesis 8.1, incremental rendering). One step covering
+    /// every batch unless the plan was made with [`SweepPlan::progressive`].
+    pub steps: Vec<Range<usize>>,
 }
 
 #[derive(Default)]
@@ -139,13 +144,47 @@ impl SweepPlan {
     /// too large for one binding is split into ray ranges. Fails only when a single ray or a
     /// single direction's lattice table cannot fit.
     pub fn new(patterns: &[SweepPattern], bytes_per_sample: u64, limits: PlanLimits) -> Result<Self> {
+        Self::progressive(patterns, bytes_per_sample, limits, 1)
+    }
+
+    /// Like [`SweepPlan::new`], in `steps` progressive steps: step `s` sweeps, in batches of
+    /// its own, the `s`-th of `steps` consecutive, equal (to one direction) slices of the
+    /// patterns. With directions from [`crate::DirectionSet::ordered_for_batches`] every
+    /// prefix is balanced, so the directions swept after any step are spread over the whole
+    /// set. `steps` is clamped to `1..=patterns.len()`.
+    pub fn progressive(
+        patterns: &[SweepPattern],
+        bytes_per_sample: u64,
+        limits: PlanLimits,
+        steps: usize,
+    ) -> Result<Self> {
         if patterns.is_empty() {
             return Err(SweepError::NoDirections);
         }
-        let budget = limits.max_binding_bytes;
+        let count = steps.clamp(1, patterns.len());
         let mut batches = Vec::new();
+        let mut steps = Vec::with_capacity(count);
+        for step in 0..count {
+            let first = batches.len();
+            let order = step * patterns.len() / count..(step + 1) * patterns.len() / count;
+            Self::pack(patterns, order, bytes_per_sample, limits, &mut batches)?;
+            steps.push(first..batches.len());
+        }
+        Ok(Self { bytes_per_sample, limits, batches, steps })
+    }
+
+    /// Packs the patterns of `directions`, in order, into batches appended to `batches`.
+    fn pack(
+        patterns: &[SweepPattern],
+        directions: impl Iterator<Item = usize>,
+        bytes_per_sample: u64,
+        limits: PlanLimits,
+        batches: &mut Vec<Batch>,
+    ) -> Result<()> {
+        let budget = limits.max_binding_bytes;
         let mut b = Builder::default();
-        for (direction, pattern) in patterns.iter().enumerate() {
+        for direction in directions {
+            let pattern = &patterns[direction];
             let table = pattern.cell_ray().len() as u64 * CELL_RAY_BYTES;
             if table > budget {
                 return Err(SweepError::BudgetTooSmall { budget, needed: table });
@@ -158,7 +197,7 @@ impl SweepPlan {
                     && b.table * CELL_RAY_BYTES + table <= budget
             };
             if !fits(&b) {
-                b.finish(bytes_per_sample, &mut batches);
+                b.finish(bytes_per_sample, batches);
             }
             if fits(&b) {
                 b.push(pattern, direction, 0..rays);
@@ -198,18 +237,18 @@ impl SweepPlan {
                                 .max((next - start) as u64 * RAY_RECORD_BYTES),
                         });
                     }
-                    b.finish(bytes_per_sample, &mut batches);
+                    b.finish(bytes_per_sample, batches);
                     continue;
                 }
                 b.push(pattern, direction, start..end);
                 start = end;
                 if start < rays {
-                    b.finish(bytes_per_sample, &mut batches);
+                    b.finish(bytes_per_sample, batches);
                 }
             }
         }
-        b.finish(bytes_per_sample, &mut batches);
-        Ok(Self { bytes_per_sample, limits, batches })
+        b.finish(bytes_per_sample, batches);
+        Ok(())
     }
 
     /// Largest batch in bytes.

@@ -178,6 +178,7 @@ pub fn sweep_params(options: &KernelOptions) -> StructDef {
         .field("ray_count", WgslType::U32)
         .field("thread_count", WgslType::U32)
         .field("first_batch", WgslType::U32)
+        .field("directions_swept", WgslType::U32)
 }
 
 fn header(options: &KernelOptions) -> String {

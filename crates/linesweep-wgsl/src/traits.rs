@@ -222,7 +222,9 @@ pub trait Accumulator {
     fn begin(&self) -> String;
     /// Body of `accumulator_add`.
     fn add(&self) -> String;
-    /// Body of `accumulator_finish`.
+    /// Body of `accumulator_finish`. `params.directions_swept` is the number of directions
+    /// swept so far (all of them after the last batch; fewer after a progressive step), the
+    /// count a normalised result divides by.
     fn finish(&self) -> String;
     /// Body of `fn accumulator_gathers(cell: u32) -> bool`: whether the gather reads any sweep
     /// data at `cell` (default: every cell). A cell it skips keeps the state `begin` gave it
@@ -288,6 +290,8 @@ pub trait DirectFinish {
     /// Element type of the final output (alias `FinishOutput`, `@group(0) @binding(5)`).
     fn output(&self) -> WgslType;
     /// Body of `direct_finish`; it reads the store's atomics (`atomicLoad(&output[i])`).
+    /// `params.directions_swept` is the number of directions swept so far (see
+    /// [`Accumulator::finish`]).
     fn finish(&self) -> String;
     /// Static parameters.
     fn parameters(&self) -> Vec<Parameter> {

@@ -126,12 +126,11 @@ let open = 1.0 - clamp(data, 0.0, 1.0);
     }
     fn finish(&self) -> String {
         "if (!depth_valid(depth_at(cell))) { return vec4<f32>(bitcast<f32>(0x7fc00000u)); }\n\
-         return vec4<f32>(state.xyz / f32(AZIMUTHS), 1.0);"
+         return vec4<f32>(state.xyz / f32(params.directions_swept), 1.0);"
             .into()
     }
     fn parameters(&self) -> Vec<Parameter> {
         vec![
-            Parameter::new("AZIMUTHS", ParameterValue::U32(self.azimuths.len() as u32)),
             Parameter::new("ENV_WIDTH", ParameterValue::U32(self.env.width)),
             Parameter::new("ENV_HEIGHT", ParameterValue::U32(self.env.height)),
         ]

@@ -75,7 +75,8 @@ pub struct ObscuranceAccumulator<'a> {
 /// where every pixel receives exactly one sample per direction).
 #[derive(Debug, Clone, Copy)]
 pub struct ObscuranceFinish {
-    /// Number of azimuths k.
+    /// Number of azimuths k (the CPU twin's divisor; the kernel divides by the directions
+    /// swept so far, k after the last batch).
     pub azimuths: usize,
     /// Whether the sums are native `atomic<f32>` (else `atomic<u32>` holding f32 bits).
     pub native_float_atomics: bool,
@@ -96,11 +97,8 @@ impl DirectFinish for ObscuranceFinish {
         };
         format!(
             "if (!depth_valid(depth_at(cell))) {{ return bitcast<f32>(0x7fc00000u); }}\n\
-             return clamp(1.0 - {load} / f32(AZIMUTHS), 0.0, 1.0);"
+             return clamp(1.0 - {load} / f32(params.directions_swept), 0.0, 1.0);"
         )
-    }
-    fn parameters(&self) -> Vec<Parameter> {
-        vec![Parameter::new("AZIMUTHS", ParameterValue::U32(self.azimuths as u32))]
     }
 }
 
@@ -282,11 +280,8 @@ impl Accumulator for ObscuranceAccumulator<'_> {
     }
     fn finish(&self) -> String {
         "if (!depth_valid(depth_at(cell))) { return bitcast<f32>(0x7fc00000u); }\n\
-         return clamp(1.0 - state / f32(AZIMUTHS), 0.0, 1.0);"
+         return clamp(1.0 - state / f32(params.directions_swept), 0.0, 1.0);"
             .into()
-    }
-    fn parameters(&self) -> Vec<Parameter> {
-        vec![Parameter::new("AZIMUTHS", ParameterValue::U32(self.azimuths as u32))]
     }
 }
 
