@@ -22,3 +22,5 @@ pub use executor::{RunOutput, RunReport, SweepJob, run};
 pub use linesweep_core as core;
 pub use linesweep_wgsl as wgsl;
 pub use prepared::{PreparedSweep, SweepPipelines, SweepShape, TimestampSpan};
+/// The wgpu this crate is built on, for applications that bring their own device.
+pub use wgpu;

@@ -322,3 +322,82 @@ fn v_groove_matches_its_closed_form() {
         }
     }
 }
+
+#[test]
+fn renderer_progressive_steps_match_their_cpu_twins() {
+    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
+    use linesweep::apps::ao::sweep_cpu_progressive;
+    use linesweep::wgpu::util::DeviceExt;
+    let Some(ctx) = common::gpu() else { return };
+    let depth = builtin_scene(80, 56);
+    let p = params(Estimator::Integral, 12);
+    let renderer = AoRenderer::new(&ctx, 80, 56, &p, 1.0, 4).unwrap();
+    assert_eq!(renderer.steps(), 4);
+    let input = ctx.device.create_buffer_init(&linesweep::wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&depth.depth),
+        usage: linesweep::wgpu::BufferUsages::COPY_SRC,
+    });
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    renderer.record_depth(&mut encoder, &ctx, DepthInput::Buffer(&input)).unwrap();
+    ctx.queue.submit([encoder.finish()]);
+    let mut previous = None;
+    for step in 0..4 {
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        renderer.record_step(&mut encoder, step).unwrap();
+        ctx.queue.submit([encoder.finish()]);
+        let gpu = renderer.read_output(&ctx).unwrap();
+        let cpu = sweep_cpu_progressive(&depth, renderer.params(), 4, step).unwrap();
+        let err = max_error(&gpu, &cpu);
+        assert!(err <= 1e-5, "step {step}: |gpu - cpu| = {err}");
+        if let Some(prev) = previous.replace(gpu.clone()) {
+            assert!(rmse(&gpu, &prev) > 1e-4, "step {step} adds directions");
+        }
+    }
+    let full = sweep(&ctx, &depth, renderer.params()).unwrap().ao;
+    let err = max_error(previous.as_ref().unwrap(), &full);
+    assert!(err <= 1e-5, "the last step is the whole sweep: {err}");
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let small = ctx.device.create_buffer(&linesweep::wgpu::BufferDescriptor {
+        label: None,
+        size: 64,
+        usage: linesweep::wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let err = renderer.record_depth(&mut encoder, &ctx, DepthInput::Buffer(&small)).unwrap_err();
+    assert!(err.to_string().contains("needs 17920 bytes"), "{err}");
+    assert!(renderer.record_step(&mut encoder, 4).is_err());
+}
+
+#[test]
+fn renderer_rebuilds_only_what_a_change_needs() {
+    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
+    use linesweep::wgpu::util::DeviceExt;
+    let Some(ctx) = common::gpu() else { return };
+    let frame = |renderer: &AoRenderer, depth: &DepthMap| {
+        let input = ctx.device.create_buffer_init(&linesweep::wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents: bytemuck::cast_slice(&depth.depth),
+            usage: linesweep::wgpu::BufferUsages::COPY_SRC,
+        });
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        renderer.record(&mut encoder, &ctx, DepthInput::Buffer(&input)).unwrap();
+        ctx.queue.submit([encoder.finish()]);
+        let expected = sweep(&ctx, depth, renderer.params()).unwrap().ao;
+        let err = max_error(&renderer.read_output(&ctx).unwrap(), &expected);
+        assert!(err <= 1e-5, "{:?}: |renderer - sweep| = {err}", renderer.size());
+    };
+    let depth = builtin_scene(64, 40);
+    let mut renderer = AoRenderer::new(&ctx, 64, 40, &params(Estimator::Integral, 8), 1.0, 1).unwrap();
+    frame(&renderer, &depth);
+    renderer.set_seed(&ctx, 11).unwrap();
+    renderer.set_directions(&ctx, 12).unwrap();
+    assert_eq!(renderer.compilations(), 1, "seed and direction count leave the kernel as it was");
+    assert_eq!((renderer.params().seed, renderer.params().directions), (11, 12));
+    frame(&renderer, &depth);
+    renderer.resize(&ctx, 48, 72).unwrap();
+    frame(&renderer, &builtin_scene(48, 72));
+    assert!(renderer.resize(&ctx, 0, 10).is_err(), "an empty frame is refused");
+    assert_eq!(renderer.size(), (48, 72), "a failed resize keeps the renderer as it was");
+    frame(&renderer, &builtin_scene(48, 72));
+}

@@ -127,3 +127,28 @@ fn vector_helpers_are_generated_on_request() {
         kernel::two_pass(KernelOptions::new(5), &Broken("(*state).x = 1.0;"), &MaxOverDirections).unwrap();
     assert!(!plain.source.contains("fn vec_add("), "helpers nobody calls are left out");
 }
+
+/// Hand-written shaders that are whole modules, validated by naga as they are; the others
+/// are pieces the kernel generator assembles (validated with every generated kernel).
+const WHOLE_SHADERS: [&str; 4] =
+    ["ao_brute.wgsl", "buffer_to_texture.wgsl", "depth_to_buffer.wgsl", "scene_depth.wgsl"];
+const GENERATOR_PIECES: [&str; 5] =
+    ["direct.wgsl", "direct_finish.wgsl", "inside_bvh.wgsl", "prelude.wgsl", "two_pass.wgsl"];
+
+#[test]
+fn every_hand_written_shader_is_validated() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders");
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".wgsl"))
+        .collect();
+    names.sort();
+    let mut known: Vec<&str> = WHOLE_SHADERS.iter().chain(&GENERATOR_PIECES).copied().collect();
+    known.sort();
+    assert_eq!(names, known, "a new shader must be listed as a whole module or a generator piece");
+    for name in WHOLE_SHADERS {
+        let source = std::fs::read_to_string(format!("{dir}/{name}")).unwrap();
+        linesweep::pointwise::validate_wgsl(name, &source).unwrap_or_else(|e| panic!("{e}"));
+    }
+}

@@ -53,3 +53,39 @@ fn voxelise_example_runs_on_the_gpu() {
     let inside = occ.iter().filter(|&&o| o == 1).count();
     assert_eq!(inside, 18 * 9 * 9, "the box covers exactly 18 x 9 x 9 voxel centres");
 }
+
+#[path = "../examples/ao_frames.rs"]
+mod ao_frames;
+
+#[test]
+fn ao_frames_example_equals_the_cli_path_on_the_same_depth() {
+    use linesweep::apps::ao::{AoParams, sweep};
+    if common::gpu().is_none() {
+        return;
+    }
+    let (device, queue, info) = ao_frames::open_app_device().unwrap();
+    let ctx = linesweep::GpuContext::from_device(device, queue, &info);
+    let frames = ao_frames::run_frames(&ctx, 3, 96, 64).unwrap();
+    let renderer = &frames.renderer;
+    let ao = renderer.read_output(&ctx).unwrap();
+    let depth = renderer.read_depth(&ctx).unwrap();
+    let ground = depth.depth.iter().filter(|z| z.is_finite()).count();
+    assert!(ground > 96 * 64 / 2, "the scene covers most of the frame ({ground} pixels)");
+    assert!(depth.depth.iter().any(|z| z.is_infinite()), "the background is no geometry");
+    let params = renderer.params().clone();
+    assert_eq!(params.seed, AoParams::default().seed + 2, "the last frame's direction set");
+    let cli = sweep(&ctx, &depth, &params).unwrap().ao;
+    let mut worst = 0.0f32;
+    for (i, (a, b)) in ao.iter().zip(&cli).enumerate() {
+        assert_eq!(a.is_nan(), b.is_nan(), "pixel {i}: {a} vs {b}");
+        if a.is_finite() {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    assert!(worst < 1e-5, "largest difference to the CLI path {worst}");
+    assert!(ao.iter().any(|&v| v < 0.8), "the boxes occlude the ground");
+    if ctx.summary.timestamps {
+        assert_eq!(frames.gpu_ms.len(), 3);
+        assert!(frames.gpu_ms.iter().all(|&t| t > 0.0 && t.is_finite()), "{:?}", frames.gpu_ms);
+    }
+}

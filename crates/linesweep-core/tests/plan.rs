@@ -347,3 +347,37 @@ fn cpu_executor_counts_one_sample_per_direction_and_cell() {
         assert_eq!(total, (grid.len() * patterns.len()) as u64);
     }
 }
+
+proptest! {
+    /// A progressive plan is a valid plan whose steps split the batches in order, step `s`
+    /// sweeping exactly the `s`-th consecutive slice of the directions.
+    #[test]
+    fn progressive_steps_sweep_consecutive_slices_of_the_directions(
+        case in case(8),
+        kind in kind(),
+        steps in 1usize..6,
+        fraction in 0.0..=1.0f64,
+    ) {
+        let patterns = patterns(&case, kind);
+        let (lo, hi) = (smallest_budget(&patterns, 4), total_bytes(&patterns, 4));
+        let budget = lo + ((hi.saturating_sub(lo)) as f64 * fraction.powi(3)) as u64;
+        let plan = SweepPlan::progressive(&patterns, 4, PlanLimits::binding(budget), steps).expect("budget fits");
+        check_plan(&patterns, &plan, budget)?;
+        let n = patterns.len();
+        let count = steps.min(n);
+        prop_assert_eq!(plan.steps.len(), count);
+        prop_assert_eq!(plan.steps.first().map(|s| s.start), Some(0));
+        prop_assert_eq!(plan.steps.last().map(|s| s.end), Some(plan.batches.len()));
+        for (s, range) in plan.steps.iter().enumerate() {
+            prop_assert!(range.start < range.end, "step {} has no batch", s);
+            if s > 0 {
+                prop_assert_eq!(plan.steps[s - 1].end, range.start);
+            }
+            let mut directions: Vec<usize> =
+                plan.batches[range.clone()].iter().flat_map(|b| b.parts.iter().map(|p| p.direction)).collect();
+            directions.dedup();
+            let wanted: Vec<usize> = (s * n / count..(s + 1) * n / count).collect();
+            prop_assert_eq!(directions, wanted);
+        }
+    }
+}

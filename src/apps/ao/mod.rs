@@ -19,6 +19,7 @@ pub mod brute;
 pub mod directional;
 pub mod estimator;
 pub mod occluder;
+pub mod renderer;
 pub mod scene;
 pub mod sweep;
 
@@ -388,10 +389,25 @@ fn kernel_options(
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
+    let k = sweep_kernel(ctx, depth, params, &patterns)?;
+    let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
+    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
+    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+    Ok(AoOutput { ao: out.values_f32(), report: out.report })
+}
+
+/// The GPU kernel of an AO run over `depth` (its size, and its nearest depth under the
+/// pinhole camera) with `patterns`: direct accumulation where [`AoAccumulation`] allows it.
+fn sweep_kernel(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    params: &AoParams,
+    patterns: &[SweepPattern],
+) -> Result<linesweep_wgsl::Kernel, AoError> {
     let (condenser, accumulator) = parts(
         depth,
         params,
-        &patterns,
+        patterns,
         params.capacity_on(&ctx.summary.name, depth),
         ctx.plan_limits().max_binding_bytes,
     );
@@ -401,19 +417,15 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
         AoAccumulation::TwoPass => false,
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
-    let options = kernel_options(ctx, params, depth, &patterns);
-    let k = match direct {
+    let options = kernel_options(ctx, params, depth, patterns);
+    Ok(match direct {
         false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
             let store = ctx.atomic_add_f32();
             let finish = ObscuranceFinish { azimuths: params.directions, native_float_atomics: store.native };
             kernel::direct_finished(options, &condenser, &store, &finish)?
         }
-    };
-    let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
-    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
-    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
-    Ok(AoOutput { ao: out.values_f32(), report: out.report })
+    })
 }
 
 /// What both directional-occlusion executors share: the horizon estimator, the patterns, the
@@ -498,8 +510,26 @@ pub fn directional_occlusion_cpu(
 
 /// Line-sweep AO on the CPU reference executor (the GPU kernel's twin).
 pub fn sweep_cpu(depth: &DepthMap, params: &AoParams) -> Result<Vec<f32>, AoError> {
+    sweep_cpu_progressive(depth, params, 1, 0)
+}
+
+/// The CPU twin of progressive step `step` of `steps` ([`SweepPlan::progressive`], as
+/// [`renderer::AoRenderer::record_step`] records it): AO over the directions the steps
+/// `0..=step` sweep, normalised by their number.
+pub fn sweep_cpu_progressive(
+    depth: &DepthMap,
+    params: &AoParams,
+    steps: usize,
+    step: usize,
+) -> Result<Vec<f32>, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let (condenser, accumulator) = parts(depth, params, &patterns, params.capacity(depth), u64::MAX);
-    let plan = SweepPlan::new(&patterns, 4, PlanLimits::binding(u64::MAX))?;
-    Ok(linesweep_core::cpu::run_two_pass(&grid, &patterns, &plan, &condenser, &accumulator))
+    let steps = steps.clamp(1, patterns.len());
+    if step >= steps {
+        return Err(AoError::Input(format!("step {step} of {steps} does not exist")));
+    }
+    let swept = &patterns[..(step + 1) * patterns.len() / steps];
+    let (condenser, mut accumulator) = parts(depth, params, &patterns, params.capacity(depth), u64::MAX);
+    accumulator.azimuths = swept.len();
+    let plan = SweepPlan::new(swept, 4, PlanLimits::binding(u64::MAX))?;
+    Ok(linesweep_core::cpu::run_two_pass(&grid, swept, &plan, &condenser, &accumulator))
 }
