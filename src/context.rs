@@ -60,24 +60,13 @@ impl GpuContext {
     }
 
     async fn new_async() -> Result<Self, RuntimeError> {
-        // Vulkan, Metal and DX12 unless WGPU_BACKEND asks for others: probing GL through EGL
-        // on a headless machine only prints noise.
-        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-        descriptor.backends = wgpu::Backends::PRIMARY;
-        let instance = wgpu::Instance::new(descriptor.with_env());
+        let instance = instance();
         let wanted = std::env::var("LINESWEEP_ADAPTER")
             .ok()
             .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
             .filter(|s| !s.is_empty());
         let adapter = match &wanted {
-            Some(name) => {
-                let needle = name.to_lowercase();
-                let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
-                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&needle)).ok_or_else(
-                    || RuntimeError::NoAdapter(format!(" matching \"{name}\" (have: {})", names.join(", "))),
-                )?
-            }
+            Some(name) => adapter_named(&instance, name).await?,
             None => instance
                 .request_adapter(&wgpu::RequestAdapterOptions {
                     power_preference: wgpu::PowerPreference::HighPerformance,
@@ -88,6 +77,56 @@ impl GpuContext {
                 .await
                 .map_err(|e| RuntimeError::NoAdapter(format!(" ({e})")))?,
         };
+        Self::open(&adapter).await
+    }
+
+    /// Opens the devices of a multi-device run, each with its own queue. `spec` is
+    /// - `all`: one device on every GPU adapter (or on the CPU adapter where there is no GPU);
+    /// - a count `N`: N devices on the GPU adapters in turn, so with fewer adapters than N
+    ///   some adapters get several devices (on lavapipe, N devices of one adapter: the same
+    ///   code path as N GPUs);
+    /// - comma-separated substrings of adapter names, one device each (`nvidia,nvidia`).
+    pub fn open_many(spec: &str) -> Result<Vec<Self>, RuntimeError> {
+        pollster::block_on(Self::open_many_async(spec))
+    }
+
+    async fn open_many_async(spec: &str) -> Result<Vec<Self>, RuntimeError> {
+        let spec = spec.trim();
+        let instance = instance();
+        if spec.is_empty() {
+            return Err(RuntimeError::Input("the adapter list is empty (use all, a count or names)".into()));
+        }
+        let adapters: Vec<wgpu::Adapter> = if spec == "all" || spec.parse::<usize>().is_ok() {
+            let all = instance.enumerate_adapters(wgpu::Backends::PRIMARY).await;
+            let gpus: Vec<wgpu::Adapter> =
+                all.iter().filter(|a| a.get_info().device_type != wgpu::DeviceType::Cpu).cloned().collect();
+            let pool = if gpus.is_empty() { all } else { gpus };
+            if pool.is_empty() {
+                return Err(RuntimeError::NoAdapter(String::new()));
+            }
+            let count = match spec.parse::<usize>() {
+                Ok(0) => return Err(RuntimeError::Input("at least one device is needed".into())),
+                Ok(n) => n,
+                Err(_) => pool.len(),
+            };
+            (0..count).map(|i| pool[i % pool.len()].clone()).collect()
+        } else {
+            let mut picked = Vec::new();
+            for name in spec.split(',').map(str::trim) {
+                picked.push(adapter_named(&instance, name).await?);
+            }
+            picked
+        };
+        let mut contexts = Vec::with_capacity(adapters.len());
+        for adapter in &adapters {
+            contexts.push(Self::open(adapter).await?);
+        }
+        Ok(contexts)
+    }
+
+    /// Opens a device on `adapter` with its own limits, and float atomics and timestamps
+    /// where it has them.
+    async fn open(adapter: &wgpu::Adapter) -> Result<Self, RuntimeError> {
         let info = adapter.get_info();
         let features =
             adapter.features() & (wgpu::Features::SHADER_FLOAT32_ATOMIC | wgpu::Features::TIMESTAMP_QUERY);
@@ -154,4 +193,23 @@ impl GpuContext {
             Err(e) => Err(RuntimeError::Gpu(e.to_string())),
         }
     }
+}
+
+/// The instance adapters are found on: Vulkan, Metal and DX12 unless `WGPU_BACKEND` asks for
+/// others (probing GL through EGL on a headless machine only prints noise).
+fn instance() -> wgpu::Instance {
+    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+    descriptor.backends = wgpu::Backends::PRIMARY;
+    wgpu::Instance::new(descriptor.with_env())
+}
+
+/// The first adapter whose name contains `name` (any case).
+async fn adapter_named(instance: &wgpu::Instance, name: &str) -> Result<wgpu::Adapter, RuntimeError> {
+    let needle = name.to_lowercase();
+    let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+    let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+    adapters
+        .into_iter()
+        .find(|a| a.get_info().name.to_lowercase().contains(&needle))
+        .ok_or_else(|| RuntimeError::NoAdapter(format!(" matching \"{name}\" (have: {})", names.join(", "))))
 }

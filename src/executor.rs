@@ -54,13 +54,18 @@ pub struct BatchReport {
     pub sweep_ms: Option<f64>,
     /// GPU time of the gather pass, ms (two-pass only).
     pub gather_ms: Option<f64>,
+    /// Index of the device that ran the batch (0 on one device; see
+    /// [`crate::spread::run_spread`]).
+    pub device: usize,
 }
 
 /// What a run did: serialisable, for `--json` reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunReport {
-    /// Adapter name.
+    /// Adapter name (names joined by " + " for a run on several devices).
     pub adapter: String,
+    /// Devices the batches were spread over (1 unless [`crate::spread::run_spread`]).
+    pub devices: usize,
     /// Backend.
     pub backend: String,
     /// "two-pass" or "direct".
@@ -291,7 +296,11 @@ pub(crate) fn validate_shape(
 }
 
 /// Checks the job's shape and that its inputs match the kernel's user bindings.
-fn validate_job(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<(), RuntimeError> {
+pub(crate) fn validate_job(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    job: &SweepJob<'_>,
+) -> Result<(), RuntimeError> {
     validate_shape(ctx, kernel, &job.shape())?;
     let limit = ctx.plan_limits().max_binding_bytes;
     if job.inputs.len() != kernel.user_bindings.len() {
@@ -340,12 +349,8 @@ fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
     }
 }
 
-fn execute(
-    ctx: &GpuContext,
-    kernel: &Kernel,
-    job: &SweepJob<'_>,
-    start: Instant,
-) -> Result<RunOutput, RuntimeError> {
+/// Uploads the job's inputs to `ctx` and builds the run's pipelines and buffers there.
+pub(crate) fn core_for(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> SweepCore {
     let user_buffers: Vec<wgpu::Buffer> = job
         .inputs
         .iter()
@@ -357,16 +362,25 @@ fn execute(
             storage_buffer(ctx, "user input", &padded)
         })
         .collect();
-    let shape = job.shape();
     let pipelines = Arc::new(SweepPipelines::new(ctx, kernel));
-    let core = SweepCore::new(ctx, kernel, pipelines, &shape, &user_buffers.iter().collect::<Vec<_>>());
+    SweepCore::new(ctx, kernel, pipelines, &job.shape(), &user_buffers.iter().collect::<Vec<_>>())
+}
+
+fn execute(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    job: &SweepJob<'_>,
+    start: Instant,
+) -> Result<RunOutput, RuntimeError> {
+    let core = core_for(ctx, kernel, job);
+    let shape = job.shape();
     let mut batches = Vec::new();
     let mut finish_ms = None;
     let total = job.patterns.len() as u32;
     for (index, batch) in job.plan.batches.iter().enumerate() {
         let last = index + 1 == job.plan.batches.len();
         // One submission per batch: its timestamps are read before the next batch starts.
-        let resources = core.batch(ctx, kernel, &shape, index, total)?;
+        let resources = core.batch(ctx, kernel, &shape, (index, index == 0), total)?;
         let passes = core.passes(last);
         let timer = Timer::new(ctx, 2 * passes.total() as u32);
         let mut encoder =
@@ -395,12 +409,13 @@ fn execute(
             bytes: batch.bytes(),
             sweep_ms: times.first().copied(),
             gather_ms: if passes.gathers > 0 { span(1..first_finish) } else { None },
+            device: 0,
         });
     }
     finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), finish_ms, start)
 }
 
-fn finalize(
+pub(crate) fn finalize(
     ctx: &GpuContext,
     kernel: &Kernel,
     job: &SweepJob<'_>,
@@ -429,6 +444,7 @@ fn finalize(
         .sum::<Option<f64>>();
     let report = RunReport {
         adapter: ctx.summary.name.clone(),
+        devices: 1,
         backend: ctx.summary.backend.clone(),
         mode: match kernel.mode {
             Mode::TwoPass => "two-pass",

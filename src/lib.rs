@@ -15,6 +15,7 @@ mod gpu;
 pub mod io;
 pub mod pointwise;
 pub mod prepared;
+pub mod spread;
 
 pub use context::{AdapterSummary, GpuContext};
 pub use error::RuntimeError;

@@ -243,13 +243,14 @@ impl SweepCore {
         }
     }
 
-    /// Uploads batch `index`'s tables and builds its bind groups.
+    /// Uploads batch `index`'s tables and builds its bind groups; `first` marks the first
+    /// batch this core runs (its gather starts the accumulator state).
     pub(crate) fn batch(
         &self,
         ctx: &GpuContext,
         kernel: &Kernel,
         shape: &SweepShape<'_>,
-        index: usize,
+        (index, first): (usize, bool),
         directions_swept: u32,
     ) -> Result<BatchResources, RuntimeError> {
         let batch = &shape.plan.batches[index];
@@ -273,7 +274,7 @@ impl SweepCore {
                     .u32s("part_count", &[batch.parts.len() as u32])
                     .u32s("ray_count", &[batch.rays() as u32])
                     .u32s("thread_count", &[threads as u32])
-                    .u32s("first_batch", &[(index == 0) as u32])
+                    .u32s("first_batch", &[first as u32])
                     .u32s("directions_swept", &[directions_swept]);
                 let params = storage_buffer(ctx, "params", &w.finish());
                 self.frame_group(ctx, [&params, &tables[0], &tables[1], &tables[2]], cells)
@@ -326,6 +327,25 @@ impl SweepCore {
         BatchPasses {
             gathers: if self.pipelines.gather.is_some() { windows } else { 0 },
             finishes: if self.pipelines.finish.is_some() && finish { windows } else { 0 },
+        }
+    }
+
+    /// The buffer holding the accumulated words that runs on several devices sum: the
+    /// accumulator state (two-pass), the store's atomics (direct with a finish pass) or the
+    /// output (direct without one).
+    pub(crate) fn accumulated(&self) -> &wgpu::Buffer {
+        match (self.direct, self.pipelines.finish.is_some()) {
+            (true, false) => &self.buffers.output,
+            _ => &self.buffers.acc_state,
+        }
+    }
+
+    /// Records only the finish passes of `batch` (its cell windows and parameters).
+    pub(crate) fn record_finish(&self, encoder: &mut wgpu::CommandEncoder, batch: &BatchResources) {
+        if let Some(pipeline) = &self.pipelines.finish {
+            for (c, g) in self.chunks.iter().zip(&batch.groups) {
+                encode_pass(encoder, pipeline, [g, &self.user_group], c.end - c.start, self.dispatch, None);
+            }
         }
     }
 
@@ -453,7 +473,7 @@ impl PreparedSweep {
         let core = SweepCore::new(ctx, kernel, pipelines, shape, user_buffers);
         let swept = directions_swept(shape.plan);
         let batches = (0..shape.plan.batches.len())
-            .map(|i| core.batch(ctx, kernel, shape, i, swept[i]))
+            .map(|i| core.batch(ctx, kernel, shape, (i, i == 0), swept[i]))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             core,

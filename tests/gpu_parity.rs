@@ -199,3 +199,69 @@ fn sample_count_3d_snap_is_exact_in_many_batches() {
 fn sample_count_5d_snap_is_exact() {
     check_sample_count(vec![4, 3, 5, 3, 4], 12, None);
 }
+
+/// Devices for the multi-device tests: two on whatever adapter there is (two devices of one
+/// lavapipe adapter run the same code path as two GPUs).
+fn two_devices() -> Option<Vec<linesweep::GpuContext>> {
+    common::gpu()?;
+    Some(linesweep::GpuContext::open_many("2").expect("a second device on the adapter"))
+}
+
+#[test]
+fn votes_spread_over_two_devices_equal_one_device_exactly() {
+    use linesweep::spread::run_spread;
+    let Some(devices) = two_devices() else { return };
+    let grid = CellGrid::new(vec![20, 14, 9]).unwrap();
+    let pats = patterns(&grid, 7, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
+    let plan = SweepPlan::new(&pats, 0, PlanLimits::binding(4096)).unwrap();
+    assert!(plan.batches.len() >= 4, "{} batches", plan.batches.len());
+    let condenser = SampleCount { grid: &grid, patterns: &pats };
+    let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).unwrap();
+    let job = SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[] };
+    let one = run(&devices[0], &k, &job).unwrap();
+    let spread = run_spread(&devices, &k, &job).unwrap();
+    assert_eq!(spread.report.devices, 2);
+    assert!(spread.report.batches.iter().any(|b| b.device == 1), "the second device swept batches");
+    assert_eq!(spread.report.batches.len(), plan.batches.len());
+    assert_eq!(spread.words_u32(), one.words_u32());
+    assert!(one.words_u32().iter().all(|&c| c == (7 << 16) | 7), "every cell has one sample per direction");
+}
+
+#[test]
+fn obscurance_spread_over_two_devices_equals_one_device() {
+    use linesweep::apps::ao::scene::builtin_scene;
+    use linesweep::apps::ao::{AoAccumulation, AoParams, sweep, sweep_spread};
+    let Some(devices) = two_devices() else { return };
+    let depth = builtin_scene(96, 64);
+    for accumulation in [AoAccumulation::Direct, AoAccumulation::TwoPass] {
+        let params = AoParams { directions: 12, accumulation, ..Default::default() };
+        let one = sweep(&devices[0], &depth, &params).unwrap();
+        let spread = sweep_spread(&devices, &depth, &params).unwrap();
+        assert_eq!(spread.report.devices, 2, "{accumulation:?}");
+        let worst = one
+            .ao
+            .iter()
+            .zip(&spread.ao)
+            .map(|(a, b)| if a.is_nan() && b.is_nan() { 0.0 } else { (a - b).abs() })
+            .fold(0.0f32, f32::max);
+        assert!(worst <= 1e-5, "{accumulation:?}: |spread - one| = {worst}");
+    }
+}
+
+#[test]
+fn accumulations_that_do_not_combine_refuse_several_devices() {
+    use linesweep::spread::{run_spread, share_batches};
+    let Some(devices) = two_devices() else { return };
+    let grid = CellGrid::new(vec![16, 12]).unwrap();
+    let pats = patterns(&grid, 6, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
+    let f = field(&grid);
+    let condenser = RunningMax { grid: &grid, field: &f };
+    let k = kernel::two_pass(KernelOptions::new(2), &condenser, &MaxOverDirections).unwrap();
+    let plan = SweepPlan::new(&pats, k.sweep_data_bytes, PlanLimits::binding(512)).unwrap();
+    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&f)];
+    let job = SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &inputs };
+    let err = run_spread(&devices, &k, &job).unwrap_err();
+    assert!(err.to_string().contains("does not say how partial results combine"), "{err}");
+    assert_eq!(share_batches(&[5, 9, 1, 4], 2), vec![vec![1, 2], vec![0, 3]], "loads 10 and 9");
+    assert_eq!(share_batches(&[3, 3, 3], 4), vec![vec![0], vec![1], vec![2], vec![]]);
+}

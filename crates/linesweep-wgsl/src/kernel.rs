@@ -4,6 +4,7 @@
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 
 use crate::error::CodegenError;
+use crate::traits::WordSum;
 use crate::traits::{
     Access, Accumulator, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
     ParameterValue, RayMemory, format_f32,
@@ -97,6 +98,10 @@ pub struct Kernel {
     /// Direct mode with a [`DirectFinish`] pass: `output_bytes` is then the finished output per
     /// cell and `state_bytes` the store's atomic words per cell.
     pub direct_finish: bool,
+    /// How the accumulated words of runs over disjoint sets of directions combine (from
+    /// [`crate::Accumulator::combine`] or [`DirectStore::combine`]); `None`: they do not,
+    /// and the kernel runs on one device only.
+    pub combine: Option<WordSum>,
 }
 
 #[derive(Debug, Clone)]
@@ -384,6 +389,7 @@ fn finish(
         output_bytes: sizes.2,
         float_atomics,
         direct_finish,
+        combine: None,
     })
 }
 
@@ -506,7 +512,8 @@ pub fn two_pass(
         crate::types::stride_of(&accumulator.state()) as u64,
         crate::types::stride_of(&accumulator.output()) as u64,
     );
-    finish(asm, options, Mode::TwoPass, bindings, sizes, false, false)
+    let kernel = finish(asm, options, Mode::TwoPass, bindings, sizes, false, false)?;
+    Ok(Kernel { combine: accumulator.combine(), ..kernel })
 }
 
 /// A direct-mode kernel: `sweep` hands each sample's sweep data to the store's atomics.
@@ -582,5 +589,6 @@ fn direct_kernel(
         }
         None => (0, 0, words),
     };
-    finish(asm, options, Mode::Direct, bindings, sizes, float_atomics, finisher.is_some())
+    let kernel = finish(asm, options, Mode::Direct, bindings, sizes, float_atomics, finisher.is_some())?;
+    Ok(Kernel { combine: store.combine(), ..kernel })
 }

@@ -18,6 +18,6 @@ pub use kernel::{Kernel, KernelOptions, Mode};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
     Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
-    ParameterValue, RayMemory,
+    ParameterValue, RayMemory, WordSum,
 };
 pub use types::{StructDef, StructLayout, StructWriter, WgslType};

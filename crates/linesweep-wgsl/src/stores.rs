@@ -1,6 +1,6 @@
 //! Ready direct-mode stores: atomic counters and sums.
 
-use crate::traits::{DirectOutput, DirectStore};
+use crate::traits::{DirectOutput, DirectStore, WordSum};
 
 /// Adds a `u32` sweep datum to `output[sample.cell]` with `atomicAdd`. Combined with packed
 /// data (e.g. `(1u << 16u) | vote`) this is the 16/16-bit vote counter of thesis alg. 16.
@@ -16,6 +16,9 @@ impl DirectStore for AtomicAddU32 {
     }
     fn store(&self) -> String {
         "if (sample.cell != NO_CELL) { atomicAdd(&output[sample.cell], data); }".into()
+    }
+    fn combine(&self) -> Option<WordSum> {
+        Some(WordSum::U32)
     }
 }
 
@@ -40,6 +43,9 @@ impl DirectStore for AtomicAddF32 {
         } else {
             "if (sample.cell != NO_CELL) { atomic_add_f32_cas(sample.cell, data); }".into()
         }
+    }
+    fn combine(&self) -> Option<WordSum> {
+        Some(WordSum::F32)
     }
     fn helpers(&self) -> String {
         if self.native {

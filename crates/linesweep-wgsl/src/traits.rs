@@ -233,6 +233,13 @@ pub trait Accumulator {
     fn gathers(&self) -> String {
         "return true;".into()
     }
+    /// How the states of runs over disjoint sets of directions combine, if they do: `Some`
+    /// when the state is words that `add` only adds to, starting from the zeros `begin`
+    /// returns, so that the states of several devices sum word by word to the state of one
+    /// run (default `None`: the kernel runs on one device only).
+    fn combine(&self) -> Option<WordSum> {
+        None
+    }
     /// Static parameters.
     fn parameters(&self) -> Vec<Parameter> {
         Vec::new()
@@ -245,6 +252,16 @@ pub trait Accumulator {
     fn helpers(&self) -> String {
         String::new()
     }
+}
+
+/// How per-cell accumulator words from several devices combine: summed word by word as
+/// `u32` (wrapping, e.g. vote counters) or as `f32` (e.g. obscurance sums).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WordSum {
+    /// Words are `u32`, summed.
+    U32,
+    /// Words are `f32` bits, summed as `f32`.
+    F32,
 }
 
 /// The output buffer of a direct-mode kernel (`@group(0) @binding(4) var<storage, read_write> output`).
@@ -268,6 +285,11 @@ pub trait DirectStore {
     }
     /// Body of `direct_store`.
     fn store(&self) -> String;
+    /// How the words of runs over disjoint sets of directions combine (see
+    /// [`Accumulator::combine`]; default `None`).
+    fn combine(&self) -> Option<WordSum> {
+        None
+    }
     /// Static parameters.
     fn parameters(&self) -> Vec<Parameter> {
         Vec::new()

@@ -16,7 +16,7 @@
 
 use linesweep_core::cpu::CpuAccumulator;
 use linesweep_core::pattern::SweepPattern;
-use linesweep_wgsl::{Accumulator, Binding, Parameter, ParameterValue, WgslType};
+use linesweep_wgsl::{Accumulator, Binding, Parameter, ParameterValue, WgslType, WordSum};
 
 use super::AoError;
 use super::estimator::depth_valid;
@@ -113,6 +113,10 @@ impl Accumulator for SkyAccumulator<'_> {
     }
     fn begin(&self) -> String {
         "return vec4<f32>(0.0);".into()
+    }
+    fn combine(&self) -> Option<WordSum> {
+        // A sum from zero: the states of disjoint direction sets add up.
+        Some(WordSum::F32)
     }
     fn add(&self) -> String {
         r#"let turns = fract(azimuth[direction] / 6.283185307179586);

@@ -396,6 +396,33 @@ pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<Ao
     Ok(AoOutput { ao: out.values_f32(), report: out.report })
 }
 
+/// Line-sweep AO with the directions spread over several devices
+/// ([`crate::spread::run_spread`]; see [`GpuContext::open_many`]). The kernel is built for
+/// the first device, so the devices must agree on float atomics; the result equals
+/// [`sweep()`] up to the order of float additions.
+pub fn sweep_spread(
+    contexts: &[GpuContext],
+    depth: &DepthMap,
+    params: &AoParams,
+) -> Result<AoOutput, AoError> {
+    let Some(first) = contexts.first() else {
+        return Err(AoError::Input("no device to run on".into()));
+    };
+    if contexts.iter().any(|c| c.summary.float32_atomics != first.summary.float32_atomics) {
+        return Err(AoError::Input(
+            "the devices differ in float atomics; spread AO over alike devices".into(),
+        ));
+    }
+    let (grid, patterns) = patterns(depth, params)?;
+    let k = sweep_kernel(first, depth, params, &patterns)?;
+    // One progressive step per device: at least as many batches as devices.
+    let plan = SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
+    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
+    let job = SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs };
+    let out = crate::spread::run_spread(contexts, &k, &job)?;
+    Ok(AoOutput { ao: out.values_f32(), report: out.report })
+}
+
 /// The GPU kernel of an AO run over `depth` (its size, and its nearest depth under the
 /// pinhole camera) with `patterns`: direct accumulation where [`AoAccumulation`] allows it.
 fn sweep_kernel(

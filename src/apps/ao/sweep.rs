@@ -15,6 +15,7 @@ use std::collections::VecDeque;
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
 use linesweep_wgsl::{
     Accumulator, Binding, Condenser, DirectFinish, Parameter, ParameterValue, RayMemory, StructDef, WgslType,
+    WordSum,
 };
 
 use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
@@ -274,6 +275,10 @@ impl Accumulator for ObscuranceAccumulator<'_> {
     }
     fn begin(&self) -> String {
         "return 0.0;".into()
+    }
+    fn combine(&self) -> Option<WordSum> {
+        // A sum from zero: the states of disjoint direction sets add up.
+        Some(WordSum::F32)
     }
     fn add(&self) -> String {
         "*state += data;".into()
