@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::gpu::{Timer, read_buffer, storage_buffer};
+use crate::gpu::{Timer, read_buffer, scoped, storage_buffer};
 use crate::prepared::{SweepCore, SweepPipelines, SweepShape};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
@@ -229,16 +229,7 @@ pub(crate) fn batch_tables(
 pub fn run(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<RunOutput, RuntimeError> {
     let start = Instant::now();
     validate_job(ctx, kernel, job)?;
-    let device = &ctx.device;
-    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-    let result = execute(ctx, kernel, job, start);
-    let oom_error = pollster::block_on(oom.pop());
-    let validation_error = pollster::block_on(scope.pop());
-    if let Some(e) = validation_error.or(oom_error) {
-        return Err(RuntimeError::Gpu(e.to_string()));
-    }
-    result
+    scoped(ctx, || execute(ctx, kernel, job, start))
 }
 
 /// Checks that the grid, patterns and plan suit `kernel` and fit `ctx`'s device.

@@ -125,3 +125,20 @@ pub(crate) fn zeroed_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::
         mapped_at_creation: false,
     })
 }
+
+/// Runs `f`, which creates or records GPU work on `ctx`'s device, turning the validation and
+/// out-of-memory errors wgpu reports meanwhile into a [`RuntimeError::Gpu`].
+pub(crate) fn scoped<T>(
+    ctx: &GpuContext,
+    f: impl FnOnce() -> Result<T, RuntimeError>,
+) -> Result<T, RuntimeError> {
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let oom = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let result = f();
+    let oom_error = pollster::block_on(oom.pop());
+    let validation_error = pollster::block_on(scope.pop());
+    match validation_error.or(oom_error) {
+        Some(e) => Err(RuntimeError::Gpu(e.to_string())),
+        None => result,
+    }
+}

@@ -16,7 +16,7 @@ use linesweep_wgsl::{Access, Kernel, Mode, StructWriter};
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{batch_tables, sweep_threads, to_u32, validate_shape};
-use crate::gpu::{dispatch_size, storage_buffer, storage_entry, zeroed_buffer};
+use crate::gpu::{dispatch_size, scoped, storage_buffer, storage_entry, zeroed_buffer};
 
 /// What a sweep runs over: the grid of output cells, one pattern per direction and the plan.
 #[derive(Debug, Clone, Copy)]
@@ -451,35 +451,18 @@ impl PreparedSweep {
                 b.usage()
             )));
         }
-        let device = &ctx.device;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let built = Self::build(ctx, kernel, pipelines, shape, user_buffers);
-        let oom_error = pollster::block_on(oom.pop());
-        let validation_error = pollster::block_on(scope.pop());
-        if let Some(e) = validation_error.or(oom_error) {
-            return Err(RuntimeError::Gpu(e.to_string()));
-        }
-        built
-    }
-
-    fn build(
-        ctx: &GpuContext,
-        kernel: &Kernel,
-        pipelines: Arc<SweepPipelines>,
-        shape: &SweepShape<'_>,
-        user_buffers: &[&wgpu::Buffer],
-    ) -> Result<Self, RuntimeError> {
-        let core = SweepCore::new(ctx, kernel, pipelines, shape, user_buffers);
-        let swept = directions_swept(shape.plan);
-        let batches = (0..shape.plan.batches.len())
-            .map(|i| core.batch(ctx, kernel, shape, (i, i == 0), swept[i]))
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self {
-            core,
-            batches,
-            steps: shape.plan.steps.clone(),
-            output_bytes: shape.grid.len() as u64 * kernel.output_bytes,
+        scoped(ctx, || {
+            let core = SweepCore::new(ctx, kernel, pipelines, shape, user_buffers);
+            let swept = directions_swept(shape.plan);
+            let batches = (0..shape.plan.batches.len())
+                .map(|i| core.batch(ctx, kernel, shape, (i, i == 0), swept[i]))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(Self {
+                core,
+                batches,
+                steps: shape.plan.steps.clone(),
+                output_bytes: shape.grid.len() as u64 * kernel.output_bytes,
+            })
         })
     }
 

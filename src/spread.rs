@@ -10,7 +10,7 @@ use linesweep_wgsl::{Kernel, WordSum};
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{BatchReport, RunOutput, SweepJob, core_for, finalize, run, validate_job};
-use crate::gpu::{Timer, read_buffer};
+use crate::gpu::{Timer, read_buffer, scoped};
 
 /// Samples each batch sweeps (the work it gives a device).
 fn batch_samples(job: &SweepJob<'_>) -> Vec<u64> {
@@ -88,7 +88,32 @@ pub fn run_spread(
     for ctx in &contexts[..used] {
         validate_job(ctx, kernel, job)?;
     }
-    let shares = share_batches(&samples, used);
+    scoped_all(
+        &contexts[..used],
+        Box::new(|| spread(&contexts[..used], kernel, job, words, (&samples, start))),
+    )
+}
+
+/// Runs `f` with every device's validation and out-of-memory errors captured.
+fn scoped_all<'a, T>(
+    contexts: &[GpuContext],
+    f: Box<dyn FnOnce() -> Result<T, RuntimeError> + 'a>,
+) -> Result<T, RuntimeError> {
+    match contexts.split_first() {
+        None => f(),
+        Some((ctx, rest)) => scoped(ctx, || scoped_all(rest, f)),
+    }
+}
+
+fn spread(
+    contexts: &[GpuContext],
+    kernel: &Kernel,
+    job: &SweepJob<'_>,
+    words: WordSum,
+    (samples, start): (&[u64], Instant),
+) -> Result<RunOutput, RuntimeError> {
+    let used = contexts.len();
+    let shares = share_batches(samples, used);
     let shape = job.shape();
     let total = job.patterns.len() as u32;
     let mut cores = Vec::with_capacity(used);
@@ -160,7 +185,7 @@ pub fn run_spread(
     batches.sort_by_key(|b| b.device);
     let mut out =
         finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), None, start)?;
-    let mut names: Vec<&str> = contexts[..used].iter().map(|c| c.summary.name.as_str()).collect();
+    let mut names: Vec<&str> = contexts.iter().map(|c| c.summary.name.as_str()).collect();
     names.dedup();
     out.report.adapter = names.join(" + ");
     out.report.devices = used;

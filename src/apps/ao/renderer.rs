@@ -317,14 +317,7 @@ impl AoRenderer {
                     beginning_of_pass_write_index: Some(0),
                     end_of_pass_write_index: Some(1),
                 });
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("AO depth copy"),
-                    timestamp_writes: timestamps,
-                });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &group, &[]);
-                pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
-                drop(pass);
+                self.record_image_pass(encoder, "AO depth copy", pipeline, &group, timestamps);
                 if let Some(t) = &self.timer {
                     encoder.resolve_query_set(&t.set, 0..2, &t.resolve, 0);
                 }
@@ -407,14 +400,26 @@ impl AoRenderer {
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&view) },
             ],
         });
+        self.record_image_pass(encoder, "AO to texture", pipeline, &group, None);
+        Ok(())
+    }
+
+    /// Records a pass of one 8x8 workgroup per tile of the image.
+    fn record_image_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        label: &str,
+        pipeline: &wgpu::ComputePipeline,
+        group: &wgpu::BindGroup,
+        timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
+    ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("AO to texture"),
-            timestamp_writes: None,
+            label: Some(label),
+            timestamp_writes: timestamps,
         });
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &group, &[]);
+        pass.set_bind_group(0, group, &[]);
         pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
-        Ok(())
     }
 
     fn check_texture(
