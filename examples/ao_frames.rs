@@ -231,8 +231,7 @@ pub(crate) fn run_frames(
         };
         renderer.record(&mut encoder, ctx, depth)?;
         if cpu_device {
-            // lavapipe takes timestamps when llvmpipe flushes its command scene, not when the
-            // compute work starts, so they under-report: time the submission to completion.
+            // No trustworthy timestamps on CPU devices (lavapipe): time the submission.
             ctx.wait()?;
             let start = Instant::now();
             ctx.queue.submit([encoder.finish()]);

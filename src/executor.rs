@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::gpu::{Timer, read_buffer, scoped, storage_buffer};
+use crate::gpu::{Timer, read_buffer, scoped, storage_buffer, submit_timed};
 use crate::prepared::{SweepCore, SweepPipelines, SweepShape};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
@@ -50,13 +50,26 @@ pub struct BatchReport {
     pub threads: u64,
     /// Device bytes the batch needs.
     pub bytes: u64,
-    /// GPU time of the sweep pass, ms (None without timestamps).
+    /// GPU time of the sweep pass, ms; with [`Timing::Wall`] the wall time of the batch's
+    /// whole submission.
     pub sweep_ms: Option<f64>,
     /// GPU time of the gather pass, ms (two-pass only).
     pub gather_ms: Option<f64>,
     /// Index of the device that ran the batch (0 on one device; see
     /// [`crate::spread::run_spread`]).
     pub device: usize,
+}
+
+/// How a run's GPU times were taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Timing {
+    /// GPU timestamps around each pass.
+    Timestamps,
+    /// The wall time of each batch's submission to its completion, in `sweep_ms` (gathers and
+    /// finish included): on CPU devices, whose timestamps are not trustworthy, and on devices
+    /// without timestamps.
+    Wall,
 }
 
 /// What a run did: serialisable, for `--json` reports.
@@ -91,6 +104,8 @@ pub struct RunReport {
     pub finish_ms: Option<f64>,
     /// Sum of all GPU pass times, ms.
     pub gpu_ms: Option<f64>,
+    /// How the times were taken.
+    pub timing: Timing,
     /// Wall time of the whole run including uploads and readback, ms.
     pub wall_ms: f64,
 }
@@ -367,6 +382,7 @@ fn execute(
     let shape = job.shape();
     let mut batches = Vec::new();
     let mut finish_ms = None;
+    let mut wall_timed = false;
     let total = job.patterns.len() as u32;
     for (index, batch) in job.plan.batches.iter().enumerate() {
         let last = index + 1 == job.plan.batches.len();
@@ -377,18 +393,9 @@ fn execute(
         let mut encoder =
             ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
         core.record_batch(&mut encoder, &resources, last, &|i| timer.as_ref().map(|t| t.writes(i as u32)));
-        if let Some(t) = &timer {
-            t.resolve(&mut encoder);
-        }
-        ctx.queue.submit([encoder.finish()]);
-        let times = match &timer {
-            Some(t) => t.read(ctx)?,
-            None => {
-                ctx.wait()?;
-                Vec::new()
-            }
-        };
-        let span = |r: Range<usize>| (times.len() >= r.end).then(|| times[r].iter().sum::<f64>());
+        let times = submit_timed(ctx, encoder, timer.as_ref())?;
+        let span =
+            |r: Range<usize>| (timer.is_some() && times.len() >= r.end).then(|| times[r].iter().sum::<f64>());
         let first_finish = 1 + passes.gathers;
         if passes.finishes > 0 {
             finish_ms = span(first_finish..first_finish + passes.finishes);
@@ -402,8 +409,10 @@ fn execute(
             gather_ms: if passes.gathers > 0 { span(1..first_finish) } else { None },
             device: 0,
         });
+        wall_timed = timer.is_none();
     }
-    finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), finish_ms, start)
+    let timing = if wall_timed { Timing::Wall } else { Timing::Timestamps };
+    finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), (finish_ms, timing), start)
 }
 
 pub(crate) fn finalize(
@@ -412,7 +421,7 @@ pub(crate) fn finalize(
     job: &SweepJob<'_>,
     output: &wgpu::Buffer,
     (batches, cell_chunks): (Vec<BatchReport>, usize),
-    finish_ms: Option<f64>,
+    (finish_ms, timing): (Option<f64>, Timing),
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
     let bytes = job.grid.len() as u64 * kernel.output_bytes;
@@ -431,7 +440,7 @@ pub(crate) fn finalize(
     let gpu_ms = batches
         .iter()
         .map(|b| b.sweep_ms.map(|s| s + b.gather_ms.unwrap_or(0.0)))
-        .chain([finish_ms.or(if kernel.mode == Mode::Direct { Some(0.0) } else { None })])
+        .chain([finish_ms.or((kernel.mode == Mode::Direct || timing == Timing::Wall).then_some(0.0))])
         .sum::<Option<f64>>();
     let report = RunReport {
         adapter: ctx.summary.name.clone(),
@@ -451,6 +460,7 @@ pub(crate) fn finalize(
         cell_chunks,
         finish_ms,
         gpu_ms,
+        timing,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     Ok(RunOutput { output: data, report })

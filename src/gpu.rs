@@ -39,8 +39,13 @@ pub(crate) struct Timer {
 }
 
 impl Timer {
+    /// Timestamp queries for `count / 2` passes, where the device has trustworthy timestamps:
+    /// `None` without `TIMESTAMP_QUERY` and on CPU devices. lavapipe takes a timestamp when
+    /// llvmpipe flushes its command scene, not when the compute work starts, and was seen
+    /// reporting 6 ms for a sweep that kept it busy for 6 s; there [`submit_timed`] times the
+    /// whole submission by the wall clock instead.
     pub(crate) fn new(ctx: &GpuContext, count: u32) -> Option<Self> {
-        if !ctx.summary.timestamps {
+        if !ctx.summary.timestamps || ctx.summary.device_type == "Cpu" {
             return None;
         }
         let device = &ctx.device;
@@ -140,5 +145,29 @@ pub(crate) fn scoped<T>(
     match validation_error.or(oom_error) {
         Some(e) => Err(RuntimeError::Gpu(e.to_string())),
         None => result,
+    }
+}
+
+/// Submits `encoder` and waits for it: with a `timer`, the milliseconds of each of its passes
+/// (from the timestamps, resolved into the encoder here); without, one figure, the wall time
+/// from submission to completion (the queue is drained first).
+pub(crate) fn submit_timed(
+    ctx: &GpuContext,
+    mut encoder: wgpu::CommandEncoder,
+    timer: Option<&Timer>,
+) -> Result<Vec<f64>, RuntimeError> {
+    match timer {
+        Some(t) => {
+            t.resolve(&mut encoder);
+            ctx.queue.submit([encoder.finish()]);
+            t.read(ctx)
+        }
+        None => {
+            ctx.wait()?;
+            let start = std::time::Instant::now();
+            ctx.queue.submit([encoder.finish()]);
+            ctx.wait()?;
+            Ok(vec![start.elapsed().as_secs_f64() * 1e3])
+        }
     }
 }

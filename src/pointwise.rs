@@ -14,7 +14,9 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::gpu::{Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, zeroed_buffer};
+use crate::gpu::{
+    Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, submit_timed, zeroed_buffer,
+};
 
 /// Workgroup size every pointwise shader declares.
 pub const POINTWISE_WORKGROUP: u32 = 64;
@@ -28,7 +30,8 @@ pub const CPU_DISPATCH_THREADS: u64 = 1 << 16;
 pub struct PointwiseOutput {
     /// Output buffer contents.
     pub output: Vec<u8>,
-    /// GPU time of the pass, ms (None without timestamps).
+    /// GPU time of the passes, ms: timestamps, or on CPU devices and without timestamps the
+    /// wall time of each dispatch's submission.
     pub gpu_ms: Option<f64>,
     /// Wall time including uploads and readback, ms.
     pub wall_ms: f64,
@@ -126,17 +129,8 @@ pub fn run_pointwise(
                 dispatch_size(n, POINTWISE_WORKGROUP, ctx.summary.max_compute_workgroups_per_dimension);
             pass.dispatch_workgroups(x, y, 1);
         }
-        if let Some(t) = &timer {
-            t.resolve(&mut encoder);
-        }
-        ctx.queue.submit([encoder.finish()]);
-        match &timer {
-            Some(t) => {
-                let ms = t.read(ctx)?.first().copied();
-                gpu_ms = ms.map(|ms| gpu_ms.unwrap_or(0.0) + ms);
-            }
-            None => ctx.wait()?,
-        }
+        let ms = submit_timed(ctx, encoder, timer.as_ref())?.first().copied();
+        gpu_ms = ms.map(|ms| gpu_ms.unwrap_or(0.0) + ms);
     }
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("pointwise readback"),

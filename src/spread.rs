@@ -9,7 +9,7 @@ use linesweep_wgsl::{Kernel, WordSum};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::executor::{BatchReport, RunOutput, SweepJob, core_for, finalize, run, validate_job};
+use crate::executor::{BatchReport, RunOutput, SweepJob, Timing, core_for, finalize, run, validate_job};
 use crate::gpu::{Timer, read_buffer, scoped};
 
 /// Samples each batch sweeps (the work it gives a device).
@@ -183,8 +183,17 @@ fn spread(
     core.record_finish(&mut encoder, last_of_first.as_ref().expect("the first device has a batch"));
     ctx.queue.submit([encoder.finish()]);
     batches.sort_by_key(|b| b.device);
-    let mut out =
-        finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), None, start)?;
+    let timing =
+        if contexts.iter().all(|c| Timer::new(c, 2).is_some()) { Timing::Timestamps } else { Timing::Wall };
+    let mut out = finalize(
+        ctx,
+        kernel,
+        job,
+        &core.buffers.output,
+        (batches, core.chunks.len()),
+        (None, timing),
+        start,
+    )?;
     let mut names: Vec<&str> = contexts.iter().map(|c| c.summary.name.as_str()).collect();
     names.dedup();
     out.report.adapter = names.join(" + ");

@@ -129,7 +129,8 @@ impl FrameTimer {
     const SWEEP_OFFSET: u64 = wgpu::QUERY_RESOLVE_BUFFER_ALIGNMENT;
 
     fn new(ctx: &GpuContext) -> Option<Self> {
-        ctx.summary.timestamps.then(|| Self {
+        // CPU devices' timestamps are not trustworthy (see the runtime's timer).
+        (ctx.summary.timestamps && ctx.summary.device_type != "Cpu").then(|| Self {
             set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
                 label: Some("AO frame timestamps"),
                 ty: wgpu::QueryType::Timestamp,
@@ -464,9 +465,10 @@ impl AoRenderer {
     }
 
     /// GPU milliseconds of the last submitted frame or step: the depth copy's pass (when the
-    /// last recording copied a texture) plus the sweep; `None` without timestamps. Blocks
-    /// until the submitted work is done. On lavapipe these under-report: llvmpipe takes a
-    /// timestamp when it flushes its command scene, not when the compute work starts.
+    /// last recording copied a texture) plus the sweep; `None` without timestamps and on CPU
+    /// devices (lavapipe takes a timestamp when llvmpipe flushes its command scene, not when
+    /// the compute work starts, so its timestamps under-report). Blocks until the submitted
+    /// work is done.
     pub fn read_gpu_ms(&self, ctx: &GpuContext) -> Result<Option<f64>, AoError> {
         let Some(timer) = &self.timer else { return Ok(None) };
         let bytes = self.read(ctx, &timer.resolve, timer.resolve.size())?;
