@@ -1,10 +1,10 @@
 //! `lscli ao`: line-sweep ambient obscurance of a depth map.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use linesweep::GpuContext;
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
@@ -13,12 +13,17 @@ use linesweep::apps::ao::{
     directional_occlusion, directional_occlusion_cpu, sweep, sweep_cpu,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
-use serde_json::json;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
 
 use crate::Failure;
+use crate::args::{clap_defaults, text_or_number};
+use crate::session::{InputCache, InputKey, Session};
 
-/// Line-sweep ambient obscurance from a depth map (height-field mode).
-#[derive(Debug, Args)]
+/// Line-sweep ambient obscurance from a depth map (height-field mode). The same struct holds
+/// a batch job's `inputs`, `params` and `out` (see [`crate::args`]).
+#[derive(Debug, Clone, Args, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default, rename_all = "kebab-case")]
 pub(crate) struct AoArgs {
     /// Depth map: EXR (channel Z, Y or R, else the first), 16-bit PNG (with --depth-scale),
     /// NPY float32 (H, W) or PFM. Without it, the built-in scene of --scene size is used.
@@ -30,6 +35,7 @@ pub(crate) struct AoArgs {
     /// pixels (depth along the optical axis; each pixel measures distances at its own depth,
     /// z / F world units per pixel).
     #[arg(long, default_value = "ortho:1")]
+    #[serde(deserialize_with = "text_or_number")]
     camera: String,
     /// Number of sweep directions (azimuths).
     #[arg(long, default_value_t = 16)]
@@ -39,6 +45,7 @@ pub(crate) struct AoArgs {
     estimator: EstimatorArg,
     /// Falloff R of W(d) = R / (R + d^2), world units squared, or `inf` for none.
     #[arg(long, default_value = "400")]
+    #[serde(deserialize_with = "text_or_number")]
     falloff: String,
     /// Occluders whose falloff weight is below this are dropped.
     #[arg(long, default_value_t = 0.01)]
@@ -95,30 +102,41 @@ pub(crate) struct AoArgs {
     cpu: bool,
     /// Print a JSON report.
     #[arg(long)]
-    json: bool,
+    #[serde(skip)]
+    pub(crate) json: bool,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+impl Default for AoArgs {
+    fn default() -> Self {
+        clap_defaults()
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum EstimatorArg {
     Integral,
     Largest,
     Horizon,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum PatternArg {
     Snap,
     Uniform,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum AccumulationArg {
     TwoPass,
     Direct,
     Auto,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum MethodArg {
     Sweep,
     Brute,
@@ -260,17 +278,30 @@ fn read_env(path: &Path) -> Result<EnvMap, Failure> {
     Ok(EnvMap::new(r.width, r.height, rgb)?)
 }
 
+fn depth_key(path: &Path, depth_scale: Option<f32>) -> InputKey {
+    InputKey::new("ao depth", path, format!("{depth_scale:?}"))
+}
+
+fn env_key(path: &Path) -> InputKey {
+    InputKey::new("ao environment", path, "")
+}
+
 /// `lscli ao --env`: directional occlusion, RGB output.
-fn run_directional(args: &AoArgs, env_path: &Path, start: Instant) -> Result<(), Failure> {
-    let p = params(args)?;
-    let env = read_env(env_path)?;
-    let depth = load_depth(args)?;
-    let (rgb, report) = match args.cpu {
-        true => (directional_occlusion_cpu(&depth, &p, &env, args.pre_averaged)?, None),
+fn run_directional(
+    args: &AoArgs,
+    p: &AoParams,
+    env_path: &Path,
+    session: &mut Session,
+    start: Instant,
+) -> Result<Value, Failure> {
+    let env = session.inputs.get(env_key(env_path), || read_env(env_path))?;
+    let depth = load_depth(args, &mut session.inputs)?;
+    let (rgb, report, device) = match args.cpu {
+        true => (directional_occlusion_cpu(&depth, p, &env, args.pre_averaged)?, None, "CPU reference".into()),
         false => {
-            let ctx = GpuContext::new()?;
-            let (rgb, report) = directional_occlusion(&ctx, &depth, &p, &env, args.pre_averaged)?;
-            (rgb, Some(report))
+            let ctx = session.gpu()?;
+            let (rgb, report) = directional_occlusion(ctx, &depth, p, &env, args.pre_averaged)?;
+            (rgb, Some(report), ctx.summary.name.clone())
         }
     };
     if let Some(out) = &args.out {
@@ -279,49 +310,61 @@ fn run_directional(args: &AoArgs, env_path: &Path, start: Instant) -> Result<(),
         write_raster(out, &raster, &WriteOptions::default())
             .map_err(|e| Failure { code: 1, message: e.to_string() })?;
     }
-    let summary = json!({
+    Ok(json!({
         "app": "ao", "mode": "directional occlusion", "size": [depth.width, depth.height],
         "env": env_path.display().to_string(), "pre_averaged": args.pre_averaged, "parameters": p,
-        "gpu_ms": report.as_ref().and_then(|r| r.gpu_ms), "run": report,
+        "device": device, "gpu_ms": report.as_ref().and_then(|r| r.gpu_ms), "run": report,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
-    });
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
-    } else {
-        println!(
-            "directional occlusion: {}x{}, {} directions, GPU {} ms",
-            depth.width, depth.height, p.directions, summary["gpu_ms"]
-        );
-    }
-    Ok(())
+        "output": args.out.as_ref().map(|p| p.display().to_string()),
+    }))
 }
 
-fn load_depth(args: &AoArgs) -> Result<DepthMap, Failure> {
+fn load_depth(args: &AoArgs, inputs: &mut InputCache) -> Result<Arc<DepthMap>, Failure> {
     match &args.input {
-        Some(path) => read_depth(path, args.depth_scale),
+        Some(path) => inputs.get(depth_key(path, args.depth_scale), || read_depth(path, args.depth_scale)),
         None => {
             let (w, h) = parse_size(&args.scene)?;
-            Ok(builtin_scene(w, h))
+            Ok(Arc::new(builtin_scene(w, h)))
         }
     }
 }
 
-/// Runs `lscli ao`.
-pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
-    let start = Instant::now();
-    if let Some(env) = &args.env {
-        if let Some(out) = &args.out {
-            RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
-        }
-        return run_directional(args, env, start);
+impl AoArgs {
+    /// The decoded inputs this job reads (for the batch's input cache).
+    pub(crate) fn input_keys(&self) -> Vec<InputKey> {
+        let depth = self.input.iter().map(|p| depth_key(p, self.depth_scale));
+        depth.chain(self.env.iter().map(|p| env_key(p))).collect()
     }
+
+    /// The files this job writes.
+    pub(crate) fn output_paths(&self) -> Vec<PathBuf> {
+        self.out.iter().cloned().collect()
+    }
+
+    /// Makes relative input paths relative to `inputs` and output paths to `outputs`.
+    pub(crate) fn resolve_paths(&mut self, inputs: &Path, outputs: &Path) {
+        for p in [&mut self.input, &mut self.env].into_iter().flatten() {
+            *p = inputs.join(&*p);
+        }
+        if let Some(p) = &mut self.out {
+            *p = outputs.join(&*p);
+        }
+    }
+}
+
+/// Runs one `ao` job and returns its report.
+pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Failure> {
+    let start = Instant::now();
     if let Some(out) = &args.out {
         RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
     }
     let p = params(args)?;
-    let depth = load_depth(args)?;
-    let ctx = if args.cpu { None } else { Some(GpuContext::new()?) };
-    let (ao, run_report, method_ms) = match (args.method, &ctx) {
+    if let Some(env) = &args.env {
+        return run_directional(args, &p, env, session, start);
+    }
+    let depth = load_depth(args, &mut session.inputs)?;
+    let ctx = if args.cpu { None } else { Some(session.gpu()?) };
+    let (ao, run_report, method_ms) = match (args.method, ctx) {
         (MethodArg::Sweep, Some(ctx)) => {
             let out = sweep(ctx, &depth, &p)?;
             let ms = out.report.gpu_ms;
@@ -340,7 +383,7 @@ pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
         Some(n) => {
             let reference_params = AoParams { estimator: Estimator::Integral, ..p.clone() };
             let azimuths = uniform_azimuths(n, 1.0);
-            let reference = match &ctx {
+            let reference = match ctx {
                 Some(ctx) => brute(ctx, &depth, &reference_params, &azimuths)?.ao,
                 None => brute_cpu(&depth, &reference_params, &azimuths)?,
             };
@@ -354,7 +397,9 @@ pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
     if let Some(out) = &args.out {
         write_output(out, &depth, &ao)?;
     }
-    let report = json!({
+    let finite = ao.iter().filter(|v| v.is_finite());
+    let mean = finite.clone().map(|&v| v as f64).sum::<f64>() / finite.count().max(1) as f64;
+    Ok(json!({
         "app": "ao",
         "input": args.input.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| format!("built-in scene {}", args.scene)),
         "size": [depth.width, depth.height],
@@ -362,35 +407,46 @@ pub(crate) fn run(args: &AoArgs) -> Result<(), Failure> {
         "falloff": p.falloff.radius_sq,
         "cutoff": p.falloff.cutoff,
         "method": format!("{:?}", args.method).to_lowercase(),
-        "device": ctx.as_ref().map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU reference".into()),
+        "device": ctx.map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU reference".into()),
         "gpu_ms": method_ms,
         "run": run_report,
         "compare_brute": comparison,
+        "mean_obscurance": mean,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),
-    });
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
-    } else {
-        let mean = ao.iter().filter(|v| v.is_finite()).map(|&v| v as f64).sum::<f64>()
-            / ao.iter().filter(|v| v.is_finite()).count().max(1) as f64;
+    }))
+}
+
+/// The one-line text summary of an `ao` report (two lines with `--compare-brute`).
+pub(crate) fn print_summary(report: &Value) {
+    let ms = |v: &Value| v.as_f64().map(|m| format!("{m:.3}")).unwrap_or_else(|| "-".into());
+    if report["mode"] == "directional occlusion" {
         println!(
-            "ao: {}x{} on {}, {} directions, {:?}: GPU {} ms, mean obscurance {mean:.4}",
-            depth.width,
-            depth.height,
+            "directional occlusion: {}x{} on {}, {} directions, GPU {} ms",
+            report["size"][0],
+            report["size"][1],
             report["device"].as_str().unwrap_or("?"),
-            p.directions,
-            p.estimator,
-            method_ms.map(|m| format!("{m:.3}")).unwrap_or_else(|| "-".into()),
+            report["parameters"]["directions"],
+            ms(&report["gpu_ms"])
         );
-        if let Some(c) = report["compare_brute"].as_object() {
-            println!(
-                "vs {}: RMSE {:.5}, max error {:.5}",
-                c["reference"].as_str().unwrap_or(""),
-                c["rmse"],
-                c["max_error"]
-            );
-        }
+        return;
     }
-    Ok(())
+    println!(
+        "ao: {}x{} on {}, {} directions, {}: GPU {} ms, mean obscurance {:.4}",
+        report["size"][0],
+        report["size"][1],
+        report["device"].as_str().unwrap_or("?"),
+        report["parameters"]["directions"],
+        report["parameters"]["estimator"].as_str().unwrap_or("?"),
+        ms(&report["gpu_ms"]),
+        report["mean_obscurance"].as_f64().unwrap_or(f64::NAN),
+    );
+    if let Some(c) = report["compare_brute"].as_object() {
+        println!(
+            "vs {}: RMSE {:.5}, max error {:.5}",
+            c["reference"].as_str().unwrap_or(""),
+            c["rmse"].as_f64().unwrap_or(f64::NAN),
+            c["max_error"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
 }

@@ -58,7 +58,7 @@ fn counts(flag: &str, s: &str) -> Result<Vec<usize>, Failure> {
 }
 
 /// Runs `lscli bench`.
-pub(crate) fn run(args: &BenchArgs) -> Result<(), Failure> {
+pub(crate) fn run(args: &BenchArgs, _verbosity: crate::args::Verbosity) -> Result<(), Failure> {
     let BenchApp::Ao = args.app;
     let config = AoBenchConfig {
         sizes: args.sizes.split(',').map(parse_size).collect::<Result<_, _>>()?,

@@ -25,6 +25,7 @@ use linesweep::{GpuContext, RunReport, SweepJob, run};
 use serde::Serialize;
 
 use crate::Failure;
+use crate::args::Verbosity;
 use crate::output::write_atomically;
 
 /// Binding budget of the CPU-only fallback (lavapipe's limit, so plans look alike).
@@ -280,7 +281,7 @@ fn ms(x: Option<f64>) -> String {
 }
 
 /// Runs the demonstrations, prints a table and writes `demo.json` into `out`.
-pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
+pub(crate) fn run_demo(out: &Path, json: bool, verbosity: Verbosity) -> Result<(), Failure> {
     let ctx = match GpuContext::new() {
         Ok(ctx) => Some(ctx),
         Err(e) => {
@@ -306,7 +307,7 @@ pub(crate) fn run_demo(out: &Path, json: bool) -> Result<(), Failure> {
     write_atomically(&out.join("demo.json"), text.as_bytes())?;
     if json {
         println!("{text}");
-    } else {
+    } else if verbosity.text() {
         print_table(&report);
         println!("report: {}", out.join("demo.json").display());
     }

@@ -2,6 +2,7 @@
 //! reference.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
@@ -10,12 +11,17 @@ use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
 use linesweep::apps::inpaint::scene::builtin_scene;
 use linesweep::apps::inpaint::{InpaintError, InpaintParams, Mask, Weight, compare, inpaint, inpaint_cpu};
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_raster, write_raster};
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::Failure;
+use crate::args::clap_defaults;
+use crate::session::{InputCache, InputKey, Session};
 
-/// Diffusion inpainting: fill the unknown pixels of an image from the known ones.
-#[derive(Debug, Args)]
+/// Diffusion inpainting: fill the unknown pixels of an image from the known ones. The same
+/// struct holds a batch job's `inputs`, `params` and `out` (see [`crate::args`]).
+#[derive(Debug, Clone, Args, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default, rename_all = "kebab-case")]
 pub(crate) struct InpaintArgs {
     /// Image: PNG, JPEG, EXR, NPY or PFM, grey or colour. Without --mask its alpha channel
     /// (grey+alpha or RGBA) marks the unknown pixels (alpha = 0) and the output has the colour
@@ -58,23 +64,33 @@ pub(crate) struct InpaintArgs {
     cpu: bool,
     /// Print a JSON report.
     #[arg(long)]
-    json: bool,
+    #[serde(skip)]
+    pub(crate) json: bool,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+impl Default for InpaintArgs {
+    fn default() -> Self {
+        clap_defaults()
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum WeightArg {
     Uniform,
     Inverse,
     TwoSided,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum MethodArg {
     Sweep,
     Laplace,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum CompareArg {
     Laplace,
 }
@@ -108,9 +124,15 @@ fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
     }
 }
 
+fn raster_key(path: &Path) -> InputKey {
+    InputKey::new("raster", path, "")
+}
+
 /// The image, its mask and where the mask came from.
-fn load(args: &InpaintArgs) -> Result<(Raster, Mask, String), Failure> {
-    let read = |p: &Path| read_raster(p).map_err(|e| usage(e.to_string()));
+fn load(args: &InpaintArgs, inputs: &mut InputCache) -> Result<(Raster, Mask, String), Failure> {
+    let mut read = |p: &Path| {
+        inputs.get(raster_key(p), || read_raster(p).map_err(|e| usage(e.to_string()))).map(Arc::unwrap_or_clone)
+    };
     match (&args.input, &args.mask) {
         (None, None) => {
             let (w, h) = parse_size(&args.scene)?;
@@ -126,6 +148,28 @@ fn load(args: &InpaintArgs) -> Result<(Raster, Mask, String), Failure> {
         (Some(input), None) => {
             let (colour, mask) = Mask::split_alpha(&read(input)?)?;
             Ok((colour, mask, "alpha = 0".into()))
+        }
+    }
+}
+
+impl InpaintArgs {
+    /// The decoded inputs this job reads (for the batch's input cache).
+    pub(crate) fn input_keys(&self) -> Vec<InputKey> {
+        [&self.input, &self.mask].into_iter().flatten().map(|p| raster_key(p)).collect()
+    }
+
+    /// The files this job writes.
+    pub(crate) fn output_paths(&self) -> Vec<PathBuf> {
+        self.out.iter().cloned().collect()
+    }
+
+    /// Makes relative input paths relative to `inputs` and output paths to `outputs`.
+    pub(crate) fn resolve_paths(&mut self, inputs: &Path, outputs: &Path) {
+        for p in [&mut self.input, &mut self.mask].into_iter().flatten() {
+            *p = inputs.join(&*p);
+        }
+        if let Some(p) = &mut self.out {
+            *p = outputs.join(&*p);
         }
     }
 }
@@ -146,18 +190,18 @@ fn params(args: &InpaintArgs) -> Result<InpaintParams, Failure> {
     Ok(p)
 }
 
-/// Runs `lscli inpaint`.
-pub(crate) fn run(args: &InpaintArgs) -> Result<(), Failure> {
+/// Runs one `inpaint` job and returns its report.
+pub(crate) fn execute(args: &InpaintArgs, session: &mut Session) -> Result<Value, Failure> {
     let start = Instant::now();
     if let Some(out) = &args.out {
         RasterFormat::for_writing(out).map_err(|e| usage(e.to_string()))?;
     }
     let p = params(args)?;
     let options = LaplaceOptions { tolerance: args.tolerance, ..Default::default() };
-    let (image, mask, mask_source) = load(args)?;
+    let (image, mask, mask_source) = load(args, &mut session.inputs)?;
     let gpu = args.method == MethodArg::Sweep && !args.cpu;
-    let ctx = if gpu { Some(GpuContext::new()?) } else { None };
-    let (result, sweep_report, laplace_report) = match (args.method, &ctx) {
+    let ctx: Option<&GpuContext> = if gpu { Some(session.gpu()?) } else { None };
+    let (result, sweep_report, laplace_report) = match (args.method, ctx) {
         (MethodArg::Sweep, Some(ctx)) => {
             let out = inpaint(ctx, &image, &mask, &p)?;
             (out.image, Some(out.report), None)
@@ -189,12 +233,12 @@ pub(crate) fn run(args: &InpaintArgs) -> Result<(), Failure> {
     if let Some(out) = &args.out {
         write_raster(out, &result, &WriteOptions::matching(&image)).map_err(runtime)?;
     }
-    let device = match (&ctx, args.method) {
+    let device = match (ctx, args.method) {
         (Some(ctx), _) => ctx.summary.name.clone(),
         (None, MethodArg::Sweep) => "CPU reference executor".into(),
         (None, MethodArg::Laplace) => "CPU (Laplace solver)".into(),
     };
-    let report = json!({
+    Ok(json!({
         "app": "inpaint",
         "input": args.input.as_ref().map_or_else(|| format!("built-in scene {}", args.scene), |p| p.display().to_string()),
         "mask": mask_source,
@@ -210,16 +254,11 @@ pub(crate) fn run(args: &InpaintArgs) -> Result<(), Failure> {
         "compare_laplace": comparison,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),
-    });
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
-    } else {
-        print_summary(&report);
-    }
-    Ok(())
+    }))
 }
 
-fn print_summary(report: &Value) {
+/// The text summary of an `inpaint` report.
+pub(crate) fn print_summary(report: &Value) {
     let size = &report["size"];
     println!(
         "inpaint: {}x{}, {} channels, {} unknown pixels, {} on {}",

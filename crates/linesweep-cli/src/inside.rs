@@ -1,6 +1,7 @@
 //! `lscli inside`: inside-outside voxelisation of a triangle mesh.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
@@ -12,12 +13,17 @@ use linesweep::apps::inside::{
     InsideError, InsideParams, InsidePattern, Mesh, Resolution, VoxelGrid, agreement, voxelise, voxelise_cpu,
 };
 use linesweep::io::{NpyData, Raster, WriteOptions, write_npy, write_raster};
-use serde_json::json;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
 
 use crate::Failure;
+use crate::args::{clap_defaults, text_or_number};
+use crate::session::{InputCache, InputKey, Session};
 
-/// Inside-outside voxelisation of a triangle mesh by voting rays (thesis ch. 7).
-#[derive(Debug, Args)]
+/// Inside-outside voxelisation of a triangle mesh by voting rays (thesis ch. 7). The same
+/// struct holds a batch job's `inputs`, `params` and `out` (see [`crate::args`]).
+#[derive(Debug, Clone, Args, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default, rename_all = "kebab-case")]
 pub(crate) struct InsideArgs {
     /// Mesh: an OBJ file (all groups; polygons are triangulated). Without it, --mesh.
     input: Option<PathBuf>,
@@ -26,6 +32,7 @@ pub(crate) struct InsideArgs {
     mesh: String,
     /// Voxels along the longest axis (N, cubic voxels) or per axis (NX,NY,NZ), padding included.
     #[arg(long, default_value = "128")]
+    #[serde(deserialize_with = "text_or_number")]
     resolution: String,
     /// Voxels between the mesh's bounding box and the grid's border on every side.
     #[arg(long, default_value_t = 1)]
@@ -69,22 +76,32 @@ pub(crate) struct InsideArgs {
     slices: Option<PathBuf>,
     /// Print a JSON report.
     #[arg(long)]
-    json: bool,
+    #[serde(skip)]
+    pub(crate) json: bool,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+impl Default for InsideArgs {
+    fn default() -> Self {
+        clap_defaults()
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum PatternArg {
     Snap,
     Uniform,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum MethodArg {
     Sweep,
     Winding,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
 enum CompareArg {
     Winding,
 }
@@ -123,15 +140,45 @@ fn params(args: &InsideArgs) -> Result<InsideParams, Failure> {
     Ok(p)
 }
 
-fn load_mesh(args: &InsideArgs) -> Result<(Mesh, String), Failure> {
+fn mesh_key(args: &InsideArgs) -> InputKey {
     match &args.input {
-        Some(path) => Ok((load_obj(path)?, path.display().to_string())),
+        Some(path) => InputKey::new("mesh", path, ""),
+        None => InputKey::new("built-in mesh", Path::new(&args.mesh), ""),
+    }
+}
+
+fn load_mesh(args: &InsideArgs, inputs: &mut InputCache) -> Result<(Arc<Mesh>, String), Failure> {
+    match &args.input {
+        Some(path) => Ok((inputs.get(mesh_key(args), || Ok(load_obj(path)?))?, path.display().to_string())),
         None => {
             let b = Builtin::from_name(&args.mesh).ok_or_else(|| {
                 let names: Vec<&str> = Builtin::ALL.iter().map(|b| b.name()).collect();
                 usage(format!("unknown built-in mesh {:?}; choose one of {}", args.mesh, names.join(", ")))
             })?;
-            Ok((b.mesh(), format!("built-in {}", b.name())))
+            Ok((inputs.get(mesh_key(args), || Ok(b.mesh()))?, format!("built-in {}", b.name())))
+        }
+    }
+}
+
+impl InsideArgs {
+    /// The decoded inputs this job reads (for the batch's input cache).
+    pub(crate) fn input_keys(&self) -> Vec<InputKey> {
+        vec![mesh_key(self)]
+    }
+
+    /// The files this job writes (for `--slices`, the three cross sections).
+    pub(crate) fn output_paths(&self) -> Vec<PathBuf> {
+        let slices = self.slices.iter().flat_map(|d| SLICES.map(|name| d.join(name)));
+        self.out.iter().chain(&self.insideness).cloned().chain(slices).collect()
+    }
+
+    /// Makes relative input paths relative to `inputs` and output paths to `outputs`.
+    pub(crate) fn resolve_paths(&mut self, inputs: &Path, outputs: &Path) {
+        if let Some(p) = &mut self.input {
+            *p = inputs.join(&*p);
+        }
+        for p in [&mut self.out, &mut self.insideness, &mut self.slices].into_iter().flatten() {
+            *p = outputs.join(&*p);
         }
     }
 }
@@ -145,6 +192,9 @@ fn check_npy(path: &Option<PathBuf>, flag: &str) -> Result<(), Failure> {
     }
 }
 
+/// The file names of the cross sections `--slices` writes.
+const SLICES: [&str; 3] = ["slice_z.png", "slice_y.png", "slice_x.png"];
+
 /// A cross section: file name, width, height and the value at pixel `(u, v)`.
 type Cut<'a> = (&'static str, u32, u32, Box<dyn Fn(u32, u32) -> f32 + 'a>);
 
@@ -152,10 +202,11 @@ type Cut<'a> = (&'static str, u32, u32, Box<dyn Fn(u32, u32) -> f32 + 'a>);
 pub(crate) fn write_slices(dir: &Path, grid: &VoxelGrid, values: &[f32]) -> Result<Vec<String>, Failure> {
     let [nx, ny, nz] = grid.dims;
     let at = |x: u32, y: u32, z: u32| values[((z * ny + y) * nx + x) as usize].clamp(0.0, 1.0);
+    let [z, y, x] = SLICES;
     let cuts: [Cut<'_>; 3] = [
-        ("slice_z.png", nx, ny, Box::new(|u, v| at(u, ny - 1 - v, nz / 2))),
-        ("slice_y.png", nx, nz, Box::new(|u, v| at(u, ny / 2, nz - 1 - v))),
-        ("slice_x.png", ny, nz, Box::new(|u, v| at(nx / 2, u, nz - 1 - v))),
+        (z, nx, ny, Box::new(|u, v| at(u, ny - 1 - v, nz / 2))),
+        (y, nx, nz, Box::new(|u, v| at(u, ny / 2, nz - 1 - v))),
+        (x, ny, nz, Box::new(|u, v| at(nx / 2, u, nz - 1 - v))),
     ];
     let mut written = Vec::new();
     for (name, w, h, f) in cuts {
@@ -169,20 +220,20 @@ pub(crate) fn write_slices(dir: &Path, grid: &VoxelGrid, values: &[f32]) -> Resu
     Ok(written)
 }
 
-/// Runs `lscli inside`.
-pub(crate) fn run(args: &InsideArgs) -> Result<(), Failure> {
+/// Runs one `inside` job and returns its report.
+pub(crate) fn execute(args: &InsideArgs, session: &mut Session) -> Result<Value, Failure> {
     let start = Instant::now();
     check_npy(&args.out, "--out")?;
     check_npy(&args.insideness, "--insideness")?;
     let p = params(args)?;
-    let (mesh, input) = load_mesh(args)?;
-    let ctx = match (args.method, args.cpu) {
-        (MethodArg::Sweep, false) => Some(GpuContext::new()?),
+    let (mesh, input) = load_mesh(args, &mut session.inputs)?;
+    let ctx: Option<&GpuContext> = match (args.method, args.cpu) {
+        (MethodArg::Sweep, false) => Some(session.gpu()?),
         _ => None,
     };
     let (grid, occupancy, insideness, run_report, method_label) = match args.method {
         MethodArg::Sweep => {
-            let v = match &ctx {
+            let v = match ctx {
                 Some(ctx) => voxelise(ctx, &mesh, &p)?,
                 None => voxelise_cpu(&mesh, &p)?,
             };
@@ -227,14 +278,14 @@ pub(crate) fn run(args: &InsideArgs) -> Result<(), Failure> {
         .iter()
         .flat_map(|r| r.runs.iter().flat_map(|run| run.batches.iter().map(|b| b.sweep_ms)))
         .collect();
-    let report = json!({
+    Ok(json!({
         "app": "inside",
         "input": input,
         "method": method_label,
         "parameters": p,
         "triangles": mesh.triangles.len(),
         "grid": { "dims": grid.dims, "shape_zyx": shape, "origin": grid.origin, "voxel_size": grid.voxel },
-        "device": ctx.as_ref().map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU".into()),
+        "device": ctx.map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU".into()),
         "mesh": run_report.as_ref().map(|r| r.mesh),
         "bvh_build_ms": run_report.as_ref().map(|r| r.bvh_build_ms),
         "bvh_nodes": run_report.as_ref().map(|r| r.bvh_nodes),
@@ -248,29 +299,32 @@ pub(crate) fn run(args: &InsideArgs) -> Result<(), Failure> {
         "compare": compare,
         "outputs": { "occupancy": args.out, "insideness": args.insideness, "slices": slices },
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
-    });
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(runtime)?);
-    } else {
-        println!(
-            "inside: {input}, {} triangles, {}x{}x{} voxels, {method_label} on {}: GPU {} ms, {inside_voxels} voxels inside",
-            mesh.triangles.len(),
-            grid.dims[0],
-            grid.dims[1],
-            grid.dims[2],
-            report["device"].as_str().unwrap_or("?"),
-            report["gpu_ms"].as_f64().map(|m| format!("{m:.1}")).unwrap_or_else(|| "-".into()),
-        );
+    }))
+}
+
+/// The text summary of an `inside` report.
+pub(crate) fn print_summary(report: &Value) {
+    let dims = &report["grid"]["dims"];
+    println!(
+        "inside: {}, {} triangles, {}x{}x{} voxels, {} on {}: GPU {} ms, {} voxels inside",
+        report["input"].as_str().unwrap_or("?"),
+        report["triangles"],
+        dims[0],
+        dims[1],
+        dims[2],
+        report["method"].as_str().unwrap_or("?"),
+        report["device"].as_str().unwrap_or("?"),
+        report["gpu_ms"].as_f64().map(|m| format!("{m:.1}")).unwrap_or_else(|| "-".into()),
+        report["inside_voxels"],
+    );
         if let Some(c) = report["compare"].as_object() {
             println!(
                 "vs {}: agreement {:.6} ({} voxels differ)",
                 c["reference"].as_str().unwrap_or(""),
                 c["agreement"],
-                c["differing_voxels"]
-            );
-        }
+            c["differing_voxels"]
+        );
     }
-    Ok(())
 }
 
 fn method_name(m: WindingMethod) -> &'static str {

@@ -1,0 +1,328 @@
+//! `lscli batch`: the jobs of a manifest on one device, with a jobs report.
+
+use std::io::IsTerminal;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::time::Instant;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::Failure;
+use crate::args::Verbosity;
+use crate::manifest::{Entry, parse_manifest};
+use crate::output::write_atomically;
+use crate::session::Session;
+
+/// Runs the jobs of a manifest (a JSON list of `{ "app", "inputs", "params", "out" }`, the
+/// same names as the subcommands' flags) on one device, one after the other.
+#[derive(Debug, Args)]
+pub(crate) struct BatchArgs {
+    /// The manifest: a JSON list of jobs, or an object whose "jobs" is that list. Relative
+    /// input paths are relative to the manifest's folder.
+    manifest: PathBuf,
+    /// Write the jobs report (JSON: per job its status, error, timings, outputs and
+    /// parameters) to this file; rewritten atomically after every job.
+    #[arg(long)]
+    jobs_report: Option<PathBuf>,
+    /// Skip every job whose output files all exist already (resume an interrupted batch).
+    /// Jobs without outputs always run.
+    #[arg(long)]
+    skip_existing: bool,
+    /// Run only shard I of N (0 <= I < N): the jobs whose position in the manifest, counted
+    /// from 0, is I modulo N. For Slurm job arrays and Kubernetes Indexed Jobs.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<Shard>,
+    /// Folder that relative output paths are relative to [default: the manifest's folder].
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
+    /// Print the jobs report as JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+/// Shard `index` of `count`: the jobs whose manifest position is `index` modulo `count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Shard {
+    /// Which shard, from 0.
+    pub(crate) index: usize,
+    /// How many shards.
+    pub(crate) count: usize,
+}
+
+impl FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parsed = s.split_once('/').and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
+        match parsed {
+            Some((index, count)) if index < count => Ok(Self { index, count }),
+            _ => Err(format!("want I/N with 0 <= I < N, got {s:?}")),
+        }
+    }
+}
+
+impl Shard {
+    /// Whether the job at manifest position `index` belongs to this shard.
+    pub(crate) fn holds(self, index: usize) -> bool {
+        index % self.count == self.index
+    }
+}
+
+/// What became of a job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+enum Status {
+    Ok,
+    Failed,
+    Skipped,
+}
+
+/// One job's line in the jobs report.
+#[derive(Debug, Serialize)]
+struct JobRecord {
+    /// Position in the manifest, from 0.
+    index: usize,
+    name: String,
+    app: Option<String>,
+    status: Status,
+    /// The one-line error of a failed job.
+    error: Option<String>,
+    /// The exit code `lscli APP` would have given: 0, 1 (runtime failure) or 2 (bad input).
+    exit_code: u8,
+    /// Wall time of the job, ms.
+    wall_ms: f64,
+    /// GPU time of the job's kernels, ms (where the adapter has timestamps).
+    gpu_ms: Option<f64>,
+    /// The files the job writes.
+    outputs: Vec<String>,
+    /// Inputs served from the batch's cache instead of being read again.
+    cached_inputs: Vec<String>,
+    /// Every flag of the job, defaults included.
+    parameters: Value,
+    /// The subcommand's `--json` report.
+    report: Option<Value>,
+}
+
+/// Counts over the jobs of the shard.
+#[derive(Debug, Default, Serialize)]
+struct Summary {
+    jobs: usize,
+    ok: usize,
+    failed: usize,
+    skipped: usize,
+    /// Jobs not run yet (non-zero only in a report written while the batch runs).
+    pending: usize,
+    wall_ms: f64,
+}
+
+/// The jobs report.
+#[derive(Debug, Serialize)]
+struct JobsReport {
+    manifest: String,
+    /// `I/N`, or `None` for the whole manifest.
+    shard: Option<String>,
+    /// Jobs in the whole manifest.
+    manifest_jobs: usize,
+    /// The adapter, once a job opened it.
+    device: Option<String>,
+    summary: Summary,
+    jobs: Vec<JobRecord>,
+}
+
+impl JobsReport {
+    fn tally(&mut self, started: Instant) {
+        let count = |s: Status| self.jobs.iter().filter(|j| j.status == s).count();
+        self.summary = Summary {
+            jobs: self.summary.jobs,
+            ok: count(Status::Ok),
+            failed: count(Status::Failed),
+            skipped: count(Status::Skipped),
+            pending: self.summary.jobs - self.jobs.len(),
+            wall_ms: started.elapsed().as_secs_f64() * 1e3,
+        };
+    }
+
+    fn write(&self, path: Option<&Path>) -> Result<String, Failure> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| Failure { code: 1, message: e.to_string() })?;
+        if let Some(path) = path {
+            write_atomically(path, text.as_bytes())?;
+        }
+        Ok(text)
+    }
+}
+
+fn usage(message: String) -> Failure {
+    Failure { code: 2, message }
+}
+
+fn progress_bar(jobs: usize, verbosity: Verbosity) -> ProgressBar {
+    if verbosity.quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(jobs as u64);
+    if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} jobs [{elapsed_precise}] {msg}") {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// Runs one parsed job: skipped, failed or done.
+fn run_entry(entry: &Entry, session: &mut Session, skip_existing: bool) -> JobRecord {
+    let start = Instant::now();
+    let mut record = JobRecord {
+        index: entry.index,
+        name: entry.name.clone(),
+        app: entry.app.clone(),
+        status: Status::Failed,
+        error: None,
+        exit_code: 2,
+        wall_ms: 0.0,
+        gpu_ms: None,
+        outputs: Vec::new(),
+        cached_inputs: Vec::new(),
+        parameters: Value::Null,
+        report: None,
+    };
+    let job = match &entry.job {
+        Ok(job) => job,
+        Err(message) => {
+            record.error = Some(message.clone());
+            return record;
+        }
+    };
+    let outputs = job.output_paths();
+    record.outputs = outputs.iter().map(|p| p.display().to_string()).collect();
+    record.parameters = job.parameters();
+    if skip_existing && !outputs.is_empty() && outputs.iter().all(|p| p.exists()) {
+        record.status = Status::Skipped;
+        record.exit_code = 0;
+        session.inputs.done(&job.input_keys());
+        return record;
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| job.execute(session))).unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default();
+        Err(Failure { code: 1, message: format!("internal error (a bug in lscli, please report it): {what}") })
+    });
+    let keys = job.input_keys();
+    session.inputs.done(&keys);
+    for path in &outputs {
+        session.inputs.invalidate(path);
+    }
+    record.cached_inputs = session.inputs.take_served().iter().map(|k| k.path().display().to_string()).collect();
+    record.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    match result {
+        Ok(report) => {
+            record.status = Status::Ok;
+            record.exit_code = 0;
+            record.gpu_ms = report["gpu_ms"].as_f64();
+            record.report = Some(report);
+        }
+        Err(f) => {
+            record.exit_code = f.code;
+            record.error = Some(f.message);
+        }
+    }
+    record
+}
+
+fn status_line(r: &JobRecord) -> String {
+    let what = match (&r.status, &r.error) {
+        (Status::Failed, Some(e)) => format!("error: {e}"),
+        _ => r.outputs.join(", "),
+    };
+    let status = match r.status {
+        Status::Ok => "ok",
+        Status::Failed => "FAILED",
+        Status::Skipped => "skipped",
+    };
+    format!(
+        "{status:<7} #{:<4} {:<8} {:<24} {:>10.1} ms  {what}",
+        r.index,
+        r.app.as_deref().unwrap_or("?"),
+        r.name,
+        r.wall_ms
+    )
+}
+
+/// Runs `lscli batch`.
+pub(crate) fn run(args: &BatchArgs, verbosity: Verbosity) -> Result<(), Failure> {
+    let started = Instant::now();
+    let text = std::fs::read_to_string(&args.manifest)
+        .map_err(|e| usage(format!("cannot read the manifest {}: {e}", args.manifest.display())))?;
+    let folder = args.manifest.parent().unwrap_or(Path::new(""));
+    let out_dir = args.out_dir.as_deref().unwrap_or(folder);
+    let entries = parse_manifest(&text, folder, out_dir)
+        .map_err(|e| usage(format!("{}: {e}", args.manifest.display())))?;
+    let manifest_jobs = entries.len();
+    let selected: Vec<Entry> =
+        entries.into_iter().filter(|e| args.shard.is_none_or(|s| s.holds(e.index))).collect();
+    let mut session = Session::default();
+    for job in selected.iter().filter_map(|e| e.job.as_ref().ok()) {
+        session.inputs.expect(&job.input_keys());
+    }
+    let mut report = JobsReport {
+        manifest: args.manifest.display().to_string(),
+        shard: args.shard.map(|s| format!("{}/{}", s.index, s.count)),
+        manifest_jobs,
+        device: None,
+        summary: Summary { jobs: selected.len(), ..Default::default() },
+        jobs: Vec::new(),
+    };
+    let bar = progress_bar(selected.len(), verbosity);
+    for entry in &selected {
+        bar.set_message(format!("{} ({})", entry.name, entry.app.as_deref().unwrap_or("?")));
+        let record = run_entry(entry, &mut session, args.skip_existing);
+        if verbosity.text() && !args.json {
+            bar.suspend(|| println!("{}", status_line(&record)));
+        }
+        report.jobs.push(record);
+        report.device = session.device();
+        report.tally(started);
+        report.write(args.jobs_report.as_deref())?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    report.tally(started);
+    let text = report.write(args.jobs_report.as_deref())?;
+    let s = &report.summary;
+    if args.json {
+        println!("{text}");
+    } else if verbosity.text() {
+        println!(
+            "batch: {} jobs{}: {} ok, {} failed, {} skipped in {:.1} s on {}",
+            s.jobs,
+            report.shard.as_ref().map(|s| format!(" (shard {s} of {manifest_jobs})")).unwrap_or_default(),
+            s.ok,
+            s.failed,
+            s.skipped,
+            s.wall_ms / 1e3,
+            report.device.as_deref().unwrap_or("no GPU opened")
+        );
+        if let Some(path) = &args.jobs_report {
+            println!("jobs report: {}", path.display());
+        }
+    }
+    let failed: Vec<&JobRecord> = report.jobs.iter().filter(|j| j.status == Status::Failed).collect();
+    match failed.first() {
+        None => Ok(()),
+        Some(first) => Err(Failure {
+            code: if failed.iter().any(|j| j.exit_code == 1) { 1 } else { 2 },
+            message: format!(
+                "{} of {} jobs failed; first #{} {}: {}",
+                failed.len(),
+                s.jobs,
+                first.index,
+                first.name,
+                first.error.as_deref().unwrap_or("")
+            ),
+        }),
+    }
+}

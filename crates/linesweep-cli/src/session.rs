@@ -1,0 +1,121 @@
+//! What the jobs of one `lscli` run share: the GPU context, opened on first use, and the
+//! decoded inputs that more than one job of a batch reads.
+
+use std::any::Any;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use linesweep::GpuContext;
+
+use crate::Failure;
+
+/// One decoded input: what was decoded (`kind`, e.g. `"depth"`), from which file (or built-in
+/// name) and with which decoding options (`variant`, e.g. the PNG depth scale).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub(crate) struct InputKey {
+    kind: &'static str,
+    path: PathBuf,
+    variant: String,
+}
+
+impl InputKey {
+    /// The key of `path` decoded as `kind` with options `variant`. The path is made
+    /// canonical where the file exists, so two spellings of one file share an entry.
+    pub(crate) fn new(kind: &'static str, path: &Path, variant: impl Into<String>) -> Self {
+        let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        Self { kind, path, variant: variant.into() }
+    }
+
+    /// The file (or built-in name) this input was decoded from.
+    pub(crate) fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// Decoded inputs kept between jobs. Only inputs that a later job of the batch still reads
+/// are kept ([`InputCache::expect`] counts the reads up front), and each is dropped after its
+/// last reader, so a long batch holds no more than its jobs share.
+#[derive(Default)]
+pub(crate) struct InputCache {
+    reads_left: HashMap<InputKey, usize>,
+    items: HashMap<InputKey, Arc<dyn Any + Send + Sync>>,
+    served: Vec<InputKey>,
+}
+
+impl InputCache {
+    /// Announces that one job will read each of `keys`.
+    pub(crate) fn expect(&mut self, keys: &[InputKey]) {
+        for key in keys {
+            *self.reads_left.entry(key.clone()).or_default() += 1;
+        }
+    }
+
+    /// The input `key`, from the cache or decoded by `load` (and kept if another job reads it).
+    pub(crate) fn get<T: Any + Send + Sync>(
+        &mut self,
+        key: InputKey,
+        load: impl FnOnce() -> Result<T, Failure>,
+    ) -> Result<Arc<T>, Failure> {
+        if let Some(item) = self.items.get(&key).cloned().and_then(|item| item.downcast::<T>().ok()) {
+            self.served.push(key);
+            return Ok(item);
+        }
+        let item = Arc::new(load()?);
+        if self.reads_left.get(&key).is_some_and(|&n| n > 1) {
+            self.items.insert(key, item.clone());
+        }
+        Ok(item)
+    }
+
+    /// Marks one job's reads of `keys` as done, dropping inputs no later job reads.
+    pub(crate) fn done(&mut self, keys: &[InputKey]) {
+        for key in keys {
+            if let Some(n) = self.reads_left.get_mut(key) {
+                *n = n.saturating_sub(1);
+                if *n == 0 {
+                    self.reads_left.remove(key);
+                    self.items.remove(key);
+                }
+            }
+        }
+    }
+
+    /// Drops every input decoded from `path` (a job has just written that file).
+    pub(crate) fn invalidate(&mut self, path: &Path) {
+        let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        self.items.retain(|key, _| key.path != path);
+    }
+
+    /// The inputs served from the cache since the last call, in order.
+    pub(crate) fn take_served(&mut self) -> Vec<InputKey> {
+        std::mem::take(&mut self.served)
+    }
+}
+
+/// The GPU context (opened on the first job that needs it, once) and the input cache.
+#[derive(Default)]
+pub(crate) struct Session {
+    gpu: Option<Result<GpuContext, Failure>>,
+    /// Decoded inputs shared between jobs.
+    pub(crate) inputs: InputCache,
+}
+
+impl Session {
+    /// The GPU context, opened on first use. A failure to open it is remembered, so a batch
+    /// does not retry the adapter for every job.
+    pub(crate) fn gpu(&mut self) -> Result<&GpuContext, Failure> {
+        self.gpu
+            .get_or_insert_with(|| GpuContext::new().map_err(Failure::from))
+            .as_ref()
+            .map_err(Failure::clone)
+    }
+
+    /// The adapter's name and backend once a job has opened it.
+    pub(crate) fn device(&self) -> Option<String> {
+        match &self.gpu {
+            Some(Ok(ctx)) => Some(format!("{} ({})", ctx.summary.name, ctx.summary.backend)),
+            _ => None,
+        }
+    }
+}
