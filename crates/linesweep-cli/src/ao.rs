@@ -297,7 +297,9 @@ fn run_directional(
     let env = session.inputs.get(env_key(env_path), || read_env(env_path))?;
     let depth = load_depth(args, &mut session.inputs)?;
     let (rgb, report, device) = match args.cpu {
-        true => (directional_occlusion_cpu(&depth, p, &env, args.pre_averaged)?, None, "CPU reference".into()),
+        true => {
+            (directional_occlusion_cpu(&depth, p, &env, args.pre_averaged)?, None, "CPU reference".into())
+        }
         false => {
             let ctx = session.gpu()?;
             let (rgb, report) = directional_occlusion(ctx, &depth, p, &env, args.pre_averaged)?;

@@ -57,7 +57,8 @@ impl FromStr for Shard {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
-        let parsed = s.split_once('/').and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
+        let parsed =
+            s.split_once('/').and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
         match parsed {
             Some((index, count)) if index < count => Ok(Self { index, count }),
             _ => Err(format!("want I/N with 0 <= I < N, got {s:?}")),
@@ -147,7 +148,8 @@ impl JobsReport {
     }
 
     fn write(&self, path: Option<&Path>) -> Result<String, Failure> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| Failure { code: 1, message: e.to_string() })?;
+        let text =
+            serde_json::to_string_pretty(self).map_err(|e| Failure { code: 1, message: e.to_string() })?;
         if let Some(path) = path {
             write_atomically(path, text.as_bytes())?;
         }
@@ -209,14 +211,18 @@ fn run_entry(entry: &Entry, session: &mut Session, skip_existing: bool) -> JobRe
             .cloned()
             .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
             .unwrap_or_default();
-        Err(Failure { code: 1, message: format!("internal error (a bug in lscli, please report it): {what}") })
+        Err(Failure {
+            code: 1,
+            message: format!("internal error (a bug in lscli, please report it): {what}"),
+        })
     });
     let keys = job.input_keys();
     session.inputs.done(&keys);
     for path in &outputs {
         session.inputs.invalidate(path);
     }
-    record.cached_inputs = session.inputs.take_served().iter().map(|k| k.path().display().to_string()).collect();
+    record.cached_inputs =
+        session.inputs.take_served().iter().map(|k| k.path().display().to_string()).collect();
     record.wall_ms = start.elapsed().as_secs_f64() * 1e3;
     match result {
         Ok(report) => {

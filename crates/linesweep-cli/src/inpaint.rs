@@ -131,7 +131,9 @@ fn raster_key(path: &Path) -> InputKey {
 /// The image, its mask and where the mask came from.
 fn load(args: &InpaintArgs, inputs: &mut InputCache) -> Result<(Raster, Mask, String), Failure> {
     let mut read = |p: &Path| {
-        inputs.get(raster_key(p), || read_raster(p).map_err(|e| usage(e.to_string()))).map(Arc::unwrap_or_clone)
+        inputs
+            .get(raster_key(p), || read_raster(p).map_err(|e| usage(e.to_string())))
+            .map(Arc::unwrap_or_clone)
     };
     match (&args.input, &args.mask) {
         (None, None) => {

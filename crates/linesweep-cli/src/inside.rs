@@ -317,11 +317,11 @@ pub(crate) fn print_summary(report: &Value) {
         report["gpu_ms"].as_f64().map(|m| format!("{m:.1}")).unwrap_or_else(|| "-".into()),
         report["inside_voxels"],
     );
-        if let Some(c) = report["compare"].as_object() {
-            println!(
-                "vs {}: agreement {:.6} ({} voxels differ)",
-                c["reference"].as_str().unwrap_or(""),
-                c["agreement"],
+    if let Some(c) = report["compare"].as_object() {
+        println!(
+            "vs {}: agreement {:.6} ({} voxels differ)",
+            c["reference"].as_str().unwrap_or(""),
+            c["agreement"],
             c["differing_voxels"]
         );
     }

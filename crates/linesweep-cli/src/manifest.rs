@@ -174,12 +174,17 @@ pub(crate) fn parse_job(value: &Value) -> Result<Job, String> {
         Some(Value::Object(outs)) => {
             for (key, value) in outs {
                 if !output_keys.contains(&key.as_str()) {
-                    return Err(format!("out.{key}: not an output of {app} (outputs: {})", output_keys.join(", ")));
+                    return Err(format!(
+                        "out.{key}: not an output of {app} (outputs: {})",
+                        output_keys.join(", ")
+                    ));
                 }
                 flags.insert(key.clone(), value.clone());
             }
         }
-        Some(other) => return Err(format!("\"out\" must be a path or an object of paths, got {}", kind(other))),
+        Some(other) => {
+            return Err(format!("\"out\" must be a path or an object of paths, got {}", kind(other)));
+        }
     }
     for (key, value) in section(job, "params")? {
         let belongs = match key.as_str() {
@@ -219,7 +224,10 @@ fn section<'a>(job: &'a Map<String, Value>, key: &str) -> Result<Map<String, Val
 }
 
 /// Deserialises the merged flags, naming the offending key (`params.directions: ...`).
-fn flags_into<T: DeserializeOwned>(flags: Map<String, Value>, place: impl Fn(&str) -> &'static str) -> Result<T, String> {
+fn flags_into<T: DeserializeOwned>(
+    flags: Map<String, Value>,
+    place: impl Fn(&str) -> &'static str,
+) -> Result<T, String> {
     serde_path_to_error::deserialize(Value::Object(flags)).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -238,5 +246,235 @@ fn kind(v: &Value) -> &'static str {
         Value::String(_) => "a string",
         Value::Array(_) => "a list",
         Value::Object(_) => "an object",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use clap::Parser;
+    use proptest::prelude::*;
+    use serde_json::{Value, json};
+
+    use super::{APPS, Job, parse_job, parse_manifest};
+    use crate::{Cli, Command};
+
+    /// Every flag name of every app (inputs, outputs and parameters).
+    const FLAGS: [&str; 37] = [
+        "input",
+        "out",
+        "camera",
+        "directions",
+        "estimator",
+        "falloff",
+        "cutoff",
+        "pattern",
+        "spacing",
+        "invalid-below",
+        "depth-scale",
+        "accumulation",
+        "nearest",
+        "segment",
+        "stack",
+        "env",
+        "pre-averaged",
+        "method",
+        "brute-azimuths",
+        "compare-brute",
+        "scene",
+        "cpu",
+        "mask",
+        "weight",
+        "compare",
+        "tolerance",
+        "max-binding-bytes",
+        "mesh",
+        "resolution",
+        "padding",
+        "denominator",
+        "trust-normals",
+        "seed",
+        "insideness",
+        "slices",
+        "json",
+        "name",
+    ];
+
+    fn any_json() -> impl Strategy<Value = Value> {
+        let leaf = prop_oneof![
+            Just(Value::Null),
+            any::<bool>().prop_map(Value::Bool),
+            any::<i64>().prop_map(|i| json!(i)),
+            any::<f64>().prop_map(|x| serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)),
+            "[a-z0-9./x:,-]{0,12}".prop_map(Value::String),
+            prop::sample::select(&["ao", "inpaint", "inside", "inf", "128", "8x8", "laplace"][..])
+                .prop_map(|s| Value::String(s.into())),
+        ];
+        leaf.prop_recursive(3, 24, 6, |inner| {
+            prop_oneof![
+                prop::collection::vec(inner.clone(), 0..4).prop_map(Value::Array),
+                prop::collection::btree_map(
+                    prop::sample::select(&FLAGS[..]).prop_map(str::to_owned),
+                    inner,
+                    0..5
+                )
+                .prop_map(|m| Value::Object(m.into_iter().collect())),
+            ]
+        })
+    }
+
+    /// Jobs close to valid ones: a real app, sections of real flag names, random values.
+    fn near_job() -> impl Strategy<Value = Value> {
+        let flags = || {
+            prop::collection::btree_map(
+                prop::sample::select(&FLAGS[..]).prop_map(str::to_owned),
+                any_json(),
+                0..6,
+            )
+        };
+        (prop::sample::select(&APPS[..]), flags(), flags(), any_json()).prop_map(
+            |(app, inputs, params, out)| {
+                json!({ "app": app, "inputs": inputs.into_iter().collect::<serde_json::Map<_, _>>(),
+                    "params": params.into_iter().collect::<serde_json::Map<_, _>>(), "out": out })
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+        #[test]
+        fn any_json_manifest_parses_without_panicking(v in any_json(), wrap in any::<bool>()) {
+            let text = if wrap { json!({ "jobs": [v] }).to_string() } else { v.to_string() };
+            if let Ok(entries) = parse_manifest(&text, Path::new("in"), Path::new("out")) {
+                for e in entries {
+                    if let Ok(job) = e.job {
+                        let _ = (job.parameters(), job.output_paths(), job.input_keys());
+                    }
+                }
+            }
+        }
+
+        #[test]
+        fn near_valid_jobs_parse_or_name_their_fault(v in near_job()) {
+            match parse_job(&v) {
+                Ok(job) => { let _ = (job.parameters(), job.output_paths()); }
+                Err(e) => prop_assert!(!e.is_empty() && !e.contains('\n'), "{e}"),
+            }
+        }
+
+        #[test]
+        fn arbitrary_text_never_panics(text in ".{0,64}") {
+            let _ = parse_manifest(&text, Path::new(""), Path::new(""));
+        }
+    }
+
+    /// The subcommand's flags and a manifest job's params fill the same struct the same way.
+    #[test]
+    fn flags_and_manifest_params_are_one_definition() {
+        let cases = [
+            (
+                vec![
+                    "lscli",
+                    "ao",
+                    "--directions",
+                    "8",
+                    "--falloff",
+                    "inf",
+                    "--estimator",
+                    "largest",
+                    "--cpu",
+                ],
+                json!({ "app": "ao", "params": { "directions": 8, "falloff": "inf", "estimator": "largest", "cpu": true } }),
+            ),
+            (
+                vec![
+                    "lscli",
+                    "inpaint",
+                    "img.png",
+                    "--mask",
+                    "m.png",
+                    "--weight",
+                    "two-sided",
+                    "--max-binding-bytes",
+                    "1000",
+                    "--out",
+                    "o.png",
+                ],
+                json!({ "app": "inpaint", "inputs": { "input": "img.png", "mask": "m.png" },
+                        "params": { "weight": "two-sided", "max-binding-bytes": 1000 }, "out": "o.png" }),
+            ),
+            (
+                vec![
+                    "lscli",
+                    "inside",
+                    "--resolution",
+                    "64",
+                    "--trust-normals",
+                    "--slices",
+                    "s",
+                    "--out",
+                    "o.npy",
+                ],
+                json!({ "app": "inside", "params": { "resolution": 64, "trust-normals": true },
+                        "out": { "slices": "s", "out": "o.npy" } }),
+            ),
+        ];
+        for (argv, job) in cases {
+            let from_flags = match Cli::try_parse_from(&argv).unwrap().command {
+                Command::Ao(a) => serde_json::to_value(a).unwrap(),
+                Command::Inpaint(a) => serde_json::to_value(a).unwrap(),
+                Command::Inside(a) => serde_json::to_value(a).unwrap(),
+                other => panic!("{other:?}"),
+            };
+            let from_manifest = parse_job(&job).unwrap().parameters();
+            assert_eq!(from_flags, from_manifest, "{argv:?}");
+        }
+    }
+
+    #[test]
+    fn a_job_with_only_its_app_gets_the_subcommands_defaults() {
+        let Job::Ao(ao) = parse_job(&json!({ "app": "ao" })).unwrap() else { panic!("not ao") };
+        let p = serde_json::to_value(&ao).unwrap();
+        assert_eq!(
+            (p["directions"].as_u64(), p["falloff"].as_str(), p["scene"].as_str()),
+            (Some(16), Some("400"), Some("512x512"))
+        );
+        let Job::Inside(inside) = parse_job(&json!({ "app": "inside" })).unwrap() else {
+            panic!("not inside")
+        };
+        assert_eq!(serde_json::to_value(&inside).unwrap()["mesh"], "box-with-hole");
+    }
+
+    #[test]
+    fn the_example_manifest_is_valid() {
+        let text = include_str!("../../../examples/batch/manifest.json");
+        let entries = parse_manifest(text, Path::new("examples/batch"), Path::new("examples/batch")).unwrap();
+        assert!(entries.len() >= 5);
+        for e in entries {
+            let job = e.job.unwrap_or_else(|err| panic!("{}: {err}", e.name));
+            assert!(job.output_paths().iter().all(|p| p.starts_with("examples/batch/out")), "{}", e.name);
+        }
+    }
+
+    #[test]
+    fn faults_name_their_key() {
+        let cases = [
+            (json!({ "app": "ao", "params": { "directions": "many" } }), "params.directions"),
+            (json!({ "app": "ao", "params": { "fallof": 3 } }), "fallof"),
+            (json!({ "app": "inpaint", "inputs": { "image": "x.png" } }), "inputs.image"),
+            (json!({ "app": "inside", "params": { "slices": "d" } }), "params.slices"),
+            (json!({ "app": "inside", "out": { "occupancy": "x.npy" } }), "out.occupancy"),
+            (json!({ "app": "ao", "params": { "json": true } }), "json"),
+            (json!({ "app": "sdf" }), "unknown app"),
+            (json!({ "params": {} }), "no \"app\""),
+            (json!({ "app": "ao", "extra": 1 }), "\"extra\""),
+            (json!({ "app": "inside", "params": { "resolution": [1] } }), "params.resolution"),
+        ];
+        for (job, key) in cases {
+            let e = parse_job(&job).unwrap_err();
+            assert!(e.contains(key), "{job}: {e}");
+        }
     }
 }

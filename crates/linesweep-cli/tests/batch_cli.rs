@@ -1,0 +1,181 @@
+//! `lscli batch` as a user runs it: a manifest with a failing job (reported, the others still
+//! run, exit code 2), inputs read once for two jobs, `--skip-existing` resuming, `--shard`
+//! slicing, and one-line exit-2 errors for a bad manifest or shard.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use linesweep::apps::inpaint::scene::{disc_mask, smooth_image};
+use linesweep::io::{PngDepth, Raster, WriteOptions, write_raster};
+use serde_json::{Value, json};
+
+fn dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("batch_cli").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn lscli(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lscli")).args(args).output().unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A 32x24 RGB image and its disc mask (1 = unknown) as PNG files in `d`.
+fn image_and_mask(d: &Path) {
+    let options = WriteOptions { png_depth: PngDepth::Eight };
+    write_raster(d.join("image.png"), &smooth_image(32, 24, 3), &options).unwrap();
+    let mask = disc_mask(32, 24, 16.0, 12.0, 6.0);
+    let flags = mask.unknown.iter().map(|&u| if u { 1.0 } else { 0.0 }).collect();
+    write_raster(d.join("mask.png"), &Raster::new(32, 24, 1, flags).unwrap(), &options).unwrap();
+}
+
+/// Four cheap jobs (the CPU reference executor): two inpaintings of one image, one AO of the
+/// built-in scene, and one job whose input file is missing.
+fn manifest(d: &Path) -> PathBuf {
+    image_and_mask(d);
+    let files = json!({ "input": "image.png", "mask": "mask.png" });
+    let jobs = json!([
+        { "name": "two-sided", "app": "inpaint", "inputs": files, "params": { "directions": 8, "cpu": true }, "out": "out/two_sided.png" },
+        { "name": "missing", "app": "inpaint", "inputs": { "input": "nowhere.png" }, "params": { "cpu": true }, "out": "out/missing.png" },
+        { "name": "uniform", "app": "inpaint", "inputs": files, "params": { "directions": 8, "weight": "uniform", "cpu": true }, "out": "out/uniform.npy" },
+        { "name": "ao", "app": "ao", "params": { "scene": "24x16", "directions": 4, "cpu": true, "falloff": 100 }, "out": "out/ao.exr" },
+    ]);
+    let path = d.join("manifest.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&jobs).unwrap()).unwrap();
+    path
+}
+
+fn report(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn statuses(report: &Value) -> Vec<(u64, String)> {
+    report["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| (j["index"].as_u64().unwrap(), j["status"].as_str().unwrap().to_owned()))
+        .collect()
+}
+
+#[test]
+fn a_failing_job_is_reported_and_the_others_still_run() {
+    let d = dir("failing");
+    let m = manifest(&d);
+    let jobs_report = d.join("jobs.json");
+    let out = lscli(&["batch", m.to_str().unwrap(), "--jobs-report", jobs_report.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "a missing input is bad input: {err}");
+    assert_eq!(err.trim().lines().filter(|l| l.starts_with("lscli:")).count(), 1, "{err}");
+    assert!(err.contains("1 of 4 jobs failed") && err.contains("nowhere.png"), "{err}");
+    let r = report(&jobs_report);
+    let want = [(0, "ok"), (1, "failed"), (2, "ok"), (3, "ok")];
+    assert_eq!(statuses(&r), want.map(|(i, s)| (i, s.to_owned())));
+    assert_eq!(r["summary"]["ok"], 3);
+    assert_eq!(r["summary"]["failed"], 1);
+    let missing = &r["jobs"][1];
+    assert_eq!(missing["exit_code"], 2);
+    assert!(missing["error"].as_str().unwrap().contains("nowhere.png"), "{missing}");
+    for (job, file) in [(0, "two_sided.png"), (2, "uniform.npy"), (3, "ao.exr")] {
+        assert!(d.join("out").join(file).is_file(), "job {job} wrote {file}");
+        let j = &r["jobs"][job];
+        assert!(j["wall_ms"].as_f64().unwrap() > 0.0);
+        assert_eq!(j["outputs"][0].as_str().unwrap(), d.join("out").join(file).to_str().unwrap());
+        assert_eq!(j["report"]["output"], j["outputs"][0], "the job's own report names its output");
+    }
+    assert!(!d.join("out/missing.png").exists());
+    assert_eq!(r["jobs"][2]["parameters"]["weight"], "uniform");
+    assert_eq!(r["jobs"][2]["parameters"]["spacing"], 1, "defaults of the subcommand fill the rest");
+    let cached = r["jobs"][2]["cached_inputs"].as_array().unwrap();
+    assert_eq!(cached.len(), 2, "the second inpainting reuses the decoded image and mask: {cached:?}");
+    assert_eq!(r["jobs"][0]["cached_inputs"].as_array().unwrap().len(), 0);
+    let leftovers: Vec<_> = std::fs::read_dir(d.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "no temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn skip_existing_resumes_where_the_batch_stopped() {
+    let d = dir("skip");
+    let m = manifest(&d);
+    let jobs_report = d.join("jobs.json");
+    let run = |extra: &[&str]| {
+        let mut args =
+            vec!["batch", m.to_str().unwrap(), "--jobs-report", jobs_report.to_str().unwrap(), "-q"];
+        args.extend(extra);
+        let out = lscli(&args);
+        assert!(out.stdout.is_empty(), "-q prints nothing");
+        (out.status.code(), report(&jobs_report))
+    };
+    let (code, _) = run(&[]);
+    assert_eq!(code, Some(2));
+    std::fs::remove_file(d.join("out/uniform.npy")).unwrap();
+    let (code, r) = run(&["--skip-existing"]);
+    assert_eq!(code, Some(2), "the missing input still fails");
+    let want = [(0, "skipped"), (1, "failed"), (2, "ok"), (3, "skipped")];
+    assert_eq!(statuses(&r), want.map(|(i, s)| (i, s.to_owned())));
+    assert!(d.join("out/uniform.npy").is_file(), "the removed output was written again");
+    assert_eq!(r["summary"]["skipped"], 2);
+}
+
+#[test]
+fn shards_are_disjoint_and_cover_the_manifest() {
+    let d = dir("shard");
+    let m = manifest(&d);
+    let mut seen = Vec::new();
+    for shard in ["0/3", "1/3", "2/3"] {
+        let out = lscli(&["batch", m.to_str().unwrap(), "--shard", shard, "--json"]);
+        let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(r["shard"], shard);
+        assert_eq!(r["manifest_jobs"], 4);
+        let indices: Vec<u64> = statuses(&r).into_iter().map(|(i, _)| i).collect();
+        let i: u64 = shard[..1].parse().unwrap();
+        assert!(indices.iter().all(|&k| k % 3 == i), "{shard}: {indices:?}");
+        // Shard 1/3 holds job 1 (missing input): exit 2; the others succeed.
+        assert_eq!(out.status.code(), Some(if i == 1 { 2 } else { 0 }), "{shard}: {}", stderr(&out));
+        seen.extend(indices);
+    }
+    seen.sort();
+    assert_eq!(seen, [0, 1, 2, 3]);
+}
+
+#[test]
+fn a_bad_manifest_or_shard_exits_2_with_one_line() {
+    let d = dir("bad");
+    let not_json = d.join("not_json.json");
+    std::fs::write(&not_json, "{ jobs: ").unwrap();
+    let not_list = d.join("not_list.json");
+    std::fs::write(&not_list, r#"{ "jobs": 3 }"#).unwrap();
+    let good = manifest(&d);
+    let cases: [(Vec<&str>, &str); 5] = [
+        (vec!["batch", not_json.to_str().unwrap()], "not JSON"),
+        (vec!["batch", not_list.to_str().unwrap()], "list of jobs"),
+        (vec!["batch", "no/such/manifest.json"], "cannot read the manifest"),
+        (vec!["batch", good.to_str().unwrap(), "--shard", "3/3"], "0 <= I < N"),
+        (vec!["batch", good.to_str().unwrap(), "--shard", "x"], "I/N"),
+    ];
+    for (args, message) in cases {
+        let out = lscli(&args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(message), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn json_is_available_on_every_subcommand() {
+    for sub in ["info", "ao", "inpaint", "inside", "bench", "demo", "batch"] {
+        let out = lscli(&[sub, "--help"]);
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{sub} --help");
+        assert!(help.contains("--json"), "{sub} has --json");
+        assert!(help.contains("--quiet") && help.contains("--verbose"), "{sub} has -q/-v");
+    }
+}
