@@ -29,6 +29,7 @@
 //! [`inpaint`] runs on the GPU, [`inpaint_cpu`] is its twin on the CPU reference executor,
 //! [`laplace::solve`] is the reference.
 
+pub mod bench;
 pub mod laplace;
 pub mod mask;
 mod multigrid;

@@ -10,6 +10,7 @@
 //! Coordinates: the mesh is in world units; the [`VoxelGrid`] (its box grown by a padding)
 //! maps it to cell units, in which the sweep, the BVH and the ray tests run.
 
+pub mod bench;
 pub mod bvh;
 pub mod directions;
 pub mod grid;
