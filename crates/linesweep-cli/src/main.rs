@@ -4,6 +4,7 @@ mod ao;
 mod args;
 mod batch;
 mod bench;
+mod chart;
 mod demo;
 mod inpaint;
 mod inside;
