@@ -179,3 +179,114 @@ fn json_is_available_on_every_subcommand() {
         assert!(help.contains("--quiet") && help.contains("--verbose"), "{sub} has -q/-v");
     }
 }
+
+fn example(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples").join(path)
+}
+
+/// Runs shards 0..4 with `run(shard)` and checks their jobs reports cover the manifest once.
+fn check_four_shards(d: &Path, run: impl Fn(usize) -> Output) {
+    let mut seen = Vec::new();
+    for shard in 0..4 {
+        let out = run(shard);
+        assert_eq!(
+            out.status.code(),
+            Some(if shard == 1 { 2 } else { 0 }),
+            "shard {shard}: {}",
+            stderr(&out)
+        );
+        let found: Vec<PathBuf> = std::fs::read_dir(d.join("reports"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.to_string_lossy().ends_with(&format!("-{shard}.json")))
+            .collect();
+        assert_eq!(found.len(), 1, "shard {shard} wrote one jobs report: {found:?}");
+        let r = report(&found[0]);
+        assert_eq!(r["shard"], format!("{shard}/4"));
+        seen.extend(statuses(&r).into_iter().map(|(i, _)| i));
+    }
+    seen.sort();
+    assert_eq!(seen, [0, 1, 2, 3]);
+}
+
+#[test]
+fn the_slurm_array_script_runs_every_shard() {
+    let d = dir("slurm");
+    let m = manifest(&d);
+    check_four_shards(&d, |shard| {
+        Command::new("bash")
+            .arg(example("slurm/batch_array.sbatch"))
+            .arg(&m)
+            .env("SLURM_ARRAY_TASK_COUNT", "4")
+            .env("SLURM_ARRAY_TASK_ID", shard.to_string())
+            .env("SLURM_ARRAY_JOB_ID", "42")
+            .env("LSCLI", env!("CARGO_BIN_EXE_lscli"))
+            .env("REPORTS", d.join("reports"))
+            .output()
+            .unwrap()
+    });
+}
+
+#[test]
+fn the_kubernetes_indexed_job_command_runs_every_shard() {
+    let yaml = std::fs::read_to_string(example("kubernetes/batch-indexed-job.yaml")).unwrap();
+    assert!(yaml.contains("completionMode: Indexed") && yaml.contains("completions: 4"));
+    let lines: Vec<&str> = yaml.lines().map(str::trim).collect();
+    let start = lines.iter().position(|l| *l == "- >-").unwrap() + 1;
+    let end = lines.iter().position(|l| l.starts_with("resources:")).unwrap();
+    let command = lines[start..end].join(" ");
+    assert!(command.contains("--shard \"$JOB_COMPLETION_INDEX/4\""), "{command}");
+    let d = dir("kubernetes");
+    let m = manifest(&d);
+    let command = command
+        .replace("/data/manifest.json", m.to_str().unwrap())
+        .replace("/data/reports", d.join("reports").to_str().unwrap())
+        .replace("exec lscli", &format!("exec {}", env!("CARGO_BIN_EXE_lscli")));
+    check_four_shards(&d, |shard| {
+        Command::new("sh")
+            .args(["-c", &command])
+            .env("JOB_COMPLETION_INDEX", shard.to_string())
+            .output()
+            .unwrap()
+    });
+}
+
+#[test]
+fn the_example_manifest_runs_as_is() {
+    let d = dir("example");
+    let jobs_report = d.join("jobs.json");
+    let out = lscli(&[
+        "batch",
+        example("batch/manifest.json").to_str().unwrap(),
+        "--out-dir",
+        d.to_str().unwrap(),
+        "--jobs-report",
+        jobs_report.to_str().unwrap(),
+    ]);
+    let err = stderr(&out);
+    if !out.status.success()
+        && !std::env::var("CI").is_ok_and(|v| v == "true")
+        && err.contains("no GPU adapter")
+    {
+        eprintln!("skipping: {err}");
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    let r = report(&jobs_report);
+    assert_eq!(r["summary"]["ok"], r["manifest_jobs"]);
+    for job in r["jobs"].as_array().unwrap() {
+        for path in job["outputs"].as_array().unwrap() {
+            let path = Path::new(path.as_str().unwrap());
+            assert!(path.starts_with(&d) && path.is_file(), "{path:?}");
+        }
+    }
+    let rmse = |job: usize, key: &str| r["jobs"][job]["report"][key]["rmse"].as_f64().unwrap();
+    assert!(rmse(0, "compare_brute") < 0.02, "AO against the brute force");
+    assert!(rmse(2, "compare_laplace") < 0.02, "built-in inpainting against the Laplace solve");
+    assert_eq!(
+        r["jobs"][4]["cached_inputs"].as_array().unwrap().len(),
+        2,
+        "rings.png and its mask read once"
+    );
+    assert!(r["jobs"][5]["report"]["compare"]["agreement"].as_f64().unwrap() > 0.999);
+}
