@@ -17,6 +17,23 @@ use crate::manifest::{Entry, parse_manifest};
 use crate::output::write_atomically;
 use crate::session::Session;
 
+/// The manifest format, shown after `lscli batch --help`.
+pub(crate) const MANIFEST_HELP: &str = r#"Manifest: a JSON list of jobs (or { "jobs": [...] }). Each job names its app and holds the
+flags of `lscli APP` under their own names: input files in "inputs", output files in "out"
+(a path for the main output, or an object naming them), everything else in "params";
+left-out flags get the subcommand's defaults. "name" is optional.
+
+  [ { "name": "wall", "app": "ao", "inputs": { "input": "wall.exr" },
+      "params": { "directions": 32, "falloff": 400 }, "out": "wall_ao.exr" },
+    { "app": "inpaint", "inputs": { "input": "photo.png", "mask": "hole.png" },
+      "params": { "weight": "two-sided" }, "out": "photo_filled.png" },
+    { "app": "inside", "inputs": { "input": "part.obj" }, "params": { "resolution": 256 },
+      "out": { "out": "part.npy", "slices": "part_slices" } } ]
+
+A job that fails (bad parameter, missing file, runtime error) is reported and the others
+still run. Exit code: 0 when every job succeeded or was skipped, 1 when some job failed at
+run time, else 2 when some job had bad input."#;
+
 /// Runs the jobs of a manifest (a JSON list of `{ "app", "inputs", "params", "out" }`, the
 /// same names as the subcommands' flags) on one device, one after the other.
 #[derive(Debug, Args)]
@@ -258,6 +275,16 @@ fn status_line(r: &JobRecord) -> String {
     )
 }
 
+/// The subcommand's own text summary of a job's report (for `-v`).
+fn job_summary(report: &Value) {
+    match report["app"].as_str() {
+        Some("ao") => crate::ao::print_summary(report),
+        Some("inpaint") => crate::inpaint::print_summary(report),
+        Some("inside") => crate::inside::print_summary(report),
+        _ => {}
+    }
+}
+
 /// Runs `lscli batch`.
 pub(crate) fn run(args: &BatchArgs, verbosity: Verbosity) -> Result<(), Failure> {
     let started = Instant::now();
@@ -287,7 +314,12 @@ pub(crate) fn run(args: &BatchArgs, verbosity: Verbosity) -> Result<(), Failure>
         bar.set_message(format!("{} ({})", entry.name, entry.app.as_deref().unwrap_or("?")));
         let record = run_entry(entry, &mut session, args.skip_existing);
         if verbosity.text() && !args.json {
-            bar.suspend(|| println!("{}", status_line(&record)));
+            bar.suspend(|| {
+                println!("{}", status_line(&record));
+                if let (true, Some(report)) = (verbosity.detail(), &record.report) {
+                    job_summary(report);
+                }
+            });
         }
         report.jobs.push(record);
         report.device = session.device();

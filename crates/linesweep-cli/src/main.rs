@@ -65,6 +65,7 @@ enum Command {
         json: bool,
     },
     /// Run the jobs of a JSON manifest on one device, with a jobs report.
+    #[command(after_help = batch::MANIFEST_HELP)]
     Batch(batch::BatchArgs),
 }
 

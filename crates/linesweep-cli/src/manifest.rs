@@ -215,7 +215,7 @@ pub(crate) fn parse_job(value: &Value) -> Result<Job, String> {
 }
 
 /// The object under `key`, empty when absent or null.
-fn section<'a>(job: &'a Map<String, Value>, key: &str) -> Result<Map<String, Value>, String> {
+fn section(job: &Map<String, Value>, key: &str) -> Result<Map<String, Value>, String> {
     match job.get(key) {
         None | Some(Value::Null) => Ok(Map::new()),
         Some(Value::Object(m)) => Ok(m.clone()),
