@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::Failure;
-use crate::args::{clap_defaults, text_or_number};
+use crate::args::{check_count, clap_defaults, scene_size, text_or_number};
 use crate::session::{InputCache, InputKey, Session};
 
 /// Line-sweep ambient obscurance from a depth map (height-field mode). The same struct holds
@@ -157,6 +157,9 @@ impl From<AoError> for Failure {
 }
 
 fn params(args: &AoArgs) -> Result<AoParams, Failure> {
+    check_count("--directions", args.directions)?;
+    check_count("--brute-azimuths", args.brute_azimuths)?;
+    check_count("--compare-brute", args.compare_brute.unwrap_or(0))?;
     let number = |kind: &str, v: &str| {
         v.parse::<f64>().map_err(|_| usage(format!("--camera {kind}:X needs a number, got {v:?}")))
     };
@@ -208,14 +211,6 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
     };
     p.validate()?;
     Ok(p)
-}
-
-pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
-    let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
-    match parsed {
-        Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
-        _ => Err(usage(format!("--scene must be WIDTHxHEIGHT, got {s:?}"))),
-    }
 }
 
 /// Reads a depth map from any supported file.
@@ -325,7 +320,7 @@ fn load_depth(args: &AoArgs, inputs: &mut InputCache) -> Result<Arc<DepthMap>, F
     match &args.input {
         Some(path) => inputs.get(depth_key(path, args.depth_scale), || read_depth(path, args.depth_scale)),
         None => {
-            let (w, h) = parse_size(&args.scene)?;
+            let (w, h) = scene_size(&args.scene)?;
             Ok(Arc::new(builtin_scene(w, h)))
         }
     }

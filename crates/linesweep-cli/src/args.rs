@@ -65,3 +65,31 @@ impl Verbosity {
         !self.quiet && self.verbose > 0
     }
 }
+
+/// The most sweep directions or brute-force azimuths one run may ask for (a bound that keeps
+/// a typo from allocating without end; far beyond where any result still changes).
+pub(crate) const MAX_DIRECTIONS: usize = 1 << 16;
+
+/// The largest built-in scene, pixels (64 Mpx, e.g. 8192x8192).
+pub(crate) const MAX_SCENE_PIXELS: u64 = 1 << 26;
+
+/// Checks a direction or azimuth count given by `flag`.
+pub(crate) fn check_count(flag: &str, n: usize) -> Result<(), crate::Failure> {
+    if n > MAX_DIRECTIONS {
+        return Err(crate::Failure { code: 2, message: format!("{flag} {n} is more than {MAX_DIRECTIONS}") });
+    }
+    Ok(())
+}
+
+/// Parses `--scene WIDTHxHEIGHT`, a built-in scene of at most [`MAX_SCENE_PIXELS`].
+pub(crate) fn scene_size(s: &str) -> Result<(u32, u32), crate::Failure> {
+    let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)));
+    match parsed {
+        Some((w, h)) if w > 0 && h > 0 && w as u64 * h as u64 <= MAX_SCENE_PIXELS => Ok((w, h)),
+        Some((w, h)) if w > 0 && h > 0 => Err(crate::Failure {
+            code: 2,
+            message: format!("--scene {w}x{h} has more than {MAX_SCENE_PIXELS} pixels"),
+        }),
+        _ => Err(crate::Failure { code: 2, message: format!("--scene must be WIDTHxHEIGHT, got {s:?}") }),
+    }
+}

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::Failure;
-use crate::args::clap_defaults;
+use crate::args::{check_count, clap_defaults, scene_size};
 use crate::session::{InputCache, InputKey, Session};
 
 /// Diffusion inpainting: fill the unknown pixels of an image from the known ones. The same
@@ -116,14 +116,6 @@ impl From<InpaintError> for Failure {
     }
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
-    let parsed = s.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
-    match parsed {
-        Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
-        _ => Err(usage(format!("--scene must be WIDTHxHEIGHT, got {s:?}"))),
-    }
-}
-
 fn raster_key(path: &Path) -> InputKey {
     InputKey::new("raster", path, "")
 }
@@ -137,7 +129,7 @@ fn load(args: &InpaintArgs, inputs: &mut InputCache) -> Result<(Raster, Mask, St
     };
     match (&args.input, &args.mask) {
         (None, None) => {
-            let (w, h) = parse_size(&args.scene)?;
+            let (w, h) = scene_size(&args.scene)?;
             let (image, mask) = builtin_scene(w, h);
             Ok((image, mask, "built-in scene".into()))
         }
@@ -177,6 +169,7 @@ impl InpaintArgs {
 }
 
 fn params(args: &InpaintArgs) -> Result<InpaintParams, Failure> {
+    check_count("--directions", args.directions)?;
     let p = InpaintParams {
         directions: args.directions,
         weight: match args.weight {

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::Failure;
-use crate::args::{clap_defaults, text_or_number};
+use crate::args::{check_count, clap_defaults, text_or_number};
 use crate::session::{InputCache, InputKey, Session};
 
 /// Inside-outside voxelisation of a triangle mesh by voting rays (thesis ch. 7). The same
@@ -124,9 +124,21 @@ impl From<InsideError> for Failure {
     }
 }
 
+/// The most voxels a grid may have (1024^3: 4 GiB of votes on the host).
+const MAX_VOXELS: u64 = 1 << 30;
+
 fn params(args: &InsideArgs) -> Result<InsideParams, Failure> {
+    check_count("--directions", args.directions)?;
+    let resolution = Resolution::parse(&args.resolution)?;
+    let voxels = match resolution {
+        Resolution::Longest(n) => (n as u64).pow(3),
+        Resolution::Dims(d) => d.iter().map(|&n| n as u64).product(),
+    };
+    if voxels > MAX_VOXELS {
+        return Err(usage(format!("--resolution {} allows more than {MAX_VOXELS} voxels", args.resolution)));
+    }
     let p = InsideParams {
-        resolution: Resolution::parse(&args.resolution)?,
+        resolution,
         padding: args.padding,
         directions: args.directions,
         pattern: match args.pattern {

@@ -290,3 +290,26 @@ fn the_example_manifest_runs_as_is() {
     );
     assert!(r["jobs"][5]["report"]["compare"]["agreement"].as_f64().unwrap() > 0.999);
 }
+
+#[test]
+fn oversized_parameters_fail_their_job_not_the_process() {
+    let d = dir("oversized");
+    let jobs = json!([
+        { "app": "ao", "params": { "scene": "100000x100000", "cpu": true } },
+        { "app": "ao", "params": { "scene": "8x8", "directions": 100_000_000, "cpu": true } },
+        { "app": "ao", "params": { "scene": "8x8", "compare-brute": 1_000_000_000u64, "cpu": true } },
+        { "app": "inpaint", "params": { "scene": "8x8", "directions": 1_000_000_000u64, "cpu": true } },
+        { "app": "inside", "params": { "resolution": 2000, "cpu": true } },
+        { "app": "inside", "params": { "resolution": "4096,4096,4096", "cpu": true } },
+    ]);
+    let m = d.join("manifest.json");
+    std::fs::write(&m, jobs.to_string()).unwrap();
+    let out = lscli(&["batch", m.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for job in r["jobs"].as_array().unwrap() {
+        assert_eq!(job["status"], "failed", "{job}");
+        assert_eq!(job["exit_code"], 2, "{job}");
+        assert!(job["error"].as_str().unwrap().contains("more than"), "{job}");
+    }
+}
