@@ -93,6 +93,10 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
     let (x0, x1) =
         range(points.iter().map(|p| p.0).chain(chart.markers.iter().map(|m| m.1).filter(|x| *x > 0.0)));
     let (y0, y1) = range(points.iter().map(|p| p.1));
+    // Headroom above the data for the legend (about 17 px per entry of a 560 px plot).
+    let entries = (chart.series.len() + chart.markers.len()) as f64;
+    let legend = ((entries * 17.0 + 16.0) / 560.0).min(0.6);
+    let y1 = y0 * (y1 / y0).powf(1.0 / (1.0 - legend));
     let mut pixels = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, SIZE).into_drawing_area();
@@ -107,8 +111,9 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
         c.configure_mesh()
             .x_desc(chart.x_label.as_str())
             .y_desc(chart.y_label.as_str())
-            .x_labels(8)
-            .y_labels(8)
+            // Enough label slots that a range within one decade is labelled at 1..9 x 10^k.
+            .x_labels(12)
+            .y_labels(20)
             .x_label_formatter(&tick)
             .y_label_formatter(&tick)
             .light_line_style(RGBColor(235, 235, 235))
