@@ -44,7 +44,8 @@ fn main() {
     }
     println!("device: {} ({}), median of {}", ctx.summary.name, ctx.summary.backend, config.runs);
     let report = run_inpaint_bench(&ctx, &config, |r| {
-        let time = r.gpu_ms.map_or_else(|| format!("{:.3} ms (CPU wall)", r.wall_ms), |t| format!("{t:.3} ms"));
+        let time =
+            r.gpu_ms.map_or_else(|| format!("{:.3} ms (CPU wall)", r.wall_ms), |t| format!("{t:.3} ms"));
         println!(
             "{:<9} {:<8} {:<9} {:>4} dirs spacing {} interleave {:?}: {time}  RMSE {:.5}  max {:.5}",
             r.size,

@@ -15,13 +15,10 @@ use linesweep::apps::inside::shapes::Builtin;
 
 fn list(var: &str, default: &str) -> Vec<u64> {
     let text = std::env::var(var).unwrap_or_else(|_| default.into());
-    text.split(',')
-        .map(|s| s.trim().parse())
-        .collect::<Result<_, _>>()
-        .unwrap_or_else(|_| {
-            eprintln!("{var} must list whole numbers, got {text:?}");
-            std::process::exit(2);
-        })
+    text.split(',').map(|s| s.trim().parse()).collect::<Result<_, _>>().unwrap_or_else(|_| {
+        eprintln!("{var} must list whole numbers, got {text:?}");
+        std::process::exit(2);
+    })
 }
 
 fn main() {

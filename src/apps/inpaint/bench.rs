@@ -211,7 +211,11 @@ pub fn run_inpaint_bench(
                     last = Some(out);
                 }
                 let Some(out) = last else { unreachable!("runs > 0") };
-                if weight == Weight::TwoSided && spacing == 1 && interleave.is_none() && Some(directions) == most {
+                if weight == Weight::TwoSided
+                    && spacing == 1
+                    && interleave.is_none()
+                    && Some(directions) == most
+                {
                     write_peer_input(config, format!("{name}_sweep.npy"), &out.image)?;
                 }
                 let c = compare(&out.image, &reference.image, &mask)?;
@@ -250,8 +254,9 @@ pub fn run_inpaint_bench(
         driver: format!("{} {}", ctx.summary.driver, ctx.summary.driver_info),
         runs: config.runs,
         scene: "built-in inpainting scene (scene::builtin_scene)".into(),
-        reference: "exact discrete Laplace solution (5-point, zero gradient at the border, relative residual 1e-6)"
-            .into(),
+        reference:
+            "exact discrete Laplace solution (5-point, zero gradient at the border, relative residual 1e-6)"
+                .into(),
         cpu_threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
         config: config.clone(),
         rows,

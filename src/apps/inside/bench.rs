@@ -54,7 +54,11 @@ impl Default for InsideBenchConfig {
     fn default() -> Self {
         let case = |mesh, resolution| InsideBenchCase { mesh, resolution };
         Self {
-            cases: vec![case(Builtin::TorusKnot, 128), case(Builtin::TorusKnot, 256), case(Builtin::HoledSphere, 128)],
+            cases: vec![
+                case(Builtin::TorusKnot, 128),
+                case(Builtin::TorusKnot, 256),
+                case(Builtin::HoledSphere, 128),
+            ],
             directions: vec![16, 64],
             runs: 3,
             peer_inputs: None,
@@ -219,8 +223,11 @@ pub fn run_inside_bench(
             reference: files.map(|f| f.1),
         });
         for &directions in &config.directions {
-            let params =
-                InsideParams { resolution: Resolution::Longest(case.resolution), directions, ..Default::default() };
+            let params = InsideParams {
+                resolution: Resolution::Longest(case.resolution),
+                directions,
+                ..Default::default()
+            };
             // The first run compiles the pipeline (lavapipe compiles at first dispatch).
             voxelise(ctx, &mesh, &params)?;
             let mut times = Vec::new();
