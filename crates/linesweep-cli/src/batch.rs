@@ -186,6 +186,8 @@ fn progress_bar(jobs: usize, verbosity: Verbosity) -> ProgressBar {
     if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} jobs [{elapsed_precise}] {msg}") {
         bar.set_style(style);
     }
+    // Keeps the elapsed time moving while one long job runs.
+    bar.enable_steady_tick(std::time::Duration::from_millis(500));
     bar
 }
 
