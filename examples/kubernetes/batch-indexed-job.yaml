@@ -13,6 +13,8 @@
 # lscli's exit code decides what Kubernetes does with a failed shard: 2 (bad input: a missing
 # file, a bad parameter) fails that index at once, 1 (a runtime failure) retries the pod up to
 # backoffLimitPerIndex times, and --skip-existing makes a retry skip the jobs already done.
+# (backoffLimitPerIndex and the FailIndex action need Kubernetes 1.29 or later; on older
+# clusters drop both and set backoffLimit instead.)
 apiVersion: batch/v1
 kind: Job
 metadata:
