@@ -1,11 +1,14 @@
 //! Adapter selection and the device the runtime uses.
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use linesweep_core::PlanLimits;
+use linesweep_wgsl::Kernel;
 use serde::Serialize;
 
 use crate::error::RuntimeError;
+use crate::prepared::SweepPipelines;
 
 /// How long any single wait on the GPU may take before the run fails.
 pub const GPU_TIMEOUT: Duration = Duration::from_secs(120);
@@ -39,6 +42,9 @@ pub struct AdapterSummary {
     pub timestamps: bool,
 }
 
+/// Kernels whose compiled pipelines a context keeps for later runs.
+const CACHED_KERNELS: usize = 16;
+
 /// A wgpu device and queue chosen for line sweeping.
 #[derive(Debug)]
 pub struct GpuContext {
@@ -48,6 +54,24 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     /// The adapter's description and the limits in use.
     pub summary: AdapterSummary,
+    /// Pipelines of the kernels run lately, most recent last.
+    pipelines: Mutex<Vec<Arc<SweepPipelines>>>,
+    /// Told after each batch of a run.
+    observer: Mutex<BatchHook>,
+}
+
+/// A function told `(batches done, batches in all)` after each batch a run on the context
+/// finishes (and after each dispatch of a pointwise reference), e.g. to drive a progress bar.
+pub type BatchObserver = Arc<dyn Fn(usize, usize) + Send + Sync>;
+
+/// The observer slot of a context.
+#[derive(Default)]
+struct BatchHook(Option<BatchObserver>);
+
+impl std::fmt::Debug for BatchHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() { "BatchHook(set)" } else { "BatchHook(none)" })
+    }
 }
 
 impl GpuContext {
@@ -169,7 +193,44 @@ impl GpuContext {
             float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
         };
-        Self { device, queue, summary }
+        Self {
+            device,
+            queue,
+            summary,
+            pipelines: Mutex::new(Vec::new()),
+            observer: Mutex::new(BatchHook::default()),
+        }
+    }
+
+    /// Sets (or with `None` clears) the function told about every finished batch.
+    pub fn observe_batches(&self, observer: Option<BatchObserver>) {
+        self.observer.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).0 = observer;
+    }
+
+    /// Tells the observer that `done` of `total` batches are finished.
+    pub(crate) fn batch_done(&self, done: usize, total: usize) {
+        let observer = self.observer.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).0.clone();
+        if let Some(f) = observer {
+            f(done, total);
+        }
+    }
+
+    /// The compiled pipelines of `kernel`: from this context's cache of the last
+    /// [`CACHED_KERNELS`] kernel sources, else compiled now and cached, so that runs (e.g. the
+    /// jobs of a batch) with the same kernel compile it once.
+    pub fn pipelines_for(&self, kernel: &Kernel) -> Arc<SweepPipelines> {
+        let mut cache = self.pipelines.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(i) = cache.iter().position(|p| p.serves(kernel)) {
+            let hit = cache.remove(i);
+            cache.push(Arc::clone(&hit));
+            return hit;
+        }
+        let compiled = Arc::new(SweepPipelines::new(self, kernel));
+        if cache.len() == CACHED_KERNELS {
+            cache.remove(0);
+        }
+        cache.push(Arc::clone(&compiled));
+        compiled
     }
 
     /// Plan limits of this device: one binding may hold at most

@@ -2,7 +2,6 @@
 //! two-pass mode) a gather pass, then a finish pass; GPU timestamps per pass where available.
 
 use std::ops::Range;
-use std::sync::Arc;
 use std::time::Instant;
 
 use linesweep_core::pattern::{PatternGeometry, SweepPattern};
@@ -16,7 +15,7 @@ use serde::Serialize;
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::gpu::{Timer, read_buffer, scoped, storage_buffer, submit_timed};
-use crate::prepared::{SweepCore, SweepPipelines, SweepShape};
+use crate::prepared::{SweepCore, SweepShape};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
 /// (bind group 1, in the kernel's binding order, as raw bytes).
@@ -368,8 +367,13 @@ pub(crate) fn core_for(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) ->
             storage_buffer(ctx, "user input", &padded)
         })
         .collect();
-    let pipelines = Arc::new(SweepPipelines::new(ctx, kernel));
-    SweepCore::new(ctx, kernel, pipelines, &job.shape(), &user_buffers.iter().collect::<Vec<_>>())
+    SweepCore::new(
+        ctx,
+        kernel,
+        ctx.pipelines_for(kernel),
+        &job.shape(),
+        &user_buffers.iter().collect::<Vec<_>>(),
+    )
 }
 
 fn execute(
@@ -410,6 +414,7 @@ fn execute(
             device: 0,
         });
         wall_timed = timer.is_none();
+        ctx.batch_done(index + 1, job.plan.batches.len());
     }
     let timing = if wall_timed { Timing::Wall } else { Timing::Timestamps };
     finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), (finish_ms, timing), start)

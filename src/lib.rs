@@ -17,7 +17,7 @@ pub mod pointwise;
 pub mod prepared;
 pub mod spread;
 
-pub use context::{AdapterSummary, GpuContext};
+pub use context::{AdapterSummary, BatchObserver, GpuContext};
 pub use error::RuntimeError;
 pub use executor::{RunOutput, RunReport, SweepJob, run};
 pub use linesweep_core as core;

@@ -131,6 +131,7 @@ pub fn run_pointwise(
         }
         let ms = submit_timed(ctx, encoder, timer.as_ref())?.first().copied();
         gpu_ms = ms.map(|ms| gpu_ms.unwrap_or(0.0) + ms);
+        ctx.batch_done((first / per_dispatch) as usize + 1, threads.div_ceil(per_dispatch) as usize);
     }
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("pointwise readback"),

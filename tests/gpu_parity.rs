@@ -265,3 +265,26 @@ fn accumulations_that_do_not_combine_refuse_several_devices() {
     assert_eq!(share_batches(&[5, 9, 1, 4], 2), vec![vec![1, 2], vec![0, 3]], "loads 10 and 9");
     assert_eq!(share_batches(&[3, 3, 3], 4), vec![vec![0], vec![1], vec![2], vec![]]);
 }
+
+#[test]
+fn the_batch_observer_hears_every_batch_and_pipelines_are_reused() {
+    use std::sync::{Arc, Mutex};
+    let Some(ctx) = common::gpu() else { return };
+    let grid = CellGrid::new(vec![20, 14, 9]).unwrap();
+    let pats = patterns(&grid, 5, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
+    let plan = SweepPlan::new(&pats, 0, PlanLimits::binding(4096)).unwrap();
+    let condenser = SampleCount { grid: &grid, patterns: &pats };
+    let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).unwrap();
+    let heard = Arc::new(Mutex::new(Vec::new()));
+    let log = Arc::clone(&heard);
+    ctx.observe_batches(Some(Arc::new(move |done, total| log.lock().unwrap().push((done, total)))));
+    let job = SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[] };
+    let first = run(&ctx, &k, &job).unwrap();
+    let n = plan.batches.len();
+    assert!(n > 1);
+    assert_eq!(*heard.lock().unwrap(), (1..=n).map(|d| (d, n)).collect::<Vec<_>>());
+    ctx.observe_batches(None);
+    assert!(Arc::ptr_eq(&ctx.pipelines_for(&k), &ctx.pipelines_for(&k)), "one compilation per kernel");
+    assert_eq!(run(&ctx, &k, &job).unwrap().words_u32(), first.words_u32());
+    assert_eq!(heard.lock().unwrap().len(), n, "a cleared observer hears nothing");
+}

@@ -10,7 +10,7 @@ use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
     AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff,
-    directional_occlusion, directional_occlusion_cpu, sweep, sweep_cpu,
+    directional_occlusion, directional_occlusion_cpu, sweep, sweep_cpu, sweep_spread,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -100,6 +100,11 @@ pub(crate) struct AoArgs {
     /// Run on the CPU reference executor instead of the GPU.
     #[arg(long)]
     cpu: bool,
+    /// Spread the sweep's directions over several devices: `all` (every GPU), a count N
+    /// (devices on the GPU adapters in turn, several on one adapter if need be) or
+    /// comma-separated adapter name substrings. The sweep method only.
+    #[arg(long, value_name = "all|N|NAMES")]
+    adapters: Option<String>,
     /// Print a JSON report.
     #[arg(long)]
     #[serde(skip)]
@@ -135,7 +140,7 @@ enum AccumulationArg {
     Auto,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 enum MethodArg {
     Sweep,
@@ -360,8 +365,20 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         return run_directional(args, &p, env, session, start);
     }
     let depth = load_depth(args, &mut session.inputs)?;
+    if args.adapters.is_some() && (args.cpu || args.method != MethodArg::Sweep) {
+        return Err(usage("--adapters spreads the GPU sweep; it does not go with --cpu or --method brute"));
+    }
+    let spread = match &args.adapters {
+        Some(spec) => Some(sweep_spread(session.devices(spec)?, &depth, &p)?),
+        None => None,
+    };
     let ctx = if args.cpu { None } else { Some(session.gpu()?) };
     let (ao, run_report, method_ms) = match (args.method, ctx) {
+        (MethodArg::Sweep, Some(_)) if spread.is_some() => {
+            let out = spread.expect("checked");
+            let ms = out.report.gpu_ms;
+            (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms)
+        }
         (MethodArg::Sweep, Some(ctx)) => {
             let out = sweep(ctx, &depth, &p)?;
             let ms = out.report.gpu_ms;

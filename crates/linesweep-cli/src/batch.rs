@@ -7,6 +7,8 @@ use std::str::FromStr;
 use std::time::Instant;
 
 use clap::Args;
+use std::sync::{Arc, Mutex};
+
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use serde_json::Value;
@@ -312,8 +314,18 @@ pub(crate) fn run(args: &BatchArgs, verbosity: Verbosity) -> Result<(), Failure>
         jobs: Vec::new(),
     };
     let bar = progress_bar(selected.len(), verbosity);
+    let job_label = Arc::new(Mutex::new(String::new()));
+    let (batch_bar, label) = (bar.clone(), Arc::clone(&job_label));
+    session.observe_batches(Arc::new(move |done, total| {
+        let label = label.lock().map(|l| l.clone()).unwrap_or_default();
+        batch_bar.set_message(format!("{label}: batch {done}/{total}"));
+    }));
     for entry in &selected {
-        bar.set_message(format!("{} ({})", entry.name, entry.app.as_deref().unwrap_or("?")));
+        let label = format!("{} ({})", entry.name, entry.app.as_deref().unwrap_or("?"));
+        bar.set_message(label.clone());
+        if let Ok(mut l) = job_label.lock() {
+            *l = label;
+        }
         let record = run_entry(entry, &mut session, args.skip_existing);
         if verbosity.text() && !args.json {
             bar.suspend(|| {

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use linesweep::GpuContext;
+use linesweep::{BatchObserver, GpuContext};
 
 use crate::Failure;
 
@@ -97,6 +97,10 @@ impl InputCache {
 #[derive(Default)]
 pub(crate) struct Session {
     gpu: Option<Result<GpuContext, Failure>>,
+    /// The devices of `--adapters`, opened once per spec.
+    spread: Option<(String, Result<Vec<GpuContext>, Failure>)>,
+    /// Told about every finished batch on the session's devices.
+    observer: Option<BatchObserver>,
     /// Decoded inputs shared between jobs.
     pub(crate) inputs: InputCache,
 }
@@ -105,10 +109,38 @@ impl Session {
     /// The GPU context, opened on first use. A failure to open it is remembered, so a batch
     /// does not retry the adapter for every job.
     pub(crate) fn gpu(&mut self) -> Result<&GpuContext, Failure> {
+        let observer = self.observer.clone();
         self.gpu
-            .get_or_insert_with(|| GpuContext::new().map_err(Failure::from))
+            .get_or_insert_with(|| {
+                let ctx = GpuContext::new().map_err(Failure::from)?;
+                ctx.observe_batches(observer);
+                Ok(ctx)
+            })
             .as_ref()
             .map_err(Failure::clone)
+    }
+
+    /// Has `observer` told about every batch the session's devices finish (a progress bar
+    /// over a long job's batches).
+    pub(crate) fn observe_batches(&mut self, observer: BatchObserver) {
+        self.observer = Some(observer);
+    }
+
+    /// The devices `spec` names (see [`GpuContext::open_many`]), opened on first use of that
+    /// spec and kept while jobs ask for the same one.
+    pub(crate) fn devices(&mut self, spec: &str) -> Result<&[GpuContext], Failure> {
+        if self.spread.as_ref().is_none_or(|(s, _)| s != spec) {
+            let devices = GpuContext::open_many(spec).map_err(Failure::from);
+            for ctx in devices.iter().flatten() {
+                ctx.observe_batches(self.observer.clone());
+            }
+            self.spread = Some((spec.to_string(), devices));
+        }
+        match &self.spread {
+            Some((_, Ok(devices))) => Ok(devices),
+            Some((_, Err(e))) => Err(e.clone()),
+            None => unreachable!("set above"),
+        }
     }
 
     /// The adapter's name and backend once a job has opened it.

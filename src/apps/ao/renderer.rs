@@ -154,7 +154,7 @@ struct Prepared {
     sweep: PreparedSweep,
     depth: wgpu::Buffer,
     pipelines: Arc<SweepPipelines>,
-    /// Kernel compilations so far, this one's included.
+    /// Kernels pipelines were needed for so far, this one's included.
     compilations: u32,
 }
 
@@ -214,8 +214,9 @@ impl AoRenderer {
         (self.width, self.height)
     }
 
-    /// How many times the sweep's pipelines have been compiled since [`AoRenderer::new`]
-    /// (1 there; changes of seed or direction count keep the kernel and add none).
+    /// How many kernels the renderer has needed pipelines for since [`AoRenderer::new`] (1
+    /// there; changes of seed or direction count keep the kernel and add none). Each one is
+    /// compiled, or taken from the context's cache ([`GpuContext::pipelines_for`]).
     pub fn compilations(&self) -> u32 {
         self.prepared.compilations
     }
@@ -535,7 +536,7 @@ fn prepare(
     let before = previous.map_or(0, |p| p.compilations);
     let (pipelines, compilations) = match previous {
         Some(p) if p.pipelines.serves(&kernel) => (Arc::clone(&p.pipelines), before),
-        _ => (Arc::new(SweepPipelines::new(ctx, &kernel)), before + 1),
+        _ => (ctx.pipelines_for(&kernel), before + 1),
     };
     let bytes = (proxy.depth.len() as u64 * 4).max(4);
     let plan = SweepPlan::progressive(&patterns, kernel.sweep_data_bytes, ctx.plan_limits(), steps)?;
