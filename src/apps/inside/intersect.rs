@@ -1,5 +1,6 @@
 //! The watertight ray-triangle test and the BVH next-hit query: Rust twins of
-//! `shaders/inside_bvh.wgsl`, operation by operation in `f32` (see that file for the method).
+//! `shaders/inside_triangle.wgsl` and `shaders/inside_bvh.wgsl`, operation by operation in
+//! `f32` (see those files for the method).
 
 use super::bvh::MeshBvh;
 
@@ -155,6 +156,28 @@ impl RayFrame {
         }
         best
     }
+}
+
+/// Whether triangle `id` faces against `dir` (the ray enters through it, by its normal): twin
+/// of `hit_enters`.
+pub fn hit_enters(bvh: &MeshBvh, id: u32, dir: [f32; 3]) -> bool {
+    let [v0, v1, v2] = bvh.corners(id as usize);
+    let (e1, e2) = (sub(v1, v0), sub(v2, v0));
+    let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+    n[0] * dir[0] + n[1] * dir[1] + n[2] * dir[2] < 0.0
+}
+
+/// Whether the segment before hit `id`, with inside bits `bits`, agrees with the hit's facing
+/// (no hit: the line ends outside): twin of `segment_agrees`.
+pub fn segment_agrees(bvh: &MeshBvh, bits: u32, id: u32, dir: [f32; 3]) -> bool {
+    if id == NO_HIT {
+        return bits == 0;
+    }
+    hit_enters(bvh, id, dir) == (bits & bvh.bit(id as usize) == 0)
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 fn corner_less(p: [f32; 3], q: [f32; 3]) -> bool {

@@ -14,6 +14,8 @@ pub mod bvh;
 pub mod directions;
 pub mod grid;
 pub mod intersect;
+pub mod line_gpu;
+pub mod lines;
 pub mod mesh;
 pub mod shapes;
 pub mod sweep;
@@ -38,6 +40,8 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{RunReport, SweepJob, run};
 use bvh::MeshBvh;
+use line_gpu::LinePassTimes;
+use lines::{LineFrame, LineSweep};
 use sweep::{DirectionFrame, InsideCondenser, VoteStore};
 
 /// Errors of the inside-outside application.
@@ -210,8 +214,10 @@ pub struct InsideReport {
     pub samples: u64,
     /// Slabs along z the grid was swept in (one binding holds the votes of one slab).
     pub slabs: usize,
-    /// Per slab: the executor's report (None on the CPU).
+    /// Per slab: the executor's report (empty on the CPU).
     pub runs: Vec<RunReport>,
+    /// Per slab: pass times and hits of the line kernel (snap pattern on the GPU; else empty).
+    pub line_passes: Vec<LinePassTimes>,
     /// Sum of GPU pass times, ms (None without timestamps or on the CPU).
     pub gpu_ms: Option<f64>,
     /// Wall time from the cleaned mesh to the votes, ms.
@@ -326,11 +332,34 @@ impl Setup {
         }
     }
 
+    /// The line kernel's inputs for the slab of `nz` layers from `z0` (snap pattern).
+    fn line_sweep(&self, params: &InsideParams, z0: u32, nz: u32) -> Result<LineSweep<'_>, InsideError> {
+        let dims = [self.grid.dims[0], self.grid.dims[1], nz];
+        let unit = CellGrid::new(vec![1, 1, 1])?;
+        let frames = self
+            .directions
+            .iter()
+            .map(|d| {
+                let p = SweepPattern::snap_to_grid(&unit, &[0; 3], &[1; 3], d, 1, StorageLayout::Contiguous)?;
+                let f = direction_frame(&p)?;
+                LineFrame::new(f.step, f.lines, dims)
+            })
+            .collect::<Result<Vec<_>, InsideError>>()?;
+        Ok(LineSweep {
+            bvh: &self.bvh,
+            frames,
+            dims,
+            offset: [0.0, 0.0, z0 as f32],
+            t_start: self.t_start,
+            trust_normals: params.trust_normals,
+        })
+    }
+
     fn report(
         &self,
         params: &InsideParams,
         counts: (u64, u64, usize),
-        runs: Vec<RunReport>,
+        (runs, line_passes): (Vec<RunReport>, Vec<LinePassTimes>),
         start: Instant,
     ) -> InsideReport {
         let gpu_ms = if runs.is_empty() { None } else { runs.iter().map(|r| r.gpu_ms).sum::<Option<f64>>() };
@@ -347,6 +376,7 @@ impl Setup {
             samples: counts.1,
             slabs: counts.2,
             runs,
+            line_passes,
             gpu_ms,
             wall_ms: start.elapsed().as_secs_f64() * 1e3,
         }
@@ -355,28 +385,29 @@ impl Setup {
 
 /// Step and sub-lines of each pattern.
 fn direction_frames(patterns: &[SweepPattern]) -> Result<Vec<DirectionFrame>, InsideError> {
-    patterns
-        .iter()
-        .map(|p| match p.geometry() {
-            PatternGeometry::Snap(g) => {
-                let step = g.step();
-                let g_all = g.numerators.iter().fold(SNAP_DENOMINATOR, |a, &n| gcd(a, n.abs()));
-                let lines = (SNAP_DENOMINATOR / g_all) as u32;
-                if lines > directions::MAX_DENOMINATOR {
-                    return Err(InsideError::Input(format!(
-                        "direction {:?} has {lines} sub-lines, more than {}",
-                        p.direction(),
-                        directions::MAX_DENOMINATOR
-                    )));
-                }
-                Ok(DirectionFrame { step: [step[0] as f32, step[1] as f32, step[2] as f32], lines })
+    patterns.iter().map(direction_frame).collect()
+}
+
+/// Step and sub-lines of a pattern.
+fn direction_frame(p: &SweepPattern) -> Result<DirectionFrame, InsideError> {
+    match p.geometry() {
+        PatternGeometry::Snap(g) => {
+            let step = g.step();
+            let g_all = g.numerators.iter().fold(SNAP_DENOMINATOR, |a, &n| gcd(a, n.abs()));
+            let lines = (SNAP_DENOMINATOR / g_all) as u32;
+            if lines > directions::MAX_DENOMINATOR {
+                return Err(InsideError::Input(format!(
+                    "direction {:?} has {lines} sub-lines, more than {}",
+                    p.direction(),
+                    directions::MAX_DENOMINATOR
+                )));
             }
-            PatternGeometry::Uniform(g) => Ok(DirectionFrame {
-                step: std::array::from_fn(|a| (g.basis[0][a] * g.grid) as f32),
-                lines: 1,
-            }),
-        })
-        .collect()
+            Ok(DirectionFrame { step: [step[0] as f32, step[1] as f32, step[2] as f32], lines })
+        }
+        PatternGeometry::Uniform(g) => {
+            Ok(DirectionFrame { step: std::array::from_fn(|a| (g.basis[0][a] * g.grid) as f32), lines: 1 })
+        }
+    }
 }
 
 fn gcd(a: i64, b: i64) -> i64 {
@@ -390,6 +421,9 @@ fn counts(patterns: &[SweepPattern]) -> (u64, u64) {
 /// Voxelises `mesh` on the GPU. Grids whose votes exceed one storage binding (128 MiB on
 /// lavapipe: 320^3 voxels) are swept in z-slabs, with the same votes as in one piece: each
 /// vote depends only on the straight line through its voxel centre.
+///
+/// The snap pattern runs the line kernel ([`lines`], [`line_gpu`]); the Uniform pattern the
+/// per-sample condenser of [`sweep`] through the framework's direct executor.
 pub fn voxelise(ctx: &GpuContext, mesh: &Mesh, params: &InsideParams) -> Result<Voxelisation, InsideError> {
     voxelise_within(ctx, mesh, params, ctx.plan_limits())
 }
@@ -405,34 +439,69 @@ pub fn voxelise_within(
     let setup = Setup::new(mesh, params)?;
     let limits = PlanLimits::binding(budget.max_binding_bytes.min(ctx.plan_limits().max_binding_bytes));
     let mut packed = Vec::with_capacity(setup.grid.len());
-    let mut runs = Vec::new();
+    let (mut runs, mut line_passes) = (Vec::new(), Vec::new());
     let (mut rays, mut samples) = (0, 0);
     let slabs = setup.slabs(limits.max_binding_bytes)?;
     for &(z0, nz) in &slabs {
-        let (cells, patterns) = setup.slab_patterns(params, nz)?;
-        let frames = direction_frames(&patterns)?;
-        let condenser = setup.condenser(&frames, z0, params);
-        let k = kernel::direct(KernelOptions::new(3), &condenser, &VoteStore)?;
-        let plan = SweepPlan::new(&patterns, 0, limits)?;
-        let frame_words = condenser.frame_words();
-        let inputs: [&[u8]; 3] =
-            [setup.bvh.node_bytes(), setup.bvh.triangle_bytes(), bytemuck::cast_slice(&frame_words)];
-        let out =
-            run(ctx, &k, &SweepJob { grid: &cells, patterns: &patterns, plan: &plan, inputs: &inputs })?;
-        packed.extend(out.words_u32());
-        let (r, s) = counts(&patterns);
-        rays += r;
-        samples += s;
-        runs.push(out.report);
+        let out = match params.pattern {
+            InsidePattern::Snap { .. } => {
+                let sweep = setup.line_sweep(params, z0, nz)?;
+                let (votes, report, passes) = line_gpu::votes_gpu(ctx, &sweep, limits.max_binding_bytes)?;
+                line_passes.push(passes);
+                (votes, report)
+            }
+            InsidePattern::Uniform { .. } => condenser_votes_gpu(ctx, &setup, params, z0, nz, limits)?,
+        };
+        packed.extend(out.0);
+        rays += out.1.rays;
+        samples += out.1.samples;
+        runs.push(out.1);
     }
-    let report = setup.report(params, (rays, samples, slabs.len()), runs, start);
+    let report = setup.report(params, (rays, samples, slabs.len()), (runs, line_passes), start);
     Ok(Voxelisation { votes: Votes { grid: setup.grid, packed }, report })
 }
 
-/// [`voxelise`] on the CPU reference executor (the kernel's Rust twin).
+/// The per-sample condenser's votes of the slab of `nz` layers from `z0` on the GPU.
+fn condenser_votes_gpu(
+    ctx: &GpuContext,
+    setup: &Setup,
+    params: &InsideParams,
+    z0: u32,
+    nz: u32,
+    limits: PlanLimits,
+) -> Result<(Vec<u32>, RunReport), InsideError> {
+    let (cells, patterns) = setup.slab_patterns(params, nz)?;
+    let frames = direction_frames(&patterns)?;
+    let condenser = setup.condenser(&frames, z0, params);
+    let k = kernel::direct(KernelOptions::new(3), &condenser, &VoteStore)?;
+    let plan = SweepPlan::new(&patterns, 0, limits)?;
+    let frame_words = condenser.frame_words();
+    let inputs: [&[u8]; 3] =
+        [setup.bvh.node_bytes(), setup.bvh.triangle_bytes(), bytemuck::cast_slice(&frame_words)];
+    let out = run(ctx, &k, &SweepJob { grid: &cells, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+    Ok((out.words_u32(), out.report))
+}
+
+/// [`voxelise`] on the CPU: the line kernel's Rust twin (snap pattern) or the per-sample
+/// condenser's on the reference executor (Uniform pattern).
 pub fn voxelise_cpu(mesh: &Mesh, params: &InsideParams) -> Result<Voxelisation, InsideError> {
     let start = Instant::now();
     let setup = Setup::new(mesh, params)?;
+    let (packed, rays, samples) = match params.pattern {
+        InsidePattern::Snap { .. } => {
+            let sweep = setup.line_sweep(params, 0, setup.grid.dims[2])?;
+            let rays = sweep.frames.iter().map(|f| f.line_count(sweep.dims)).sum();
+            (sweep.votes_cpu(), rays, sweep.voxels() * sweep.frames.len() as u64)
+        }
+        InsidePattern::Uniform { .. } => condenser_votes_cpu(&setup, params)?,
+    };
+    let report = setup.report(params, (rays, samples, 1), (Vec::new(), Vec::new()), start);
+    Ok(Voxelisation { votes: Votes { grid: setup.grid, packed }, report })
+}
+
+/// The per-sample condenser's votes on the CPU reference executor (any pattern), with the
+/// rays and samples swept.
+fn condenser_votes_cpu(setup: &Setup, params: &InsideParams) -> Result<(Vec<u32>, u64, u64), InsideError> {
     let mut packed = vec![0u32; setup.grid.len()];
     let (cells, patterns) = setup.slab_patterns(params, setup.grid.dims[2])?;
     let frames = direction_frames(&patterns)?;
@@ -440,8 +509,7 @@ pub fn voxelise_cpu(mesh: &Mesh, params: &InsideParams) -> Result<Voxelisation, 
     let plan = SweepPlan::new(&patterns, 0, PlanLimits::binding(u64::MAX))?;
     linesweep_core::cpu::run_direct(&cells, &patterns, &plan, &condenser, &VoteStore, &mut packed);
     let (rays, samples) = counts(&patterns);
-    let report = setup.report(params, (rays, samples, 1), Vec::new(), start);
-    Ok(Voxelisation { votes: Votes { grid: setup.grid, packed }, report })
+    Ok((packed, rays, samples))
 }
 
 /// Fraction of voxels where two occupancies agree.

@@ -21,9 +21,11 @@ use linesweep_wgsl::{
 };
 
 use super::bvh::MeshBvh;
-use super::intersect::{NO_HIT, RayFrame, T_END};
+use super::intersect::{NO_HIT, RayFrame, T_END, hit_enters, segment_agrees};
 
-/// WGSL of the BVH traversal and triangle test.
+/// WGSL of the watertight triangle test, hit facing and component bits.
+pub const TRIANGLE_WGSL: &str = include_str!("../../../shaders/inside_triangle.wgsl");
+/// WGSL of the BVH next-hit traversal (after [`TRIANGLE_WGSL`]).
 pub const TRAVERSAL_WGSL: &str = include_str!("../../../shaders/inside_bvh.wgsl");
 
 /// Vote of a sample that is outside.
@@ -68,15 +70,6 @@ impl InsideCondenser<'_> {
 
 const HELPERS: &str = r#"const VOTE_OUTSIDE: u32 = 0x10000u;
 const VOTE_INSIDE: u32 = 0x10001u;
-
-// Whether the segment before hit `id`, with inside bits `bits`, agrees with the hit's facing
-// (no hit: the line ends outside).
-fn segment_agrees(bits: u32, id: u32, dir: vec3<f32>) -> bool {
-    if (id == NO_HIT) {
-        return bits == 0u;
-    }
-    return hit_enters(id, dir) == ((bits & hit_bit(id)) == 0u);
-}
 "#;
 
 const INIT: &str = r#"var s: CondenserState;
@@ -163,7 +156,7 @@ impl Condenser for InsideCondenser<'_> {
         ]
     }
     fn helpers(&self) -> String {
-        format!("{TRAVERSAL_WGSL}\n{HELPERS}")
+        format!("{TRIANGLE_WGSL}\n{TRAVERSAL_WGSL}\n{HELPERS}")
     }
 }
 
@@ -203,25 +196,12 @@ pub struct InsideState {
 
 impl InsideCondenser<'_> {
     fn enters(&self, id: u32, dir: [f32; 3]) -> bool {
-        let [v0, v1, v2] = self.bvh.corners(id as usize);
-        let (e1, e2) = (sub(v1, v0), sub(v2, v0));
-        let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
-        n[0] * dir[0] + n[1] * dir[1] + n[2] * dir[2] < 0.0
+        hit_enters(self.bvh, id, dir)
     }
 
     fn segment_votes(&self, bits: u32, id: u32, dir: [f32; 3]) -> bool {
-        if !self.trust_normals {
-            return true;
-        }
-        if id == NO_HIT {
-            return bits == 0;
-        }
-        self.enters(id, dir) == (bits & self.bvh.bit(id as usize) == 0)
+        !self.trust_normals || segment_agrees(self.bvh, bits, id, dir)
     }
-}
-
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 impl CpuCondenser for InsideCondenser<'_> {

@@ -1,0 +1,393 @@
+//! Runs the line kernel (`shaders/inside_lines.wgsl`) on the GPU: directions in batches whose
+//! line tables and hit lists fit one binding each, per batch a `collect_hits` and a
+//! `vote_lines` pass, after the last a `finish_votes` pass; GPU timestamps per pass.
+//!
+//! The hit-list capacity of a batch is estimated from the triangles' projected areas; a batch
+//! that finds more hits (the node counter says how many) is run again with room for all of
+//! them, so no hit is ever dropped.
+
+use std::time::Instant;
+
+use bytemuck::{Pod, Zeroable};
+use serde::Serialize;
+
+use super::InsideError;
+use super::lines::{CANDIDATE_MARGIN, LINES_WGSL, LineFrame, LineSweep};
+use super::sweep::TRIANGLE_WGSL;
+use crate::context::GpuContext;
+use crate::error::RuntimeError;
+use crate::executor::{BatchReport, RunReport};
+use crate::gpu::{Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, zeroed_buffer};
+use crate::pointwise::validate_wgsl;
+
+/// Threads per dispatch on CPU devices (lavapipe), each dispatch waited for on its own so that
+/// no wait outlasts the runtime's timeout.
+pub const CPU_DISPATCH_THREADS: u64 = 1 << 20;
+
+const WORKGROUP: u32 = 64;
+/// Bytes per hit node: t, triangle, next.
+const NODE_BYTES: u64 = 12;
+
+/// The WGSL `LineParams`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct LineParams {
+    dims: [u32; 3],
+    first_thread: u32,
+    offset: [f32; 3],
+    triangles: u32,
+    frames: u32,
+    table_len: u32,
+    capacity: u32,
+    directions: u32,
+    voxels: u32,
+    pad: [u32; 3],
+}
+
+/// GPU time of each pass of one box, ms (None without timestamps).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct LinePassTimes {
+    /// `collect_hits` over all batches (reruns included).
+    pub collect_ms: Option<f64>,
+    /// `vote_lines` over all batches.
+    pub vote_ms: Option<f64>,
+    /// `finish_votes`.
+    pub finish_ms: Option<f64>,
+    /// Hits found.
+    pub hits: u64,
+    /// Batches rerun because their hits outgrew the estimate.
+    pub reruns: usize,
+}
+
+/// The kernel's source: constants, the triangle test, the passes.
+pub fn kernel_source(sweep: &LineSweep<'_>) -> String {
+    format!(
+        "const T_START: f32 = {:?};\nconst T_END: f32 = {:?};\nconst MISS_T: f32 = {:?};\n\
+         const TRUST_NORMALS: bool = {};\nconst CANDIDATE_MARGIN: f32 = {:?};\n{TRIANGLE_WGSL}\n{LINES_WGSL}",
+        sweep.t_start,
+        super::intersect::T_END,
+        super::intersect::MISS_T,
+        sweep.trust_normals,
+        CANDIDATE_MARGIN,
+    )
+}
+
+/// Directions `[start, end)` of each batch: line tables within `max_table` entries and
+/// expected hits (grown by a margin) within `max_nodes`.
+fn batches(frames: &[LineFrame], expected: &[f64], max_table: u64, max_nodes: u64) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    let (mut table, mut nodes) = (0u64, 0u64);
+    for (i, f) in frames.iter().enumerate() {
+        let n = capacity_for(expected[i]);
+        if i > start && (table + f.table_len() > max_table || nodes + n > max_nodes) {
+            out.push((start, i));
+            start = i;
+            table = 0;
+            nodes = 0;
+        }
+        table += f.table_len();
+        nodes += n;
+    }
+    out.push((start, frames.len()));
+    out
+}
+
+/// Hit nodes reserved for `expected` hits: a tenth more and 1024 spare.
+fn capacity_for(expected: f64) -> u64 {
+    (expected * 1.1).ceil() as u64 + 1024
+}
+
+struct Buffers {
+    params_layout: wgpu::BindGroupLayout,
+    tris: wgpu::Buffer,
+    heads: wgpu::Buffer,
+    nodes: wgpu::Buffer,
+    alloc: wgpu::Buffer,
+    votes: wgpu::Buffer,
+    frames: wgpu::Buffer,
+}
+
+struct Pipelines {
+    collect: wgpu::ComputePipeline,
+    vote: wgpu::ComputePipeline,
+    finish: wgpu::ComputePipeline,
+}
+
+fn pipelines(ctx: &GpuContext, source: &str, layout: &wgpu::BindGroupLayout) -> Pipelines {
+    let device = &ctx.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("inside lines"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("inside lines"),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
+    let make = |entry: &str| {
+        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        })
+    };
+    Pipelines { collect: make("collect_hits"), vote: make("vote_lines"), finish: make("finish_votes") }
+}
+
+impl Buffers {
+    /// Runs `threads` threads of `pipeline` with `params` (its `first_thread` set per dispatch):
+    /// one dispatch, or on CPU devices dispatches of [`CPU_DISPATCH_THREADS`]; GPU ms.
+    fn dispatch(
+        &self,
+        ctx: &GpuContext,
+        pipeline: &wgpu::ComputePipeline,
+        threads: u64,
+        params: LineParams,
+    ) -> Result<Option<f64>, RuntimeError> {
+        let device = &ctx.device;
+        let per = if ctx.summary.device_type == "Cpu" { CPU_DISPATCH_THREADS } else { threads.max(1) };
+        let mut ms = Some(0.0);
+        for first in (0..threads).step_by(per as usize) {
+            let p = LineParams { first_thread: first as u32, ..params };
+            let params_buffer = storage_buffer(ctx, "line params", bytemuck::bytes_of(&p));
+            let buffers = [
+                &params_buffer,
+                &self.frames,
+                &self.tris,
+                &self.heads,
+                &self.nodes,
+                &self.alloc,
+                &self.votes,
+            ];
+            let entries: Vec<_> = buffers
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+                .collect();
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("inside lines"),
+                layout: &self.params_layout,
+                entries: &entries,
+            });
+            let timer = Timer::new(ctx, 2);
+            let mut encoder = device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("inside lines") });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("inside lines"),
+                    timestamp_writes: timer.as_ref().map(|t| t.writes(0)),
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &group, &[]);
+                let n = per.min(threads - first);
+                let (x, y) = dispatch_size(n, WORKGROUP, ctx.summary.max_compute_workgroups_per_dimension);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+            if let Some(t) = &timer {
+                t.resolve(&mut encoder);
+            }
+            ctx.queue.submit([encoder.finish()]);
+            match &timer {
+                Some(t) => {
+                    let pass_ms = t.read(ctx)?.first().copied();
+                    ms = ms.zip(pass_ms).map(|(a, b)| a + b);
+                }
+                None => {
+                    ctx.wait()?;
+                    ms = None;
+                }
+            }
+        }
+        Ok(ms)
+    }
+
+    /// Zeroes the first `table` heads and the node counter.
+    fn clear(&self, ctx: &GpuContext, table: u64) {
+        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        encoder.clear_buffer(&self.heads, 0, Some((table * 4).max(4).div_ceil(4) * 4));
+        encoder.clear_buffer(&self.alloc, 0, None);
+        ctx.queue.submit([encoder.finish()]);
+    }
+
+    fn read_u32s(
+        &self,
+        ctx: &GpuContext,
+        buffer: &wgpu::Buffer,
+        bytes: u64,
+    ) -> Result<Vec<u32>, RuntimeError> {
+        let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("inside readback"),
+            size: bytes.max(4),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        encoder.copy_buffer_to_buffer(buffer, 0, &readback, 0, bytes.max(4));
+        ctx.queue.submit([encoder.finish()]);
+        Ok(bytemuck::pod_collect_to_vec(&read_buffer(ctx, &readback)?))
+    }
+}
+
+fn add(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    a.zip(b).map(|(a, b)| a + b)
+}
+
+/// The votes of `sweep` on the GPU with bindings of at most `max_binding_bytes`: packed words
+/// per voxel of the box, the executor-style report and the pass times.
+pub fn votes_gpu(
+    ctx: &GpuContext,
+    sweep: &LineSweep<'_>,
+    max_binding_bytes: u64,
+) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
+    let start = Instant::now();
+    let device = &ctx.device;
+    let voxels = sweep.voxels();
+    if voxels * 4 > max_binding_bytes {
+        return Err(InsideError::Input(format!(
+            "the votes of {voxels} voxels exceed one binding of {max_binding_bytes} bytes"
+        )));
+    }
+    let source = kernel_source(sweep);
+    validate_wgsl("shaders/inside_lines.wgsl", &source)?;
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let result = run_batches(ctx, sweep, &source, max_binding_bytes, start);
+    let oom_error = pollster::block_on(oom.pop());
+    let validation_error = pollster::block_on(scope.pop());
+    if let Some(e) = validation_error.or(oom_error) {
+        return Err(RuntimeError::Gpu(e.to_string()).into());
+    }
+    result
+}
+
+fn run_batches(
+    ctx: &GpuContext,
+    sweep: &LineSweep<'_>,
+    source: &str,
+    max_binding_bytes: u64,
+    start: Instant,
+) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
+    let device = &ctx.device;
+    let entries: Vec<_> = (0..7).map(|b| storage_entry(b, b < 3)).collect();
+    let params_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("inside lines"),
+        entries: &entries,
+    });
+    let p = pipelines(ctx, source, &params_layout);
+    let corners: Vec<[[f32; 3]; 3]> = (0..sweep.bvh.len())
+        .map(|i| sweep.bvh.corners(i).map(|v| std::array::from_fn(|a| v[a] - sweep.offset[a])))
+        .collect();
+    let expected: Vec<f64> = sweep.frames.iter().map(|f| f.expected_hits(&corners)).collect();
+    let max_table = max_binding_bytes / 4;
+    let max_nodes = max_binding_bytes / NODE_BYTES;
+    let plan = batches(&sweep.frames, &expected, max_table, max_nodes);
+    let largest_table = plan
+        .iter()
+        .map(|&(s, e)| sweep.frames[s..e].iter().map(|f| f.table_len()).sum::<u64>())
+        .max()
+        .unwrap_or(1);
+    if largest_table > max_table {
+        return Err(InsideError::Input(format!(
+            "one direction's {largest_table} lines exceed one binding of {max_binding_bytes} bytes; use a lower resolution"
+        )));
+    }
+    let voxels = sweep.voxels();
+    let triangles = sweep.bvh.len() as u64;
+    let mut b = Buffers {
+        params_layout,
+        tris: storage_buffer(ctx, "triangles", sweep.bvh.triangle_bytes()),
+        heads: zeroed_buffer(ctx, "line heads", largest_table * 4),
+        nodes: zeroed_buffer(ctx, "hit nodes", NODE_BYTES),
+        alloc: zeroed_buffer(ctx, "node counter", 4),
+        votes: zeroed_buffer(ctx, "votes", voxels * 4),
+        frames: zeroed_buffer(ctx, "line frames", 64),
+    };
+    let mut node_capacity = 0u64;
+    let mut times = LinePassTimes { collect_ms: Some(0.0), vote_ms: Some(0.0), ..Default::default() };
+    let mut reports = Vec::new();
+    let base_params = LineParams {
+        dims: sweep.dims,
+        first_thread: 0,
+        offset: sweep.offset,
+        triangles: triangles as u32,
+        frames: 0,
+        table_len: 0,
+        capacity: 0,
+        directions: sweep.frames.len() as u32,
+        voxels: voxels as u32,
+        pad: [0; 3],
+    };
+    for &(s, e) in &plan {
+        let mut frames = sweep.frames[s..e].to_vec();
+        let mut table = 0u64;
+        for f in &mut frames {
+            f.table_base = table as u32;
+            table += f.table_len();
+        }
+        b.frames = storage_buffer(ctx, "line frames", bytemuck::cast_slice(&frames));
+        let mut capacity = expected[s..e].iter().map(|&x| capacity_for(x)).sum::<u64>().min(max_nodes);
+        let params = LineParams { frames: frames.len() as u32, table_len: table as u32, ..base_params };
+        let collect_threads = triangles * frames.len() as u64;
+        let mut batch_ms = Some(0.0);
+        let mut hits;
+        loop {
+            if capacity > node_capacity {
+                b.nodes = zeroed_buffer(ctx, "hit nodes", capacity * NODE_BYTES);
+                node_capacity = capacity;
+            }
+            b.clear(ctx, table);
+            let params = LineParams { capacity: capacity as u32, ..params };
+            let ms = b.dispatch(ctx, &p.collect, collect_threads, params)?;
+            times.collect_ms = add(times.collect_ms, ms);
+            batch_ms = add(batch_ms, ms);
+            hits = b.read_u32s(ctx, &b.alloc, 4)?[0] as u64;
+            if hits <= capacity {
+                break;
+            }
+            if hits > max_nodes {
+                return Err(InsideError::Input(format!(
+                    "{hits} ray-triangle hits of {} directions exceed one binding of {max_binding_bytes} bytes; use a lower resolution",
+                    frames.len()
+                )));
+            }
+            times.reruns += 1;
+            capacity = hits;
+        }
+        let params = LineParams { capacity: capacity as u32, ..params };
+        let ms = b.dispatch(ctx, &p.vote, table, params)?;
+        times.vote_ms = add(times.vote_ms, ms);
+        times.hits += hits;
+        reports.push(BatchReport {
+            parts: frames.len(),
+            rays: frames.iter().map(|f| f.line_count(sweep.dims)).sum(),
+            threads: collect_threads + table,
+            bytes: table * 4 + capacity * NODE_BYTES + voxels * 4,
+            sweep_ms: add(batch_ms, ms),
+            gather_ms: None,
+        });
+    }
+    times.finish_ms = b.dispatch(ctx, &p.finish, voxels, base_params)?;
+    let votes = b.read_u32s(ctx, &b.votes, voxels * 4)?;
+    let gpu_ms = reports.iter().map(|r| r.sweep_ms).chain([times.finish_ms]).sum::<Option<f64>>();
+    let report = RunReport {
+        adapter: ctx.summary.name.clone(),
+        backend: ctx.summary.backend.clone(),
+        mode: "direct",
+        dim: 3,
+        grid: sweep.dims.to_vec(),
+        directions: sweep.frames.len(),
+        rays: reports.iter().map(|r| r.rays).sum(),
+        samples: voxels * sweep.frames.len() as u64,
+        segment_steps: 0,
+        batches: reports,
+        cell_chunks: 1,
+        finish_ms: times.finish_ms,
+        gpu_ms,
+        wall_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    Ok((votes, report, times))
+}
