@@ -61,11 +61,12 @@ struct LineFrame {
     // Table extent along the two minor coordinates.
     a_count: u32,
     b_count: u32,
-    // First table entry of the direction.
+    // The batch holds the direction's lines [first_line, end_line), line first_line at
+    // table entry table_base.
     table_base: u32,
+    first_line: u32,
+    end_line: u32,
     pad0: u32,
-    pad1: u32,
-    pad2: u32,
 }
 
 @group(0) @binding(0) var<storage, read> params: LineParams;
@@ -144,10 +145,10 @@ fn line_origin(f: LineFrame, base: vec3<i32>, span: Span) -> vec3<f32> {
     return (vec3<f32>(cell) + 0.5) + params.offset;
 }
 
-// Table entry of line (rho, a, b) of frame f (a, b inside the table).
-fn line_entry(f: LineFrame, rho: i32, a: i32, b: i32) -> u32 {
+// Index of line (rho, a, b) among its direction's (a, b inside the table).
+fn line_index(f: LineFrame, rho: i32, a: i32, b: i32) -> u32 {
     let row = u32(rho) * f.b_count + u32(b - f.b_min);
-    return f.table_base + row * f.a_count + u32(a - f.a_min);
+    return row * f.a_count + u32(a - f.a_min);
 }
 
 fn push_hit(entry: u32, t: f32, id: u32) {
@@ -173,23 +174,44 @@ fn collect_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let minor = minor_axes(f.major);
     let df = vec3<f32>(f.d);
     var ray = ray_frame(vec3<f32>(0.0), f.step);
+    // The corners projected along d into the layer major = 0 (box cells, centres at 0); the
+    // layer major = rho shifts them all by rho d_minor / d_major.
+    var q: array<vec2<f32>, 3>;
+    for (var k = 0u; k < 3u; k++) {
+        let p = bvh_tris[3u * id + k].xyz - params.offset;
+        let s = (0.5 - p[f.major]) / df[f.major];
+        q[k] = vec2<f32>(p[minor.x] + s * df[minor.x], p[minor.y] + s * df[minor.y]) - 0.5;
+    }
+    // Edge k runs from corner k to corner k + 1; a line further than CANDIDATE_MARGIN outside
+    // an edge (on the side away from the third corner) misses the triangle.
+    var edge: array<vec3<f32>, 3>;
+    let turn = sign((q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[1].y - q[0].y) * (q[2].x - q[0].x));
+    for (var k = 0u; k < 3u; k++) {
+        let e = q[(k + 1u) % 3u] - q[k];
+        edge[k] = vec3<f32>(e, -CANDIDATE_MARGIN * length(e));
+    }
     for (var rho = 0; rho < i32(f.lines); rho++) {
-        // The corners moved along d into the layer major = rho (box cells, centres at + 0.5).
-        var lo = vec2<f32>(3.0e38);
-        var hi = vec2<f32>(-3.0e38);
-        for (var k = 0u; k < 3u; k++) {
-            let p = bvh_tris[3u * id + k].xyz - params.offset;
-            let s = (f32(rho) + 0.5 - p[f.major]) / df[f.major];
-            let q = vec2<f32>(p[minor.x] + s * df[minor.x], p[minor.y] + s * df[minor.y]) - 0.5;
-            lo = min(lo, q);
-            hi = max(hi, q);
-        }
+        let r = f32(rho) / df[f.major];
+        let offset = vec2<f32>(r * df[minor.x], r * df[minor.y]);
+        let lo = min(min(q[0], q[1]), q[2]) + offset;
+        let hi = max(max(q[0], q[1]), q[2]) + offset;
         let a0 = max(i32(ceil(lo.x - CANDIDATE_MARGIN)), f.a_min);
         let a1 = min(i32(floor(hi.x + CANDIDATE_MARGIN)), f.a_min + i32(f.a_count) - 1);
         let b0 = max(i32(ceil(lo.y - CANDIDATE_MARGIN)), f.b_min);
         let b1 = min(i32(floor(hi.y + CANDIDATE_MARGIN)), f.b_min + i32(f.b_count) - 1);
         for (var b = b0; b <= b1; b++) {
             for (var a = a0; a <= a1; a++) {
+                let c = vec2<f32>(f32(a), f32(b)) - offset;
+                var near = true;
+                for (var k = 0u; k < 3u; k++) {
+                    let w = c - q[k];
+                    let side = turn * (edge[k].x * w.y - edge[k].y * w.x);
+                    near = near && !(side < edge[k].z);
+                }
+                let index = line_index(f, rho, a, b);
+                if (!near || index < f.first_line || index >= f.end_line) {
+                    continue;
+                }
                 let base = line_base(f, rho, a, b);
                 let span = line_span(f.d, base);
                 if (span.count == 0) {
@@ -198,7 +220,7 @@ fn collect_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
                 ray.org = line_origin(f, base, span);
                 let t = triangle_t(ray, v0, v1, v2);
                 if (t != MISS_T && t > T_START && t < T_END) {
-                    push_hit(line_entry(f, rho, a, b), t, id);
+                    push_hit(f.table_base + index - f.first_line, t, id);
                 }
             }
         }
@@ -258,9 +280,9 @@ fn vote_lines(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         return;
     }
     let f = frames[frame_of(entry)];
-    let local = entry - f.table_base;
-    let a = f.a_min + i32(local % f.a_count);
-    let row = local / f.a_count;
+    let index = entry - f.table_base + f.first_line;
+    let a = f.a_min + i32(index % f.a_count);
+    let row = index / f.a_count;
     let b = f.b_min + i32(row % f.b_count);
     let rho = i32(row / f.b_count);
     let base = line_base(f, rho, a, b);

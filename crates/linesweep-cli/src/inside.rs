@@ -243,6 +243,7 @@ pub(crate) fn run(args: &InsideArgs) -> Result<(), Failure> {
         "samples": run_report.as_ref().map(|r| r.samples),
         "slabs": run_report.as_ref().map(|r| r.slabs),
         "sweep_pass_ms": pass_ms,
+        "line_passes": run_report.as_ref().map(|r| &r.line_passes),
         "gpu_ms": run_report.as_ref().and_then(|r| r.gpu_ms),
         "inside_voxels": inside_voxels,
         "compare": compare,

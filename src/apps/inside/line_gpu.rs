@@ -6,6 +6,7 @@
 //! that finds more hits (the node counter says how many) is run again with room for all of
 //! them, so no hit is ever dropped.
 
+use std::collections::VecDeque;
 use std::time::Instant;
 
 use bytemuck::{Pod, Zeroable};
@@ -72,30 +73,65 @@ pub fn kernel_source(sweep: &LineSweep<'_>) -> String {
     )
 }
 
-/// Directions `[start, end)` of each batch: line tables within `max_table` entries and
-/// expected hits (grown by a margin) within `max_nodes`.
-fn batches(frames: &[LineFrame], expected: &[f64], max_table: u64, max_nodes: u64) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut start = 0;
-    let (mut table, mut nodes) = (0u64, 0u64);
-    for (i, f) in frames.iter().enumerate() {
-        let n = capacity_for(expected[i]);
-        if i > start && (table + f.table_len() > max_table || nodes + n > max_nodes) {
-            out.push((start, i));
-            start = i;
-            table = 0;
-            nodes = 0;
-        }
-        table += f.table_len();
-        nodes += n;
+/// A part of one direction's lines: its frame and the lines `[first, end)` of its table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Piece {
+    frame: usize,
+    first: u32,
+    end: u32,
+}
+
+impl Piece {
+    fn len(&self) -> u64 {
+        (self.end - self.first) as u64
     }
-    out.push((start, frames.len()));
-    out
 }
 
 /// Hit nodes reserved for `expected` hits: a tenth more and 1024 spare.
 fn capacity_for(expected: f64) -> u64 {
     (expected * 1.1).ceil() as u64 + 1024
+}
+
+/// The batches: each direction's lines in pieces of at most `max_table`, grouped while their
+/// tables fit `max_table` entries and their expected hits `max_nodes` nodes.
+fn plan(frames: &[LineFrame], expected: &[f64], max_table: u64, max_nodes: u64) -> VecDeque<Vec<Piece>> {
+    let mut out = VecDeque::new();
+    let mut batch: Vec<Piece> = Vec::new();
+    let (mut table, mut nodes) = (0u64, 0u64);
+    for (frame, f) in frames.iter().enumerate() {
+        let len = f.table_len();
+        for first in (0..len).step_by(max_table.max(1) as usize) {
+            let piece = Piece { frame, first: first as u32, end: (first + max_table).min(len) as u32 };
+            let n = capacity_for(expected[frame] * piece.len() as f64 / len as f64);
+            if !batch.is_empty() && (table + piece.len() > max_table || nodes + n > max_nodes) {
+                out.push_back(std::mem::take(&mut batch));
+                table = 0;
+                nodes = 0;
+            }
+            batch.push(piece);
+            table += piece.len();
+            nodes += n;
+        }
+    }
+    if !batch.is_empty() {
+        out.push_back(batch);
+    }
+    out
+}
+
+/// `batch` in two halves: its pieces, or the lines of its one piece.
+fn split(batch: &[Piece]) -> Option<[Vec<Piece>; 2]> {
+    match batch {
+        [p] if p.len() > 1 => {
+            let mid = p.first + (p.len() / 2) as u32;
+            Some([vec![Piece { end: mid, ..*p }], vec![Piece { first: mid, ..*p }]])
+        }
+        [_] | [] => None,
+        _ => {
+            let (a, b) = batch.split_at(batch.len() / 2);
+            Some([a.to_vec(), b.to_vec()])
+        }
+    }
 }
 
 struct Buffers {
@@ -284,19 +320,16 @@ fn run_batches(
     let expected: Vec<f64> = sweep.frames.iter().map(|f| f.expected_hits(&corners)).collect();
     let max_table = max_binding_bytes / 4;
     let max_nodes = max_binding_bytes / NODE_BYTES;
-    let plan = batches(&sweep.frames, &expected, max_table, max_nodes);
-    let largest_table = plan
-        .iter()
-        .map(|&(s, e)| sweep.frames[s..e].iter().map(|f| f.table_len()).sum::<u64>())
-        .max()
-        .unwrap_or(1);
-    if largest_table > max_table {
-        return Err(InsideError::Input(format!(
-            "one direction's {largest_table} lines exceed one binding of {max_binding_bytes} bytes; use a lower resolution"
-        )));
-    }
+    let mut queue = plan(&sweep.frames, &expected, max_table, max_nodes);
     let voxels = sweep.voxels();
     let triangles = sweep.bvh.len() as u64;
+    if triangles * queue.iter().map(Vec::len).max().unwrap_or(1) as u64 > u32::MAX as u64 {
+        return Err(InsideError::Input(format!(
+            "{triangles} triangles times {} directions exceed 32-bit thread indexing",
+            sweep.frames.len()
+        )));
+    }
+    let largest_table = queue.iter().map(|b| b.iter().map(Piece::len).sum::<u64>()).max().unwrap_or(1);
     let mut b = Buffers {
         params_layout,
         tris: storage_buffer(ctx, "triangles", sweep.bvh.triangle_bytes()),
@@ -321,20 +354,22 @@ fn run_batches(
         voxels: voxels as u32,
         pad: [0; 3],
     };
-    for &(s, e) in &plan {
-        let mut frames = sweep.frames[s..e].to_vec();
+    'batches: while let Some(batch) = queue.pop_front() {
+        let mut frames = Vec::with_capacity(batch.len());
         let mut table = 0u64;
-        for f in &mut frames {
-            f.table_base = table as u32;
-            table += f.table_len();
+        let mut capacity = 0u64;
+        for piece in &batch {
+            let f = &sweep.frames[piece.frame];
+            frames.push(f.part(table as u32, piece.first, piece.end));
+            table += piece.len();
+            capacity += capacity_for(expected[piece.frame] * piece.len() as f64 / f.table_len() as f64);
         }
+        capacity = capacity.min(max_nodes);
         b.frames = storage_buffer(ctx, "line frames", bytemuck::cast_slice(&frames));
-        let mut capacity = expected[s..e].iter().map(|&x| capacity_for(x)).sum::<u64>().min(max_nodes);
         let params = LineParams { frames: frames.len() as u32, table_len: table as u32, ..base_params };
         let collect_threads = triangles * frames.len() as u64;
         let mut batch_ms = Some(0.0);
-        let mut hits;
-        loop {
+        let hits = loop {
             if capacity > node_capacity {
                 b.nodes = zeroed_buffer(ctx, "hit nodes", capacity * NODE_BYTES);
                 node_capacity = capacity;
@@ -344,26 +379,39 @@ fn run_batches(
             let ms = b.dispatch(ctx, &p.collect, collect_threads, params)?;
             times.collect_ms = add(times.collect_ms, ms);
             batch_ms = add(batch_ms, ms);
-            hits = b.read_u32s(ctx, &b.alloc, 4)?[0] as u64;
+            let hits = b.read_u32s(ctx, &b.alloc, 4)?[0] as u64;
             if hits <= capacity {
-                break;
-            }
-            if hits > max_nodes {
-                return Err(InsideError::Input(format!(
-                    "{hits} ray-triangle hits of {} directions exceed one binding of {max_binding_bytes} bytes; use a lower resolution",
-                    frames.len()
-                )));
+                break hits;
             }
             times.reruns += 1;
-            capacity = hits;
-        }
+            if hits <= max_nodes {
+                capacity = hits;
+                continue;
+            }
+            match split(&batch) {
+                Some([first, second]) => {
+                    queue.push_front(second);
+                    queue.push_front(first);
+                    continue 'batches;
+                }
+                None => {
+                    return Err(InsideError::Input(format!(
+                        "{hits} ray-triangle hits on one line exceed one binding of {max_binding_bytes} bytes"
+                    )));
+                }
+            }
+        };
         let params = LineParams { capacity: capacity as u32, ..params };
         let ms = b.dispatch(ctx, &p.vote, table, params)?;
         times.vote_ms = add(times.vote_ms, ms);
         times.hits += hits;
         reports.push(BatchReport {
             parts: frames.len(),
-            rays: frames.iter().map(|f| f.line_count(sweep.dims)).sum(),
+            rays: batch
+                .iter()
+                .filter(|p| p.first == 0)
+                .map(|p| sweep.frames[p.frame].line_count(sweep.dims))
+                .sum(),
             threads: collect_threads + table,
             bytes: table * 4 + capacity * NODE_BYTES + voxels * 4,
             sweep_ms: add(batch_ms, ms),

@@ -49,9 +49,13 @@ pub struct LineFrame {
     pub a_count: u32,
     /// Table extent along the second minor coordinate.
     pub b_count: u32,
-    /// First table entry of the direction within its batch.
+    /// Table entry of line `first_line` within its batch.
     pub table_base: u32,
-    pad: [u32; 3],
+    /// First of the direction's lines the batch holds.
+    pub first_line: u32,
+    /// End of the direction's lines the batch holds.
+    pub end_line: u32,
+    pad: u32,
 }
 
 /// The samples of a line: `first` is the `i` of sample 0 (cell `base + i d`), `count` how many.
@@ -70,6 +74,17 @@ fn floor_div(a: i32, b: i32) -> i32 {
 
 fn ceil_div(a: i32, b: i32) -> i32 {
     -floor_div(-a, b)
+}
+
+/// WGSL `sign`: -1, 0 or 1.
+fn sign(x: f32) -> f32 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
 }
 
 /// The two minor axes of `major`, in increasing order.
@@ -112,7 +127,9 @@ impl LineFrame {
             a_count: a_count as u32,
             b_count: b_count as u32,
             table_base: 0,
-            pad: [0; 3],
+            first_line: 0,
+            end_line: 0,
+            pad: 0,
         };
         if frame.table_len() > u32::MAX as u64 / 2 {
             return Err(InsideError::Input(format!(
@@ -120,10 +137,16 @@ impl LineFrame {
                 frame.table_len()
             )));
         }
-        Ok(frame)
+        Ok(Self { end_line: frame.table_len() as u32, ..frame })
     }
 
-    /// Entries of the direction's line table: `L * a_count * b_count`.
+    /// This frame holding only its lines `[first, end)`, at entry `table_base` of a batch.
+    pub fn part(&self, table_base: u32, first: u32, end: u32) -> Self {
+        Self { table_base, first_line: first, end_line: end, ..*self }
+    }
+
+    /// The lines of the direction's table: `L * a_count * b_count` (of which those without
+    /// samples are skipped).
     pub fn table_len(&self) -> u64 {
         self.lines as u64 * self.a_count as u64 * self.b_count as u64
     }
@@ -165,17 +188,16 @@ impl LineFrame {
         base
     }
 
-    /// Table entry of line `(rho, a, b)` (`a`, `b` inside the table).
-    pub fn line_entry(&self, rho: i32, a: i32, b: i32) -> u32 {
+    /// Index of line `(rho, a, b)` among the direction's (`a`, `b` inside the table).
+    pub fn line_index(&self, rho: i32, a: i32, b: i32) -> u32 {
         let row = rho as u32 * self.b_count + (b - self.b_min) as u32;
-        self.table_base + row * self.a_count + (a - self.a_min) as u32
+        row * self.a_count + (a - self.a_min) as u32
     }
 
-    /// `(rho, a, b)` of table entry `entry`.
-    pub fn line_of(&self, entry: u32) -> (i32, i32, i32) {
-        let local = entry - self.table_base;
-        let a = self.a_min + (local % self.a_count) as i32;
-        let row = local / self.a_count;
+    /// `(rho, a, b)` of the direction's line `index`.
+    pub fn line_of(&self, index: u32) -> (i32, i32, i32) {
+        let a = self.a_min + (index % self.a_count) as i32;
+        let row = index / self.a_count;
         let b = self.b_min + (row % self.b_count) as i32;
         ((row / self.b_count) as i32, a, b)
     }
@@ -235,24 +257,37 @@ impl LineSweep<'_> {
         let m = f.major as usize;
         let [a1, a2] = minor_axes(f.major);
         let df = f.d.map(|x| x as f32);
+        let q = [v0, v1, v2].map(|v| {
+            let p: [f32; 3] = std::array::from_fn(|a| v[a] - self.offset[a]);
+            let s = (0.5 - p[m]) / df[m];
+            [(p[a1] + s * df[a1]) - 0.5, (p[a2] + s * df[a2]) - 0.5]
+        });
+        let turn = sign((q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]));
+        let edge: [[f32; 3]; 3] = std::array::from_fn(|k| {
+            let e = [q[(k + 1) % 3][0] - q[k][0], q[(k + 1) % 3][1] - q[k][1]];
+            [e[0], e[1], -CANDIDATE_MARGIN * (e[0] * e[0] + e[1] * e[1]).sqrt()]
+        });
         for rho in 0..f.lines as i32 {
-            let mut lo = [3.0e38f32; 2];
-            let mut hi = [-3.0e38f32; 2];
-            for v in [v0, v1, v2] {
-                let p: [f32; 3] = std::array::from_fn(|a| v[a] - self.offset[a]);
-                let s = (rho as f32 + 0.5 - p[m]) / df[m];
-                let q = [(p[a1] + s * df[a1]) - 0.5, (p[a2] + s * df[a2]) - 0.5];
-                for i in 0..2 {
-                    lo[i] = lo[i].min(q[i]);
-                    hi[i] = hi[i].max(q[i]);
-                }
-            }
+            let r = rho as f32 / df[m];
+            let offset = [r * df[a1], r * df[a2]];
+            let lo: [f32; 2] = std::array::from_fn(|i| q[0][i].min(q[1][i]).min(q[2][i]) + offset[i]);
+            let hi: [f32; 2] = std::array::from_fn(|i| q[0][i].max(q[1][i]).max(q[2][i]) + offset[i]);
             let a0 = ((lo[0] - CANDIDATE_MARGIN).ceil() as i32).max(f.a_min);
             let a_end = ((hi[0] + CANDIDATE_MARGIN).floor() as i32).min(f.a_min + f.a_count as i32 - 1);
             let b0 = ((lo[1] - CANDIDATE_MARGIN).ceil() as i32).max(f.b_min);
             let b_end = ((hi[1] + CANDIDATE_MARGIN).floor() as i32).min(f.b_min + f.b_count as i32 - 1);
             for b in b0..=b_end {
                 for a in a0..=a_end {
+                    let c = [a as f32 - offset[0], b as f32 - offset[1]];
+                    let near = (0..3).all(|k| {
+                        let w = [c[0] - q[k][0], c[1] - q[k][1]];
+                        let side = turn * (edge[k][0] * w[1] - edge[k][1] * w[0]);
+                        !(side < edge[k][2])
+                    });
+                    let index = f.line_index(rho, a, b);
+                    if !near || index < f.first_line || index >= f.end_line {
+                        continue;
+                    }
                     let base = f.line_base(rho, a, b);
                     let span = line_span(f.d, base, self.dims);
                     if span.count == 0 {
@@ -261,7 +296,7 @@ impl LineSweep<'_> {
                     let ray = RayFrame::new(self.line_origin(f, base, span), f.step);
                     let t = ray.triangle_t(v0, v1, v2);
                     if t != MISS_T && t > self.t_start && t < T_END {
-                        push(f.line_entry(rho, a, b), t, id);
+                        push(f.table_base + index - f.first_line, t, id);
                     }
                 }
             }
@@ -274,7 +309,7 @@ impl LineSweep<'_> {
         if hits.is_empty() {
             return;
         }
-        let (rho, a, b) = f.line_of(entry);
+        let (rho, a, b) = f.line_of(entry - f.table_base + f.first_line);
         let base = f.line_base(rho, a, b);
         let span = line_span(f.d, base, self.dims);
         if span.count == 0 {
@@ -379,9 +414,9 @@ mod tests {
             let f = LineFrame::new(step, lines, dims).unwrap();
             let mut seen = vec![0u32; 7 * 5 * 4];
             let mut lines_with_samples = 0;
-            for entry in 0..f.table_len() as u32 {
-                let (rho, a, b) = f.line_of(entry);
-                assert_eq!(f.line_entry(rho, a, b), entry);
+            for index in 0..f.table_len() as u32 {
+                let (rho, a, b) = f.line_of(index);
+                assert_eq!(f.line_index(rho, a, b), index);
                 let base = f.line_base(rho, a, b);
                 let span = line_span(f.d, base, dims);
                 lines_with_samples += u64::from(span.count > 0);

@@ -208,7 +208,7 @@ pub struct InsideReport {
     pub directions: Vec<[f64; 3]>,
     /// Snap denominator used (None for Uniform).
     pub denominator: Option<u32>,
-    /// Rays over all directions and slabs.
+    /// Rays over all directions and slabs (snap pattern: the straight sub-lines).
     pub rays: u64,
     /// Samples (votes cast or withheld) over all directions and slabs.
     pub samples: u64,
@@ -516,4 +516,40 @@ fn condenser_votes_cpu(setup: &Setup, params: &InsideParams) -> Result<(Vec<u32>
 pub fn agreement(a: &[u8], b: &[u8]) -> f64 {
     let same = a.iter().zip(b).filter(|(x, y)| x == y).count();
     same as f64 / a.len().max(1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shapes::{Builtin, axis_box};
+    use super::*;
+
+    /// The line kernel's twin votes exactly as the per-sample condenser does over the same
+    /// snap sub-lines (which finds its hits through the BVH, one query per hit).
+    #[test]
+    fn line_votes_equal_the_per_sample_condenser() {
+        let snap = |q| InsidePattern::Snap { denominator: q };
+        let cases = [
+            (Builtin::BoxWithHole.mesh(), 20, 12, snap(None), false),
+            (Builtin::OverlappingShapes.mesh(), 18, 26, snap(None), true),
+            (Builtin::OpenOctahedron.mesh(), 20, 30, snap(Some(2)), true),
+            (Builtin::HoledSphere.mesh(), 16, 20, snap(Some(4)), false),
+            (Builtin::HoledSphere.mesh(), 16, 12, snap(Some(2)), true),
+            (axis_box([0.0; 3], [10.0, 8.0, 6.0]), 16, 26, snap(Some(1)), false),
+        ];
+        for (mesh, n, directions, pattern, trust_normals) in cases {
+            let params = InsideParams {
+                resolution: Resolution::Longest(n),
+                directions,
+                pattern,
+                trust_normals,
+                ..Default::default()
+            };
+            let setup = Setup::new(&mesh, &params).unwrap();
+            let (per_sample, _, samples) = condenser_votes_cpu(&setup, &params).unwrap();
+            let lines = voxelise_cpu(&mesh, &params).unwrap();
+            assert_eq!(lines.report.samples, samples);
+            let differ = lines.votes.packed.iter().zip(&per_sample).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "{params:?}: {differ} voxels differ");
+        }
+    }
 }
