@@ -2,7 +2,8 @@
 //! 56,000-triangle torus knot (closed) at 128^3 and 256^3 with 16 and 64 directions, and on
 //! the holed sphere (open, 5% of its triangles removed) at 128^3, each timed by GPU timestamps
 //! (median of `LINESWEEP_BENCH_RUNS`, default 3) and compared voxel by voxel with the
-//! generalised winding number (inside where w >= 0.5).
+//! generalised winding number (inside where w >= 0.5). Each row also has the line kernel's
+//! pass times of the last run (`collect_ms`, `vote_ms`, `finish_ms`) and its hits.
 //!
 //! Writes `target/bench/inside.json`, and for `scripts/inside_peers.py` (which times libigl,
 //! Open3D and trimesh on the same meshes and grids) each mesh as OBJ and each reference
@@ -105,6 +106,10 @@ fn main() {
             let differ = ours.iter().zip(&reference).filter(|(a, b)| a != b).count();
             let a = agreement(&ours, &reference);
             let ms = median(times.clone());
+            let passes = &v.report.line_passes;
+            let pass_ms = |f: fn(&linesweep::apps::inside::line_gpu::LinePassTimes) -> Option<f64>| {
+                passes.iter().map(f).sum::<Option<f64>>()
+            };
             println!(
                 "{:<14} {:>5} {:>5} {:>11.1} {:>9.1} {:>10.6} {:>10}",
                 shape.name(),
@@ -121,6 +126,9 @@ fn main() {
                 "gpu_ms": ms, "gpu_ms_runs": times, "wall_ms": v.report.wall_ms,
                 "bvh_build_ms": v.report.bvh_build_ms, "rays": v.report.rays, "samples": v.report.samples,
                 "slabs": v.report.slabs, "agreement": a, "differing_voxels": differ,
+                "hits": passes.iter().map(|p| p.hits).sum::<u64>(),
+                "collect_ms": pass_ms(|p| p.collect_ms), "vote_ms": pass_ms(|p| p.vote_ms),
+                "finish_ms": pass_ms(|p| p.finish_ms),
             }));
         }
     }

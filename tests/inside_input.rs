@@ -116,3 +116,21 @@ fn slabs_give_the_votes_of_one_piece() {
     assert_eq!(slabbed.report.slabs, 5, "24 layers, 5 a slab");
     assert_eq!(whole.votes, slabbed.votes);
 }
+
+#[test]
+fn hit_lists_larger_than_a_binding_are_split_into_batches_with_the_same_votes() {
+    let Some(ctx) = common::gpu() else { return };
+    let mesh = Builtin::TorusKnot.mesh();
+    let p = InsideParams { resolution: Resolution::Longest(32), directions: 6, ..Default::default() };
+    let cpu = voxelise_cpu(&mesh, &p).unwrap();
+    // 31 x 32 x 15 voxels in one slab of 59,520 bytes, which holds the hit nodes (12 bytes
+    // each) of about two directions.
+    let small = voxelise_within(&ctx, &mesh, &p, PlanLimits::binding(59_520)).unwrap();
+    assert_eq!(small.report.slabs, 1);
+    assert!(small.report.runs[0].batches.len() >= 3, "{:?}", small.report.runs[0].batches);
+    let whole = voxelise(&ctx, &mesh, &p).unwrap();
+    assert_eq!(whole.report.runs[0].batches.len(), 1);
+    assert_eq!(small.report.line_passes[0].hits, whole.report.line_passes[0].hits);
+    assert_eq!(small.votes, cpu.votes);
+    assert_eq!(whole.votes, cpu.votes);
+}

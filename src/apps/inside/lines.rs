@@ -262,7 +262,8 @@ impl LineSweep<'_> {
             let s = (0.5 - p[m]) / df[m];
             [(p[a1] + s * df[a1]) - 0.5, (p[a2] + s * df[a2]) - 0.5]
         });
-        let turn = sign((q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]));
+        let turn =
+            sign((q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[1][1] - q[0][1]) * (q[2][0] - q[0][0]));
         let edge: [[f32; 3]; 3] = std::array::from_fn(|k| {
             let e = [q[(k + 1) % 3][0] - q[k][0], q[(k + 1) % 3][1] - q[k][1]];
             [e[0], e[1], -CANDIDATE_MARGIN * (e[0] * e[0] + e[1] * e[1]).sqrt()]
@@ -282,7 +283,8 @@ impl LineSweep<'_> {
                     let near = (0..3).all(|k| {
                         let w = [c[0] - q[k][0], c[1] - q[k][1]];
                         let side = turn * (edge[k][0] * w[1] - edge[k][1] * w[0]);
-                        !(side < edge[k][2])
+                        // NaN keeps the candidate, as in the shader.
+                        side.partial_cmp(&edge[k][2]) != Some(std::cmp::Ordering::Less)
                     });
                     let index = f.line_index(rho, a, b);
                     if !near || index < f.first_line || index >= f.end_line {
