@@ -11,7 +11,8 @@
 // Three passes per batch of directions:
 //   collect_hits  one thread per (triangle, direction): every line whose projection may meet
 //                 the triangle is tested with the watertight test; each hit (t, triangle)
-//                 is pushed onto its line's list (a node from `alloc`, linked by `heads`).
+//                 is pushed onto its line's list (a node counted by `alloc`, linked by
+//                 `heads`).
 //   vote_lines    one thread per line: walks the hits in (t, triangle) order, flipping the
 //                 inside bits, and votes for whole runs of samples between two hits: +1 per
 //                 inside sample, +0x10000 per abstaining sample (trusted normals); outside
@@ -160,12 +161,62 @@ fn push_hit(entry: u32, t: f32, id: u32) {
     }
 }
 
-@compute @workgroup_size(64)
-fn collect_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let thread = thread_index(gid, groups);
-    if (thread >= params.triangles * params.frames) {
-        return;
+// Hits a thread keeps for its workgroup's one node reservation; further ones take a node each.
+const KEPT_HITS: u32 = 16u;
+
+struct KeptHits {
+    count: u32,
+    entry: array<u32, KEPT_HITS>,
+    t: array<f32, KEPT_HITS>,
+}
+
+fn keep_hit(kept: ptr<function, KeptHits>, entry: u32, t: f32, id: u32) {
+    let n = (*kept).count;
+    if (n < KEPT_HITS) {
+        (*kept).entry[n] = entry;
+        (*kept).t[n] = t;
+        (*kept).count = n + 1u;
+    } else {
+        push_hit(entry, t, id);
     }
+}
+
+var<workgroup> group_hits: atomic<u32>;
+var<workgroup> group_base: u32;
+
+// One thread per (triangle, direction); the workgroup reserves the nodes of its kept hits
+// with one atomic on the node counter.
+@compute @workgroup_size(64)
+fn collect_hits(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let thread = thread_index(gid, groups);
+    var kept: KeptHits;
+    if (thread < params.triangles * params.frames) {
+        triangle_hits(thread, &kept);
+    }
+    let offset = atomicAdd(&group_hits, kept.count);
+    workgroupBarrier();
+    if (lane == 0u) {
+        group_base = atomicAdd(&alloc, atomicLoad(&group_hits));
+    }
+    workgroupBarrier();
+    let first = group_base + offset;
+    let id = thread % params.triangles;
+    for (var i = 0u; i < kept.count; i++) {
+        let node = first + i;
+        if (node < params.capacity) {
+            nodes[3u * node] = bitcast<u32>(kept.t[i]);
+            nodes[3u * node + 1u] = id;
+            nodes[3u * node + 2u] = atomicExchange(&heads[kept.entry[i]], node + 1u);
+        }
+    }
+}
+
+// The hits of thread `thread`'s triangle with the lines of its direction.
+fn triangle_hits(thread: u32, kept: ptr<function, KeptHits>) {
     let f = frames[thread / params.triangles];
     let id = thread % params.triangles;
     let v0 = bvh_tris[3u * id].xyz;
@@ -220,7 +271,7 @@ fn collect_hits(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
                 ray.org = line_origin(f, base, span);
                 let t = triangle_t(ray, v0, v1, v2);
                 if (t != MISS_T && t > T_START && t < T_END) {
-                    push_hit(f.table_base + index - f.first_line, t, id);
+                    keep_hit(kept, f.table_base + index - f.first_line, t, id);
                 }
             }
         }
