@@ -4,7 +4,8 @@
 //!
 //! The hit-list capacity of a batch is estimated from the triangles' projected areas; a batch
 //! that finds more hits (the node counter says how many) is run again with room for all of
-//! them, so no hit is ever dropped.
+//! them or, if they outgrow one binding, split in two (its directions, or one direction's
+//! lines), so no hit is ever dropped.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -56,7 +57,7 @@ pub struct LinePassTimes {
     pub finish_ms: Option<f64>,
     /// Hits found.
     pub hits: u64,
-    /// Batches rerun because their hits outgrew the estimate.
+    /// Batches rerun (or split) because their hits outgrew the estimate.
     pub reruns: usize,
 }
 
@@ -438,4 +439,47 @@ fn run_batches(
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     Ok((votes, report, times))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::apps::inside::bvh::MeshBvh;
+
+    #[test]
+    fn the_kernel_validates_with_and_without_trusted_normals() {
+        let bvh = MeshBvh::build(&[[[0.5, 0.5, 0.5], [3.0, 1.0, 0.5], [1.0, 3.0, 2.0]]], &[0]).unwrap();
+        let frame = LineFrame::new([1.0, 0.5, -0.5], 2, [4, 4, 4]).unwrap();
+        for trust_normals in [false, true] {
+            let sweep = LineSweep {
+                bvh: &bvh,
+                frames: vec![frame],
+                dims: [4, 4, 4],
+                offset: [0.0; 3],
+                t_start: -20.0,
+                trust_normals,
+            };
+            validate_wgsl("shaders/inside_lines.wgsl", &kernel_source(&sweep)).unwrap();
+        }
+    }
+
+    #[test]
+    fn plans_keep_tables_and_expected_hits_within_a_binding() {
+        let frame = LineFrame::new([1.0, 0.0, 0.0], 1, [10, 10, 10]).unwrap();
+        assert_eq!(frame.table_len(), 100);
+        let frames = vec![frame; 5];
+        let batches = plan(&frames, &[0.0, 0.0, 5000.0, 0.0, 0.0], 250, 8000);
+        let shapes: Vec<Vec<(usize, u32, u32)>> =
+            batches.iter().map(|b| b.iter().map(|p| (p.frame, p.first, p.end)).collect()).collect();
+        assert_eq!(
+            shapes,
+            vec![vec![(0, 0, 100), (1, 0, 100)], vec![(2, 0, 100), (3, 0, 100)], vec![(4, 0, 100)]]
+        );
+        let pieces = plan(&frames[..1], &[0.0], 40, 8000);
+        let ranges: Vec<(u32, u32)> = pieces.iter().flatten().map(|p| (p.first, p.end)).collect();
+        assert_eq!(ranges, vec![(0, 40), (40, 80), (80, 100)]);
+        let [a, b] = split(&[Piece { frame: 0, first: 10, end: 15 }]).unwrap();
+        assert_eq!((a[0].first, a[0].end, b[0].first, b[0].end), (10, 12, 12, 15));
+        assert!(split(&[Piece { frame: 0, first: 3, end: 4 }]).is_none());
+    }
 }
