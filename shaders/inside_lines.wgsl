@@ -87,13 +87,14 @@ fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return params.first_thread + gid.x + gid.y * groups.x * 64u;
 }
 
-// floor(a / b) for b > 0.
+// floor(a / b) for 0 < b <= 16 and |a| < 2^18 (line steps and box coordinates), in f32: the
+// quotient is an integer or at least 1/16 from one, far beyond the division's error (integer
+// division is slow on CPU devices).
 fn floor_div(a: i32, b: i32) -> i32 {
-    let q = a / b;
-    return select(q, q - 1, (a % b != 0) && (a < 0));
+    return i32(floor(f32(a) / f32(b)));
 }
 
-// ceil(a / b) for b > 0.
+// ceil(a / b), as floor_div.
 fn ceil_div(a: i32, b: i32) -> i32 {
     return -floor_div(-a, b);
 }

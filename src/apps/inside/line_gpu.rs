@@ -8,6 +8,7 @@
 //! lines), so no hit is ever dropped.
 
 use std::collections::VecDeque;
+use std::ops::Range;
 use std::time::Instant;
 
 use bytemuck::{Pod, Zeroable};
@@ -176,19 +177,20 @@ fn pipelines(ctx: &GpuContext, source: &str, layout: &wgpu::BindGroupLayout) -> 
 }
 
 impl Buffers {
-    /// Runs `threads` threads of `pipeline` with `params` (its `first_thread` set per dispatch):
-    /// one dispatch, or on CPU devices dispatches of [`CPU_DISPATCH_THREADS`]; GPU ms.
+    /// Runs the threads `threads` of `pipeline` with `params` (its `first_thread` set per
+    /// dispatch): one dispatch, or on CPU devices dispatches of [`CPU_DISPATCH_THREADS`]; GPU ms.
     fn dispatch(
         &self,
         ctx: &GpuContext,
         pipeline: &wgpu::ComputePipeline,
-        threads: u64,
+        threads: Range<u64>,
         params: LineParams,
     ) -> Result<Option<f64>, RuntimeError> {
         let device = &ctx.device;
-        let per = if ctx.summary.device_type == "Cpu" { CPU_DISPATCH_THREADS } else { threads.max(1) };
+        let count = threads.end - threads.start;
+        let per = if ctx.summary.device_type == "Cpu" { CPU_DISPATCH_THREADS } else { count.max(1) };
         let mut ms = Some(0.0);
-        for first in (0..threads).step_by(per as usize) {
+        for first in threads.clone().step_by(per as usize) {
             let p = LineParams { first_thread: first as u32, ..params };
             let params_buffer = storage_buffer(ctx, "line params", bytemuck::bytes_of(&p));
             let buffers = [
@@ -220,7 +222,7 @@ impl Buffers {
                 });
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &group, &[]);
-                let n = per.min(threads - first);
+                let n = per.min(threads.end - first);
                 let (x, y) = dispatch_size(n, WORKGROUP, ctx.summary.max_compute_workgroups_per_dimension);
                 pass.dispatch_workgroups(x, y, 1);
             }
@@ -377,7 +379,7 @@ fn run_batches(
             }
             b.clear(ctx, table);
             let params = LineParams { capacity: capacity as u32, ..params };
-            let ms = b.dispatch(ctx, &p.collect, collect_threads, params)?;
+            let ms = b.dispatch(ctx, &p.collect, 0..collect_threads, params)?;
             times.collect_ms = add(times.collect_ms, ms);
             batch_ms = add(batch_ms, ms);
             let hits = b.read_u32s(ctx, &b.alloc, 4)?[0] as u64;
@@ -403,7 +405,7 @@ fn run_batches(
             }
         };
         let params = LineParams { capacity: capacity as u32, ..params };
-        let ms = b.dispatch(ctx, &p.vote, table, params)?;
+        let ms = b.dispatch(ctx, &p.vote, 0..table, params)?;
         times.vote_ms = add(times.vote_ms, ms);
         times.hits += hits;
         reports.push(BatchReport {
@@ -419,7 +421,7 @@ fn run_batches(
             gather_ms: None,
         });
     }
-    times.finish_ms = b.dispatch(ctx, &p.finish, voxels, base_params)?;
+    times.finish_ms = b.dispatch(ctx, &p.finish, 0..voxels, base_params)?;
     let votes = b.read_u32s(ctx, &b.votes, voxels * 4)?;
     let gpu_ms = reports.iter().map(|r| r.sweep_ms).chain([times.finish_ms]).sum::<Option<f64>>();
     let report = RunReport {

@@ -67,9 +67,11 @@ pub struct Span {
     pub count: i32,
 }
 
+/// `floor(a / b)` for `0 < b <= 16` and `|a| < 2^18`, in `f32` as in the shader (exact there:
+/// the quotient is an integer or at least 1/16 from one).
 fn floor_div(a: i32, b: i32) -> i32 {
-    let q = a / b;
-    if a % b != 0 && a < 0 { q - 1 } else { q }
+    debug_assert!(b > 0 && b <= 16 && a.abs() < 1 << 18, "floor_div({a}, {b})");
+    (a as f32 / b as f32).floor() as i32
 }
 
 fn ceil_div(a: i32, b: i32) -> i32 {
