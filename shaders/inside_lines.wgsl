@@ -226,8 +226,9 @@ fn triangle_hits(thread: u32, kept: ptr<function, KeptHits>) {
     let minor = minor_axes(f.major);
     let df = vec3<f32>(f.d);
     var ray = ray_frame(vec3<f32>(0.0), f.step);
-    // The corners projected along d into the layer major = 0 (box cells, centres at 0); the
-    // layer major = rho shifts them all by rho d_minor / d_major.
+    // The corners moved along d into the centre plane of layer major = 0 (box cells) and
+    // shifted by -1/2, so that line (0, a, b) passes through (a, b); layer major = rho shifts
+    // them all by rho d_minor / d_major.
     var q: array<vec2<f32>, 3>;
     for (var k = 0u; k < 3u; k++) {
         let p = bvh_tris[3u * id + k].xyz - params.offset;

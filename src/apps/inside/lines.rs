@@ -259,6 +259,7 @@ impl LineSweep<'_> {
         let m = f.major as usize;
         let [a1, a2] = minor_axes(f.major);
         let df = f.d.map(|x| x as f32);
+        // Corners in the centre plane of layer major = 0, shifted by -1/2 (see the shader).
         let q = [v0, v1, v2].map(|v| {
             let p: [f32; 3] = std::array::from_fn(|a| v[a] - self.offset[a]);
             let s = (0.5 - p[m]) / df[m];
