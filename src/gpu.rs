@@ -30,6 +30,12 @@ pub(crate) fn dispatch_size(threads: u64, wg: u32, max_per_dim: u32) -> (u32, u3
     }
 }
 
+/// Whether `ctx`'s GPU timestamps measure its work: it has `TIMESTAMP_QUERY` and is not a
+/// CPU device (see [`Timer::new`]).
+pub(crate) fn timestamps_trusted(ctx: &GpuContext) -> bool {
+    ctx.summary.timestamps && ctx.summary.device_type != "Cpu"
+}
+
 /// Timestamp queries of one submission, resolved into a mappable buffer.
 pub(crate) struct Timer {
     set: wgpu::QuerySet,
@@ -45,7 +51,7 @@ impl Timer {
     /// reporting 6 ms for a sweep that kept it busy for 6 s; there [`submit_timed`] times the
     /// whole submission by the wall clock instead.
     pub(crate) fn new(ctx: &GpuContext, count: u32) -> Option<Self> {
-        if !ctx.summary.timestamps || ctx.summary.device_type == "Cpu" {
+        if !timestamps_trusted(ctx) {
             return None;
         }
         let device = &ctx.device;

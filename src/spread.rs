@@ -10,7 +10,7 @@ use linesweep_wgsl::{Kernel, WordSum};
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{BatchReport, RunOutput, SweepJob, Timing, core_for, finalize, run, validate_job};
-use crate::gpu::{Timer, read_buffer, scoped};
+use crate::gpu::{Timer, read_buffer, scoped, timestamps_trusted};
 
 /// Samples each batch sweeps (the work it gives a device).
 fn batch_samples(job: &SweepJob<'_>) -> Vec<u64> {
@@ -183,8 +183,7 @@ fn spread(
     core.record_finish(&mut encoder, last_of_first.as_ref().expect("the first device has a batch"));
     ctx.queue.submit([encoder.finish()]);
     batches.sort_by_key(|b| b.device);
-    let timing =
-        if contexts.iter().all(|c| Timer::new(c, 2).is_some()) { Timing::Timestamps } else { Timing::Wall };
+    let timing = if contexts.iter().all(timestamps_trusted) { Timing::Timestamps } else { Timing::Wall };
     let mut out = finalize(
         ctx,
         kernel,

@@ -129,11 +129,19 @@ fn vector_helpers_are_generated_on_request() {
 }
 
 /// Hand-written shaders that are whole modules, validated by naga as they are; the others
-/// are pieces the kernel generator assembles (validated with every generated kernel).
+/// are pieces that the kernel generator or an app's kernel builder (`inside_lines.wgsl`,
+/// `inside_triangle.wgsl`) assembles, validated with every kernel built.
 const WHOLE_SHADERS: [&str; 4] =
     ["ao_brute.wgsl", "buffer_to_texture.wgsl", "depth_to_buffer.wgsl", "scene_depth.wgsl"];
-const GENERATOR_PIECES: [&str; 5] =
-    ["direct.wgsl", "direct_finish.wgsl", "inside_bvh.wgsl", "prelude.wgsl", "two_pass.wgsl"];
+const ASSEMBLED_PIECES: [&str; 7] = [
+    "direct.wgsl",
+    "direct_finish.wgsl",
+    "inside_bvh.wgsl",
+    "inside_lines.wgsl",
+    "inside_triangle.wgsl",
+    "prelude.wgsl",
+    "two_pass.wgsl",
+];
 
 #[test]
 fn every_hand_written_shader_is_validated() {
@@ -144,9 +152,9 @@ fn every_hand_written_shader_is_validated() {
         .filter(|n| n.ends_with(".wgsl"))
         .collect();
     names.sort();
-    let mut known: Vec<&str> = WHOLE_SHADERS.iter().chain(&GENERATOR_PIECES).copied().collect();
+    let mut known: Vec<&str> = WHOLE_SHADERS.iter().chain(&ASSEMBLED_PIECES).copied().collect();
     known.sort();
-    assert_eq!(names, known, "a new shader must be listed as a whole module or a generator piece");
+    assert_eq!(names, known, "a new shader must be listed as a whole module or an assembled piece");
     for name in WHOLE_SHADERS {
         let source = std::fs::read_to_string(format!("{dir}/{name}")).unwrap();
         linesweep::pointwise::validate_wgsl(name, &source).unwrap_or_else(|e| panic!("{e}"));

@@ -21,7 +21,7 @@ use wgpu::util::DeviceExt;
 
 use super::{AoError, AoParams, DepthMap, patterns, sweep_kernel};
 use crate::context::GpuContext;
-use crate::gpu::read_buffer;
+use crate::gpu::{read_buffer, timestamps_trusted};
 use crate::pointwise::validate_wgsl;
 use crate::prepared::{PreparedSweep, SweepPipelines, SweepShape, TimestampSpan};
 
@@ -129,8 +129,7 @@ impl FrameTimer {
     const SWEEP_OFFSET: u64 = wgpu::QUERY_RESOLVE_BUFFER_ALIGNMENT;
 
     fn new(ctx: &GpuContext) -> Option<Self> {
-        // CPU devices' timestamps are not trustworthy (see the runtime's timer).
-        (ctx.summary.timestamps && ctx.summary.device_type != "Cpu").then(|| Self {
+        timestamps_trusted(ctx).then(|| Self {
             set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
                 label: Some("AO frame timestamps"),
                 ty: wgpu::QueryType::Timestamp,

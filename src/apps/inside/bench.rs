@@ -1,7 +1,8 @@
 //! The inside-outside speed-and-accuracy benchmark that `cargo bench --bench inside` and
 //! `lscli bench inside` run: the line sweep on built-in meshes (the 56,000-triangle torus knot,
 //! closed; the holed sphere, open) at the given resolutions and direction counts, each timed by
-//! GPU timestamps (median of [`InsideBenchConfig::runs`] after one untimed run) and compared
+//! GPU timestamps (median of [`InsideBenchConfig::runs`] after one untimed run; the wall
+//! clock on CPU devices) and compared
 //! voxel by voxel with the generalised winding number (inside where w >= 0.5), whose
 //! evaluation is timed too (CPU wall time).
 //!
@@ -15,6 +16,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::line_gpu::LinePassTimes;
 use super::shapes::Builtin;
 use super::winding::{self, WindingMethod};
 use super::{InsideError, InsideParams, Mesh, Resolution, VoxelGrid, agreement, voxelise};
@@ -126,6 +128,14 @@ pub struct InsideBenchRow {
     pub agreement: f64,
     /// Voxels whose occupancy differs from the reference.
     pub differing_voxels: usize,
+    /// The line kernel's hit search over all batches of the last run, ms (snap directions).
+    pub collect_ms: Option<f64>,
+    /// Its vote pass, ms.
+    pub vote_ms: Option<f64>,
+    /// Its finish pass, ms.
+    pub finish_ms: Option<f64>,
+    /// Hits the line kernel found in the last run.
+    pub hits: u64,
 }
 
 /// The benchmark's result.
@@ -239,6 +249,7 @@ pub fn run_inside_bench(
             }
             let Some(v) = last else { unreachable!("runs > 0") };
             let ours = v.votes.occupancy();
+            let pass_ms = |f: fn(&LinePassTimes) -> Option<f64>| v.report.line_passes.iter().map(f).sum();
             let row = InsideBenchRow {
                 method: "linesweep".into(),
                 mesh: case.mesh.name().into(),
@@ -256,6 +267,10 @@ pub fn run_inside_bench(
                 slabs: v.report.slabs,
                 agreement: agreement(&ours, &reference),
                 differing_voxels: ours.iter().zip(&reference).filter(|(a, b)| a != b).count(),
+                collect_ms: pass_ms(|p| p.collect_ms),
+                vote_ms: pass_ms(|p| p.vote_ms),
+                finish_ms: pass_ms(|p| p.finish_ms),
+                hits: v.report.line_passes.iter().map(|p| p.hits).sum(),
             };
             progress(&row);
             rows.push(row);
