@@ -87,11 +87,12 @@ fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return params.first_thread + gid.x + gid.y * groups.x * 64u;
 }
 
-// floor(a / b) for 0 < b <= 16 and |a| < 2^18 (line steps and box coordinates), in f32: the
-// quotient is an integer or at least 1/16 from one, far beyond the division's error (integer
-// division is slow on CPU devices).
+// floor(a / b) for 0 < b <= 16 and |a| < 2^16 (line steps and box coordinates), in f32
+// (integer division is slow on CPU devices). (a + 1/2) / b lies at least 1/(2b) >= 1/32 from
+// every integer, and GPUs divide f32 only to 2.5 ulp (NVIDIA: 7 / 7 need not be 1), an error
+// below 0.01 for these quotients, so the floor is exact on every device.
 fn floor_div(a: i32, b: i32) -> i32 {
-    return i32(floor(f32(a) / f32(b)));
+    return i32(floor((f32(a) + 0.5) / f32(b)));
 }
 
 // ceil(a / b), as floor_div.

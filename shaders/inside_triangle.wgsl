@@ -52,10 +52,24 @@ fn ray_frame(org: vec3<f32>, dir: vec3<f32>) -> RayFrame {
     return RayFrame(org, dir, inv, vec3<f32>(dir[kx] / dz, dir[ky] / dz, 1.0 / dz), kx, ky, kz);
 }
 
+// `x * y` rounded to f32 where it stands, never fused into a multiply-add: the product goes
+// through an integer xor with a zero the compiler cannot see (the triangle table's length is a
+// multiple of 3, never 12345679). GPU compilers (NVIDIA's) fuse a * b - c * d on their own and
+// may fuse one call site and not another; a shared edge evaluated at two sites that round
+// differently is not watertight, and the Rust twin never fuses.
+fn product(x: f32, y: f32) -> f32 {
+    let guard = select(0u, 1u, arrayLength(&bvh_tris) == 12345679u);
+    return bitcast<f32>(bitcast<u32>(x * y) ^ guard);
+}
+
 // Corner `v` in the ray's sheared frame: (x, y) across the ray, z along it.
 fn shear_corner(f: RayFrame, v: vec3<f32>) -> vec3<f32> {
     let a = v - f.org;
-    return vec3<f32>(a[f.kx] - f.shear.x * a[f.kz], a[f.ky] - f.shear.y * a[f.kz], f.shear.z * a[f.kz]);
+    return vec3<f32>(
+        a[f.kx] - product(f.shear.x, a[f.kz]),
+        a[f.ky] - product(f.shear.y, a[f.kz]),
+        f.shear.z * a[f.kz],
+    );
 }
 
 fn corner_less(p: vec3<f32>, q: vec3<f32>) -> bool {
@@ -71,9 +85,9 @@ fn corner_less(p: vec3<f32>, q: vec3<f32>) -> bool {
 // 2-D edge function of the edge p -> q at the origin, in the canonical corner order.
 fn edge_value(p: vec3<f32>, q: vec3<f32>, p_world: vec3<f32>, q_world: vec3<f32>) -> f32 {
     if (corner_less(p_world, q_world)) {
-        return p.x * q.y - p.y * q.x;
+        return product(p.x, q.y) - product(p.y, q.x);
     }
-    return -(q.x * p.y - q.y * p.x);
+    return -(product(q.x, p.y) - product(q.y, p.x));
 }
 
 // Sign of an edge function; a zero takes the sign at the perturbed origin (0 only for an edge
@@ -114,7 +128,7 @@ fn triangle_t(f: RayFrame, v0: vec3<f32>, v1: vec3<f32>, v2: vec3<f32>) -> f32 {
     if (det == 0.0) {
         return MISS_T;
     }
-    return (u * a.z + v * b.z + w * c.z) / det;
+    return (product(u, a.z) + product(v, b.z) + product(w, c.z)) / det;
 }
 
 // Whether triangle `id` faces against `dir` (the ray enters through it, by its normal).

@@ -67,11 +67,12 @@ pub struct Span {
     pub count: i32,
 }
 
-/// `floor(a / b)` for `0 < b <= 16` and `|a| < 2^18`, in `f32` as in the shader (exact there:
-/// the quotient is an integer or at least 1/16 from one).
+/// `floor(a / b)` for `0 < b <= 16` and `|a| < 2^16`, in `f32` as in the shader: `(a + 1/2) / b`
+/// lies at least `1/32` from every integer, far beyond the 2.5-ulp error GPUs allow an `f32`
+/// division (exact division, as here, would not need the half; NVIDIA's needs it).
 fn floor_div(a: i32, b: i32) -> i32 {
-    debug_assert!(b > 0 && b <= 16 && a.abs() < 1 << 18, "floor_div({a}, {b})");
-    (a as f32 / b as f32).floor() as i32
+    debug_assert!(b > 0 && b <= 16 && a.abs() < 1 << 16, "floor_div({a}, {b})");
+    ((a as f32 + 0.5) / b as f32).floor() as i32
 }
 
 fn ceil_div(a: i32, b: i32) -> i32 {
@@ -397,6 +398,16 @@ pub fn finish_vote(w: u32, directions: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_div_is_the_exact_floor_over_its_whole_range() {
+        for b in 1..=16 {
+            for a in -(1 << 16) + 1..(1 << 16) {
+                assert_eq!(super::floor_div(a, b), a.div_euclid(b), "floor({a} / {b})");
+                assert_eq!(super::ceil_div(a, b), -(-a).div_euclid(b), "ceil({a} / {b})");
+            }
+        }
+    }
 
     #[test]
     fn spans_are_the_box_cells_of_a_line() {
