@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::gpu::{Timer, read_buffer, scoped, storage_buffer, submit_timed};
+use crate::gpu::{read_back, scoped, storage_buffer, submit_timed};
 use crate::prepared::{SweepCore, SweepShape};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
@@ -69,6 +69,30 @@ pub enum Timing {
     /// finish included): on CPU devices, whose timestamps are not trustworthy, and on devices
     /// without timestamps.
     Wall,
+}
+
+impl BatchReport {
+    /// The report of `batch`, swept by `threads` threads on device `device` in passes of
+    /// which `gathers` gathers, from `times`: per-pass milliseconds when `timestamps`, else
+    /// one wall time (or none).
+    pub(crate) fn measured(
+        batch: &Batch,
+        threads: u64,
+        gathers: usize,
+        (times, timestamps): (&[f64], bool),
+        device: usize,
+    ) -> Self {
+        Self {
+            parts: batch.parts.len(),
+            rays: batch.rays(),
+            threads,
+            bytes: batch.bytes(),
+            sweep_ms: times.first().copied(),
+            gather_ms: (timestamps && gathers > 0 && times.len() > gathers)
+                .then(|| times[1..=gathers].iter().sum()),
+            device,
+        }
+    }
 }
 
 /// What a run did: serialisable, for `--json` reports.
@@ -393,10 +417,7 @@ fn execute(
         // One submission per batch: its timestamps are read before the next batch starts.
         let resources = core.batch(ctx, kernel, &shape, (index, index == 0), total)?;
         let passes = core.passes(last);
-        let timer = Timer::new(ctx, 2 * passes.total() as u32);
-        let mut encoder =
-            ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
-        core.record_batch(&mut encoder, &resources, last, &|i| timer.as_ref().map(|t| t.writes(i as u32)));
+        let (encoder, timer) = core.encode_batch(ctx, &resources, last);
         let times = submit_timed(ctx, encoder, timer.as_ref())?;
         let span =
             |r: Range<usize>| (timer.is_some() && times.len() >= r.end).then(|| times[r].iter().sum::<f64>());
@@ -404,15 +425,13 @@ fn execute(
         if passes.finishes > 0 {
             finish_ms = span(first_finish..first_finish + passes.finishes);
         }
-        batches.push(BatchReport {
-            parts: batch.parts.len(),
-            rays: batch.rays(),
-            threads: resources.threads,
-            bytes: batch.bytes(),
-            sweep_ms: times.first().copied(),
-            gather_ms: if passes.gathers > 0 { span(1..first_finish) } else { None },
-            device: 0,
-        });
+        batches.push(BatchReport::measured(
+            batch,
+            resources.threads,
+            passes.gathers,
+            (&times, timer.is_some()),
+            0,
+        ));
         wall_timed = timer.is_none();
         ctx.batch_done(index + 1, job.plan.batches.len());
     }
@@ -430,17 +449,7 @@ pub(crate) fn finalize(
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
     let bytes = job.grid.len() as u64 * kernel.output_bytes;
-    let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("output readback"),
-        size: output.size(),
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder =
-        ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
-    encoder.copy_buffer_to_buffer(output, 0, &readback, 0, output.size());
-    ctx.queue.submit([encoder.finish()]);
-    let mut data = read_buffer(ctx, &readback)?;
+    let mut data = read_back(ctx, output, output.size())?;
     data.truncate(bytes as usize);
     let gpu_ms = batches
         .iter()

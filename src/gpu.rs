@@ -120,6 +120,27 @@ pub(crate) fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec
     Ok(data)
 }
 
+/// Copies the first `bytes` bytes of `buffer` (a `COPY_SRC` buffer, rounded up to whole
+/// words) into a mappable buffer and reads them back; blocks until the submitted work is done.
+pub(crate) fn read_back(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    bytes: u64,
+) -> Result<Vec<u8>, RuntimeError> {
+    let size = bytes.max(4).div_ceil(4) * 4;
+    let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder =
+        ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    encoder.copy_buffer_to_buffer(buffer, 0, &readback, 0, size);
+    ctx.queue.submit([encoder.finish()]);
+    read_buffer(ctx, &readback)
+}
+
 pub(crate) fn storage_buffer(ctx: &GpuContext, label: &str, contents: &[u8]) -> wgpu::Buffer {
     ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some(label),

@@ -15,7 +15,7 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::gpu::{
-    Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, submit_timed, zeroed_buffer,
+    Timer, dispatch_size, read_back, storage_buffer, storage_entry, submit_timed, zeroed_buffer,
 };
 
 /// Workgroup size every pointwise shader declares.
@@ -133,16 +133,7 @@ pub fn run_pointwise(
         gpu_ms = ms.map(|ms| gpu_ms.unwrap_or(0.0) + ms);
         ctx.batch_done((first / per_dispatch) as usize + 1, threads.div_ceil(per_dispatch) as usize);
     }
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("pointwise readback"),
-        size: output.size(),
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(what) });
-    encoder.copy_buffer_to_buffer(&output, 0, &readback, 0, readback.size());
-    ctx.queue.submit([encoder.finish()]);
-    let mut output = read_buffer(ctx, &readback)?;
+    let mut output = read_back(ctx, &output, output.size())?;
     output.truncate(output_bytes as usize);
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(RuntimeError::Gpu(format!("{what}: {e}")));

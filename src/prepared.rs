@@ -16,7 +16,7 @@ use linesweep_wgsl::{Access, Kernel, Mode, StructWriter};
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{batch_tables, sweep_threads, to_u32, validate_shape};
-use crate::gpu::{dispatch_size, scoped, storage_buffer, storage_entry, zeroed_buffer};
+use crate::gpu::{Timer, dispatch_size, scoped, storage_buffer, storage_entry, zeroed_buffer};
 
 /// What a sweep runs over: the grid of output cells, one pattern per direction and the plan.
 #[derive(Debug, Clone, Copy)]
@@ -347,6 +347,21 @@ impl SweepCore {
                 encode_pass(encoder, pipeline, [g, &self.user_group], c.end - c.start, self.dispatch, None);
             }
         }
+    }
+
+    /// A new encoder with `batch` recorded as [`SweepCore::record_batch`] does, each pass
+    /// writing its own timestamps where the device's are trusted (the returned timer).
+    pub(crate) fn encode_batch(
+        &self,
+        ctx: &GpuContext,
+        batch: &BatchResources,
+        finish: bool,
+    ) -> (wgpu::CommandEncoder, Option<Timer>) {
+        let timer = Timer::new(ctx, 2 * self.passes(finish).total() as u32);
+        let mut encoder =
+            ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
+        self.record_batch(&mut encoder, batch, finish, &|i| timer.as_ref().map(|t| t.writes(i as u32)));
+        (encoder, timer)
     }
 
     /// Zeroes the accumulator state and the output, so that a run can be recorded again.

@@ -10,7 +10,7 @@ use linesweep_wgsl::{Kernel, WordSum};
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{BatchReport, RunOutput, SweepJob, Timing, core_for, finalize, run, validate_job};
-use crate::gpu::{Timer, read_buffer, scoped, timestamps_trusted};
+use crate::gpu::{read_back, scoped, timestamps_trusted};
 
 /// Samples each batch sweeps (the work it gives a device).
 fn batch_samples(job: &SweepJob<'_>) -> Vec<u64> {
@@ -123,18 +123,13 @@ fn spread(
         let core = core_for(ctx, kernel, job);
         for (k, &index) in share.iter().enumerate() {
             let resources = core.batch(ctx, kernel, &shape, (index, k == 0), total)?;
-            let passes = core.passes(false);
-            let timer = Timer::new(ctx, 2 * passes.total() as u32);
-            let mut encoder =
-                ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("batch") });
-            core.record_batch(&mut encoder, &resources, false, &|i| {
-                timer.as_ref().map(|t| t.writes(i as u32))
-            });
+            let gathers = core.passes(false).gathers;
+            let (mut encoder, timer) = core.encode_batch(ctx, &resources, false);
             if let Some(t) = &timer {
                 t.resolve(&mut encoder);
             }
             ctx.queue.submit([encoder.finish()]);
-            pending.push((device, index, resources.threads, passes.gathers, timer));
+            pending.push((device, index, resources.threads, gathers, timer));
             if device == 0 && k + 1 == share.len() {
                 last_of_first = Some(resources);
             }
@@ -148,29 +143,11 @@ fn spread(
             None => Vec::new(),
         };
         let batch = &job.plan.batches[index];
-        batches.push(BatchReport {
-            parts: batch.parts.len(),
-            rays: batch.rays(),
-            threads,
-            bytes: batch.bytes(),
-            sweep_ms: times.first().copied(),
-            gather_ms: (gathers > 0 && times.len() > gathers).then(|| times[1..=gathers].iter().sum()),
-            device,
-        });
+        batches.push(BatchReport::measured(batch, threads, gathers, (&times, timer.is_some()), device));
     }
     let mut sum = Vec::new();
     for (ctx, core) in contexts.iter().zip(&cores) {
-        let words_buffer = core.accumulated();
-        let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("partial readback"),
-            size: words_buffer.size(),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(words_buffer, 0, &readback, 0, words_buffer.size());
-        ctx.queue.submit([encoder.finish()]);
-        let part = read_buffer(ctx, &readback)?;
+        let part = read_back(ctx, core.accumulated(), core.accumulated().size())?;
         if sum.is_empty() {
             sum = part;
         } else {

@@ -21,7 +21,7 @@ use wgpu::util::DeviceExt;
 
 use super::{AoError, AoParams, DepthMap, patterns, sweep_kernel};
 use crate::context::GpuContext;
-use crate::gpu::{read_buffer, timestamps_trusted};
+use crate::gpu::{read_back, timestamps_trusted};
 use crate::pointwise::validate_wgsl;
 use crate::prepared::{PreparedSweep, SweepPipelines, SweepShape, TimestampSpan};
 
@@ -455,12 +455,12 @@ impl AoRenderer {
 
     /// Reads the AO back (blocks until the submitted work is done).
     pub fn read_output(&self, ctx: &GpuContext) -> Result<Vec<f32>, AoError> {
-        Ok(bytemuck::pod_collect_to_vec(&self.read(ctx, self.output(), self.pixels() * 4)?))
+        Ok(bytemuck::pod_collect_to_vec(&read_back(ctx, self.output(), self.pixels() * 4)?))
     }
 
     /// Reads back the linear depth the last recorded copy produced (blocks).
     pub fn read_depth(&self, ctx: &GpuContext) -> Result<DepthMap, AoError> {
-        let depth = self.read(ctx, &self.prepared.depth, self.pixels() * 4)?;
+        let depth = read_back(ctx, &self.prepared.depth, self.pixels() * 4)?;
         DepthMap::new(self.width, self.height, bytemuck::pod_collect_to_vec(&depth))
     }
 
@@ -471,7 +471,7 @@ impl AoRenderer {
     /// work is done.
     pub fn read_gpu_ms(&self, ctx: &GpuContext) -> Result<Option<f64>, AoError> {
         let Some(timer) = &self.timer else { return Ok(None) };
-        let bytes = self.read(ctx, &timer.resolve, timer.resolve.size())?;
+        let bytes = read_back(ctx, &timer.resolve, timer.resolve.size())?;
         let period = ctx.queue.get_timestamp_period() as f64 * 1e-6;
         let span = |at: u64| {
             let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes[at as usize..at as usize + 16]);
@@ -483,20 +483,6 @@ impl AoRenderer {
 
     fn pixels(&self) -> u64 {
         self.width as u64 * self.height as u64
-    }
-
-    fn read(&self, ctx: &GpuContext, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>, AoError> {
-        let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("AO readback"),
-            size: bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut encoder =
-            ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("AO readback") });
-        encoder.copy_buffer_to_buffer(buffer, 0, &readback, 0, bytes);
-        ctx.queue.submit([encoder.finish()]);
-        Ok(read_buffer(ctx, &readback)?)
     }
 }
 

@@ -21,7 +21,7 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{BatchReport, RunReport, Timing};
 use crate::gpu::{
-    Timer, dispatch_size, read_buffer, storage_buffer, storage_entry, submit_timed, timestamps_trusted,
+    Timer, dispatch_size, read_back, storage_buffer, storage_entry, submit_timed, timestamps_trusted,
     zeroed_buffer,
 };
 use crate::pointwise::validate_wgsl;
@@ -249,16 +249,7 @@ impl Buffers {
         buffer: &wgpu::Buffer,
         bytes: u64,
     ) -> Result<Vec<u32>, RuntimeError> {
-        let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("inside readback"),
-            size: bytes.max(4),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        encoder.copy_buffer_to_buffer(buffer, 0, &readback, 0, bytes.max(4));
-        ctx.queue.submit([encoder.finish()]);
-        Ok(bytemuck::pod_collect_to_vec(&read_buffer(ctx, &readback)?))
+        Ok(bytemuck::pod_collect_to_vec(&read_back(ctx, buffer, bytes)?))
     }
 }
 
