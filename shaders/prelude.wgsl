@@ -18,13 +18,14 @@ fn round_div(a: i32, b: i32) -> i32 {
 }
 
 // SnapToGrid: rounded base-line offset R_axis(k) = floor((k p + q/2) / q).
-fn snap_offset(p: u32, axis: u32, k: i32) -> i32 {
-    return floor_div(k * parts[p].numer[axis] + SNAP_Q / 2, SNAP_Q);
+// `numer` is the axis's numerator p.
+fn snap_offset(numer: i32, k: i32) -> i32 {
+    return floor_div(k * numer + SNAP_Q / 2, SNAP_Q);
 }
 
 // Space axis of lattice axis i for SnapToGrid (the minor axes in increasing order).
-fn minor_axis(p: u32, i: u32) -> u32 {
-    return select(i, i + 1u, i >= parts[p].major);
+fn minor_axis(major: u32, i: u32) -> u32 {
+    return select(i, i + 1u, i >= major);
 }
 
 // The part of the batch that owns dispatch thread `thread` (binary search over the parts'
@@ -103,9 +104,11 @@ fn cell_centre(c: ptr<function, array<i32, DIM>>) -> Vec {
     return to_vec(x);
 }
 
-// A ray being walked: its part, record, lattice coordinates and (Uniform) origin.
+// A ray being walked: its part (index and a copy of the record, so that each step reads
+// registers rather than the parts buffer), record, lattice coordinates and (Uniform) origin.
 struct RayWalk {
     part: u32,
+    rec: PartRecord,
     ray: RayRecord,
     coords: array<i32, LATTICE_DIM>,
     origin: array<f32, DIM>,
@@ -115,6 +118,7 @@ struct RayWalk {
 fn ray_walk(p: u32, ray: u32) -> RayWalk {
     var w: RayWalk;
     w.part = p;
+    w.rec = parts[p];
     w.ray = rays[ray];
     w.coords = lattice_coords(p, w.ray.lattice_cell);
     if (parts[p].kind == KIND_UNIFORM) {
@@ -131,37 +135,37 @@ fn ray_walk(p: u32, ray: u32) -> RayWalk {
 
 // Sample j of the walked ray (thesis `sweep_step`).
 fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
-    let p = (*w).part;
+    let rec = (*w).rec;
     let t = (*w).ray.first_step + i32(j);
     var pos: array<f32, DIM>;
     var offset: array<f32, DIM>;
     var cell: array<i32, DIM>;
-    if (parts[p].kind == KIND_SNAP) {
-        let k = parts[p].spacing * t;
-        let m = parts[p].major;
+    if (rec.kind == KIND_SNAP) {
+        let k = rec.spacing * t;
+        let m = rec.major;
         for (var a = 0u; a < DIM; a++) {
-            cell[a] = parts[p].box_lo[a];
+            cell[a] = rec.box_lo[a];
         }
-        cell[m] += select(parts[p].box_size[m] - 1 - k, k, parts[p].forward == 1u);
+        cell[m] += select(rec.box_size[m] - 1 - k, k, rec.forward == 1u);
         for (var i = 0u; i + 1u < DIM; i++) {
-            let a = minor_axis(p, i);
-            let r = snap_offset(p, a, k);
-            cell[a] += r + parts[p].spacing * (*w).coords[i];
+            let a = minor_axis(m, i);
+            let r = snap_offset(rec.numer[a], k);
+            cell[a] += r + rec.spacing * (*w).coords[i];
             // The rounding residual k p / q - R(k): exact in f32 (a multiple of 1/q).
-            offset[a] = f32(k * parts[p].numer[a] - SNAP_Q * r) / f32(SNAP_Q);
+            offset[a] = f32(k * rec.numer[a] - SNAP_Q * r) / f32(SNAP_Q);
         }
         for (var a = 0u; a < DIM; a++) {
             pos[a] = f32(cell[a]) + 0.5;
         }
     } else {
-        let s = f32(t) * parts[p].grid;
+        let s = f32(t) * rec.grid;
         for (var a = 0u; a < DIM; a++) {
-            pos[a] = (*w).origin[a] + s * parts[p].basis[a];
+            pos[a] = (*w).origin[a] + s * rec.basis[a];
             cell[a] = i32(floor(pos[a]));
         }
     }
-    return Sample(to_vec(pos), to_vec(offset), cell_linear(&cell), j, parts[p].direction, parts[p].step_length,
-                  (*w).ray.offset + j * parts[p].stride, p);
+    return Sample(to_vec(pos), to_vec(offset), cell_linear(&cell), j, rec.direction, rec.step_length,
+                  (*w).ray.offset + j * rec.stride, (*w).part);
 }
 
 // Direction-local storage index of sample t on the ray at lattice coordinates `c`, clamped to
@@ -200,7 +204,7 @@ fn storage_projection(p: u32, x: ptr<function, array<f32, DIM>>) -> array<f32, D
         let s = f32(parts[p].spacing);
         proj[0] = k / s;
         for (var i = 0u; i + 1u < DIM; i++) {
-            let a = minor_axis(p, i);
+            let a = minor_axis(parts[p].major, i);
             // Shifted by half a unit of 1/q so that rounding never meets a tie (matches the CPU).
             let base = (k * f32(parts[p].numer[a]) + 0.5) / f32(SNAP_Q);
             proj[i + 1u] = ((*x)[a] - 0.5 - f32(parts[p].box_lo[a]) - base) / s;
@@ -234,8 +238,8 @@ fn storage_index_cell(p: u32, c: ptr<function, array<i32, DIM>>) -> u32 {
         let k = parts[p].spacing * t;
         var w: array<i32, LATTICE_DIM>;
         for (var i = 0u; i + 1u < DIM; i++) {
-            let a = minor_axis(p, i);
-            w[i] = round_div((*c)[a] - parts[p].box_lo[a] - snap_offset(p, a, k), parts[p].spacing);
+            let a = minor_axis(parts[p].major, i);
+            w[i] = round_div((*c)[a] - parts[p].box_lo[a] - snap_offset(parts[p].numer[a], k), parts[p].spacing);
         }
         return storage_lookup(p, &w, t);
     }

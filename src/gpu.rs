@@ -1,7 +1,5 @@
 //! Small wgpu helpers shared by the executors: buffers, readback, timestamps, dispatch sizes.
 
-use wgpu::util::DeviceExt;
-
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 
@@ -142,11 +140,19 @@ pub(crate) fn read_back(
 }
 
 pub(crate) fn storage_buffer(ctx: &GpuContext, label: &str, contents: &[u8]) -> wgpu::Buffer {
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-    })
+    // Written through the queue rather than mapped at creation: on a lost device or a failed
+    // allocation the buffer is invalid, which an error scope reports, where mapping panics.
+    let buffer = zeroed_buffer(ctx, label, contents.len() as u64);
+    let aligned = contents.len() / 4 * 4;
+    if aligned > 0 {
+        ctx.queue.write_buffer(&buffer, 0, &contents[..aligned]);
+    }
+    if aligned < contents.len() {
+        let mut tail = [0u8; 4];
+        tail[..contents.len() - aligned].copy_from_slice(&contents[aligned..]);
+        ctx.queue.write_buffer(&buffer, aligned as u64, &tail);
+    }
+    buffer
 }
 
 pub(crate) fn zeroed_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {

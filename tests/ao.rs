@@ -68,6 +68,37 @@ fn gpu_sweep_matches_cpu_twin() {
     }
 }
 
+/// A bowl (depth falling off quadratically from the centre) with a box on it: rays climbing
+/// out of the bowl keep every sample on the stack, so a small stack fills, moves its live
+/// entries down and drops its farthest ones, all of which the GPU must do as the CPU twin.
+#[test]
+fn full_stacks_match_the_cpu_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let (w, h) = (72u32, 56u32);
+    let depth = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32 - 36.0, (i / w) as f32 - 28.0);
+            let boxed = (10.0..20.0).contains(&x) && (-5.0..5.0).contains(&y);
+            100.0 - 0.01 * (x * x + y * y) - if boxed { 8.0 } else { 0.0 }
+        })
+        .collect();
+    let depth = DepthMap::new(w, h, depth).unwrap();
+    let with_capacity = |c| AoParams { stack_capacity: Some(c), ..params(Estimator::Integral, 8) };
+    let small = sweep_cpu(&depth, &with_capacity(4)).unwrap();
+    let large = sweep_cpu(&depth, &with_capacity(256)).unwrap();
+    assert!(max_error(&small, &large) > 1e-3, "the scene must overflow a 4-entry stack");
+    for (capacity, segment) in [(4, 0), (8, 0), (8, 16), (64, 0)] {
+        let p = AoParams {
+            stack_capacity: Some(capacity),
+            segment_steps: Some(segment),
+            ..params(Estimator::Integral, 8)
+        };
+        let gpu = sweep(&ctx, &depth, &p).unwrap().ao;
+        let cpu = sweep_cpu(&depth, &p).unwrap();
+        assert!(max_error(&gpu, &cpu) < 1e-5, "capacity {capacity}: {}", max_error(&gpu, &cpu));
+    }
+}
+
 #[test]
 fn gpu_brute_matches_cpu_brute() {
     let Some(ctx) = common::gpu() else { return };
@@ -108,7 +139,7 @@ fn without_falloff_both_estimators_are_the_horizon() {
     let depth = builtin_scene(120, 90);
     let no_falloff = Falloff { radius_sq: None, cutoff: 0.0 };
     let integral =
-        AoParams { falloff: no_falloff, stack_capacity: Some(1024), ..params(Estimator::Integral, 16) };
+        AoParams { falloff: no_falloff, stack_capacity: Some(512), ..params(Estimator::Integral, 16) };
     let largest = AoParams { estimator: Estimator::Largest, ..integral.clone() };
     let a = sweep_cpu(&depth, &integral).unwrap();
     let b = sweep_cpu(&depth, &largest).unwrap();
@@ -211,11 +242,14 @@ fn stack_capacity_covers_the_falloff_reach_except_on_lavapipe() {
     let explicit = AoParams { stack_capacity: Some(512), ..p.clone() };
     assert_eq!(explicit.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)", &depth), 512);
     let no_falloff = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
-    assert_eq!(no_falloff.capacity(&depth), 1024);
+    assert_eq!(no_falloff.capacity(&depth), 512);
     // Pinhole: the nearest receiver (depth 100 at focal 400: a quarter unit per pixel) sees
-    // the 199-unit reach as ~796 px.
+    // the 199-unit reach as ~796 px, more than the largest stack.
     let pinhole = AoParams { camera: Camera::Pinhole { focal: 400.0 }, ..p };
-    assert_eq!(pinhole.capacity(&DepthMap::new(2, 1, vec![100.0, 300.0]).unwrap()), 1024);
+    assert_eq!(pinhole.capacity(&DepthMap::new(2, 1, vec![100.0, 300.0]).unwrap()), 512);
+    // At focal 50 (two units per pixel at depth 100) the reach is ~99.5 px: 128 entries.
+    let wide = AoParams { camera: Camera::Pinhole { focal: 50.0 }, ..AoParams::default() };
+    assert_eq!(wide.capacity(&DepthMap::new(2, 1, vec![100.0, 300.0]).unwrap()), 128);
 }
 
 #[test]

@@ -74,7 +74,7 @@ pub(crate) struct AoArgs {
     /// on CPU devices, else segments that fill the GPU.
     #[arg(long)]
     segment: Option<u32>,
-    /// Occluder stack entries per ray (a power of two, 2..=1024); default: enough for the
+    /// Occluder stack entries per ray (a power of two, 2..=512); default: enough for the
     /// falloff reach.
     #[arg(long)]
     stack: Option<u32>,

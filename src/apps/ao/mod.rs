@@ -39,12 +39,16 @@ use crate::context::{AdapterSummary, GpuContext};
 use crate::error::RuntimeError;
 use crate::executor::{RunReport, SweepJob, run};
 
-/// Largest occluder stack the kernels hold (entries per ray).
-pub const MAX_STACK: u32 = 1024;
+/// Largest occluder stack the kernels hold (entries per ray). On an NVIDIA H100 (driver
+/// 580.159) kernels with 1024-entry stacks (16 KiB per thread) could not run: the sweep's
+/// buffers came out invalid; 512 ran.
+pub const MAX_STACK: u32 = 512;
 
-/// Threads an automatic segment length aims at: enough to fill a large GPU (an H100 holds
-/// 132 x 2048 resident threads).
-pub const SEGMENT_THREADS: u64 = 1 << 18;
+/// Threads an automatic segment length aims at: fewer than an H100 holds (132 x 2048), but
+/// with fewer warm-ups. At 1920x1080 with 16 directions on an H100, 507-sample segments (2^16
+/// threads) took 9.2 ms against 14.8 ms for 127-sample ones (2^18), and with 16-entry stacks
+/// 512 samples took 2.7 ms, 256 3.0 ms and 128 3.6 ms.
+pub const SEGMENT_THREADS: u64 = 1 << 16;
 /// Shortest automatic ray segment in samples: shorter ones spend most of their time warming up.
 pub const MIN_SEGMENT: u32 = 64;
 
@@ -154,7 +158,7 @@ pub struct AoParams {
     pub invalid_below: f32,
     /// Seed of the direction set's rotation and jitter.
     pub seed: u64,
-    /// Ring capacity of the occluder stack (a power of two, 2..=1024); `None` picks the
+    /// Capacity of the occluder stack (a power of two, 2..=512); `None` picks the
     /// smallest power of two that holds every sample within the falloff cutoff (see
     /// [`AoParams::capacity`]).
     pub stack_capacity: Option<u32>,

@@ -104,13 +104,11 @@ fn occluder_at(cell: u32, res: f32, part: u32) -> Occluder {
     return o;
 }
 
-// The sample's offset from its ray's exact line along the minor axis (0 off the snap pattern
-// or without interpolation).
+// The sample's offset from its ray's exact line along the minor axis (0 without
+// interpolation; the walk leaves the major axis's offset, and every offset off the snap
+// pattern, at 0).
 fn line_offset_of(sample: Sample) -> f32 {
-    if (!INTERPOLATE || parts[sample.part].kind != KIND_SNAP) {
-        return 0.0;
-    }
-    return sample.line_offset[1u - parts[sample.part].major];
+    return select(0.0, sample.line_offset.x + sample.line_offset.y, INTERPOLATE);
 }
 
 fn occluder_height(o: Occluder, rho: f32) -> f32 {
