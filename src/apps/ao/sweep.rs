@@ -10,6 +10,12 @@
 //! the cutoff, dropping it and everything beyond for good. The stack holds at most
 //! `capacity` entries; when it is full the farthest entry is dropped.
 //!
+//! The walk also stops early, which the CPU twin does not need to: each entry keeps a bound
+//! on how steeply the entries below it rise, so the elevation of every farther occluder is
+//! bounded by that of the entry or its bound; once it cannot beat the elevation (or weighted
+//! value) found so far, nothing farther adds. On the far side of a dome or down a slope the
+//! stack holds every sample within reach while only the nearest few can add.
+//!
 //! On the GPU the stack is a plain array of 16-byte entries (one load per entry) whose live
 //! entries are `bottom..top`: dropped far entries only raise `bottom`, an emptied stack starts
 //! again at slot 0, and a push onto the last slot first moves the live entries down to slot 0.
@@ -111,7 +117,13 @@ impl DirectFinish for ObscuranceFinish {
     }
 }
 
-const HELPERS: &str = r#"fn depth_valid(z: f32) -> bool {
+const HELPERS: &str = r#"// The slope bound of an entry with nothing below it.
+const NO_SLOPE: f32 = -3.4e38;
+// The integral's walk stops where no farther entry can raise sin(phi*) by more than this: the
+// skipped occluders add at most this much obscurance per azimuth.
+const SKIP_BELOW: f32 = 1e-6;
+
+fn depth_valid(z: f32) -> bool {
     return (bitcast<u32>(z) & 0x7f800000u) != 0x7f800000u && z >= INVALID_BELOW;
 }
 
@@ -136,9 +148,18 @@ fn entry_occluder(e: vec4<u32>) -> Occluder {
     return Occluder(bitcast<f32>(e.x), bitcast<f32>(e.y), bitcast<f32>(e.z), entry_offset(e.w));
 }
 
+// The highest an occluder is on the exact line through any receiver (offsets in [-1/2, 1/2]):
+// at an end of the interval or at its kink.
+fn upper_height(o: Occluder) -> f32 {
+    return max(max(occluder_height(o, -0.5), occluder_height(o, 0.5)), occluder_height(o, o.res));
+}
+
 // Pushes the occluder of `sample` (geometry) onto the stack: pops every entry that is no
 // higher for any receiver (it can never occlude a later pixel), moves the live entries down
-// to slot 0 when the last slot is taken, dropping the farthest if every slot is live.
+// to slot 0 when the last slot is taken, dropping the farthest if every slot is live. Each
+// entry also keeps `slope`, a bound on the rise per ray step of `upper_height` from it to
+// any entry below it: the larger of the rise to the entry just below and that entry's bound
+// (a rise over two spans is at most the larger of their rises).
 fn stack_push(state: ptr<function, CondenserState>, sample: Sample) {
     let o = occluder_at(sample.cell, line_offset_of(sample), sample.part);
     var top = (*state).top;
@@ -156,12 +177,20 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample) {
         let first = select(bottom, 1u, bottom == 0u);
         for (var k = first; k < top; k++) {
             (*state).entries[k - first] = (*state).entries[k];
+            (*state).slope[k - first] = (*state).slope[k];
         }
         top -= first;
         bottom = 0u;
     }
+    var slope = NO_SLOPE;
+    if (top > bottom) {
+        let below = (*state).entries[top - 1u];
+        let rise = upper_height(entry_occluder(below)) - upper_height(o);
+        slope = max(rise / f32(sample.step - entry_step(below.w)), (*state).slope[top - 1u]);
+    }
     (*state).entries[top] = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd),
                                       pack_entry(sample.step, o.res));
+    (*state).slope[top] = slope;
     (*state).top = top + 1u;
     (*state).bottom = bottom;
 }
@@ -199,7 +228,8 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
         // The largest occluder: farther entries weigh less and sin(phi) <= 1, so none beats it.
         break;
     }
-    let dh = occluder_height(entry_occluder(e), rho) - hp;
+    let o = entry_occluder(e);
+    let dh = occluder_height(o, rho) - hp;
     if (dh > 0.0) {
         let sin_phi = dh / sqrt(dh * dh + d * d);
         if (ESTIMATOR == 0u) {
@@ -213,6 +243,14 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
             occlusion = max(occlusion, sin_phi);
         }
     }
+    // No farther entry rises above elevation atan(t) (the entry's `slope` bound, per world
+    // unit here): stop where none can add, for the integral up to SKIP_BELOW in sine.
+    let t = max((upper_height(o) - hp) / d, (*state).slope[slot - 1u] / step_world);
+    let bound = t / sqrt(1.0 + min(t * t, 1e30));
+    if ((ESTIMATOR == 0u && bound <= sin_star + SKIP_BELOW) || (ESTIMATOR == 1u && bound * w <= occlusion)
+        || (ESTIMATOR == 2u && bound <= occlusion)) {
+        break;
+    }
 }
 (*state).occlusion = occlusion;
 stack_push(state, sample);"#;
@@ -222,9 +260,11 @@ impl Condenser for ObscuranceCondenser<'_> {
         "ObscuranceCondenser"
     }
     fn state(&self) -> StructDef {
-        // Each entry: the occluder's h, fwd and bwd as f32 bits and its `pack_entry` word.
+        // Each entry: the occluder's h, fwd and bwd as f32 bits and its `pack_entry` word, and
+        // its slope bound (see `stack_push`).
         StructDef::new("State")
             .field("entries", WgslType::Array(Box::new(WgslType::VecU32(4)), self.capacity))
+            .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
             .field("bottom", WgslType::U32)
             .field("top", WgslType::U32)
             .field("occlusion", WgslType::F32)
