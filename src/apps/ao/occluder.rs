@@ -77,17 +77,19 @@ struct Occluder {
     res: f32,
 }
 
-// The occluder at `cell` (geometry) with line offset `res`, swept by part `part`.
-fn occluder_at(cell: u32, res: f32, part: u32) -> Occluder {
+// The occluder `sample` makes (its cell is geometry), with the sample's line offset. The
+// cell's coordinate along the minor axis comes from the sample's position (the cell centre),
+// which spares an integer division by the image width.
+fn occluder_at(sample: Sample) -> Occluder {
+    let cell = sample.cell;
     let h = -depth_at(cell);
     var o = Occluder(h, 0.0, 0.0, 0.0);
-    if (!INTERPOLATE || parts[part].kind != KIND_SNAP) {
+    if (!INTERPOLATE || parts[sample.part].kind != KIND_SNAP) {
         return o;
     }
-    let axis = 1u - parts[part].major;
-    let width = params.dims[0];
-    let coord = select(cell / width, cell % width, axis == 0u);
-    let stride = select(width, 1u, axis == 0u);
+    let axis = 1u - parts[sample.part].major;
+    let coord = u32(sample.position[axis]);
+    let stride = select(params.dims[0], 1u, axis == 0u);
     if (coord + 1u < params.dims[axis]) {
         let z = depth_at(cell + stride);
         if (depth_valid(z)) {
@@ -100,7 +102,7 @@ fn occluder_at(cell: u32, res: f32, part: u32) -> Occluder {
             o.bwd = h + z;
         }
     }
-    o.res = res;
+    o.res = line_offset_of(sample);
     return o;
 }
 

@@ -161,7 +161,7 @@ fn upper_height(o: Occluder) -> f32 {
 // any entry below it: the larger of the rise to the entry just below and that entry's bound
 // (a rise over two spans is at most the larger of their rises).
 fn stack_push(state: ptr<function, CondenserState>, sample: Sample) {
-    let o = occluder_at(sample.cell, line_offset_of(sample), sample.part);
+    let o = occluder_at(sample);
     var top = (*state).top;
     var bottom = (*state).bottom;
     loop {
