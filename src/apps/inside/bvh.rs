@@ -26,14 +26,26 @@ pub struct MeshBvh {
     pub triangles: Vec<[f32; 4]>,
     /// Longest root-to-leaf path in nodes (the traversal stack needs one entry less).
     pub depth: u32,
-    /// Wall time of the build (obvhs plus reordering), ms.
+    /// Wall time of the build (obvhs plus reordering), ms; for a [`Self::mapped`] BVH, that of
+    /// the BVH it was mapped from.
     pub build_ms: f64,
 }
 
 impl MeshBvh {
     /// Builds the BVH of `corners` (one triangle each, cell coordinates) whose component bits
-    /// are `bits` (0..=31).
+    /// are `bits` (0..=31), its node boxes grown by [`BOX_MARGIN`].
     pub fn build(corners: &[[[f32; 3]; 3]], bits: &[u32]) -> Result<Self, InsideError> {
+        let start = Instant::now();
+        let mut bvh = Self::build_tight(corners, bits)?;
+        bvh.grow_boxes();
+        bvh.build_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(bvh)
+    }
+
+    /// Builds the BVH of `corners` (any units) with component bits `bits` (0..=31), each node
+    /// box exactly the bounds of its triangles' corners: a BVH to be [`Self::mapped`] into the
+    /// cells of a grid later.
+    pub fn build_tight(corners: &[[[f32; 3]; 3]], bits: &[u32]) -> Result<Self, InsideError> {
         if corners.is_empty() {
             return Err(InsideError::Input("the mesh has no faces".into()));
         }
@@ -41,13 +53,6 @@ impl MeshBvh {
         let tris: Vec<Triangle> =
             corners.iter().map(|c| Triangle { v0: c[0].into(), v1: c[1].into(), v2: c[2].into() }).collect();
         let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
-        let mut nodes = bvh.nodes;
-        for n in &mut nodes {
-            let scale = n.min.abs().max(n.max.abs()).max_element();
-            let margin = BOX_MARGIN + scale * 4.0e-6;
-            n.min -= margin;
-            n.max += margin;
-        }
         let mut triangles = Vec::with_capacity(3 * bvh.primitive_indices.len());
         for &p in &bvh.primitive_indices {
             let c = corners[p as usize];
@@ -55,8 +60,42 @@ impl MeshBvh {
             triangles.push([c[1][0], c[1][1], c[1][2], 0.0]);
             triangles.push([c[2][0], c[2][1], c[2][2], 0.0]);
         }
-        let depth = tree_depth(&nodes);
-        Ok(Self { nodes, triangles, depth, build_ms: start.elapsed().as_secs_f64() * 1e3 })
+        let depth = tree_depth(&bvh.nodes);
+        Ok(Self { nodes: bvh.nodes, triangles, depth, build_ms: start.elapsed().as_secs_f64() * 1e3 })
+    }
+
+    /// This tight BVH (see [`Self::build_tight`]) with every corner and node box mapped by
+    /// `to_cells`, which must map each axis on its own and be non-decreasing on it (a positive
+    /// scale and a shift, rounded, as [`super::VoxelGrid::to_cells`]): a node's mapped box is
+    /// then exactly the bounds of its mapped triangles, so the tree needs no rebuild. The node
+    /// boxes are grown by [`BOX_MARGIN`] after mapping; `build_ms` stays that of the build.
+    pub fn mapped(&self, to_cells: impl Fn([f32; 3]) -> [f32; 3]) -> Self {
+        let mut nodes = self.nodes.clone();
+        for n in &mut nodes {
+            n.min = to_cells(n.min.to_array()).into();
+            n.max = to_cells(n.max.to_array()).into();
+        }
+        let triangles = self
+            .triangles
+            .iter()
+            .map(|v| {
+                let [x, y, z] = to_cells([v[0], v[1], v[2]]);
+                [x, y, z, v[3]]
+            })
+            .collect();
+        let mut bvh = Self { nodes, triangles, depth: self.depth, build_ms: self.build_ms };
+        bvh.grow_boxes();
+        bvh
+    }
+
+    /// Grows every node box by [`BOX_MARGIN`] plus a share of its coordinates.
+    pub(super) fn grow_boxes(&mut self) {
+        for n in &mut self.nodes {
+            let scale = n.min.abs().max(n.max.abs()).max_element();
+            let margin = BOX_MARGIN + scale * 4.0e-6;
+            n.min -= margin;
+            n.max += margin;
+        }
     }
 
     /// Corners of triangle `i` (BVH order).

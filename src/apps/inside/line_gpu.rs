@@ -264,6 +264,18 @@ pub fn votes_gpu(
     sweep: &LineSweep<'_>,
     max_binding_bytes: u64,
 ) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
+    let triangles = storage_buffer(ctx, "triangles", sweep.bvh.triangle_bytes());
+    votes_gpu_on(ctx, sweep, &triangles, max_binding_bytes)
+}
+
+/// [`votes_gpu`] with the triangles of `sweep.bvh` already on the device in `triangles` (its
+/// [`super::bvh::MeshBvh::triangle_bytes`], e.g. kept by a [`super::GridMesh`] for later runs).
+pub fn votes_gpu_on(
+    ctx: &GpuContext,
+    sweep: &LineSweep<'_>,
+    triangles: &wgpu::Buffer,
+    max_binding_bytes: u64,
+) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
     let start = Instant::now();
     let device = &ctx.device;
     let voxels = sweep.voxels();
@@ -276,7 +288,7 @@ pub fn votes_gpu(
     validate_wgsl("shaders/inside_lines.wgsl", &source)?;
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-    let result = run_batches(ctx, sweep, &source, max_binding_bytes, start);
+    let result = run_batches(ctx, sweep, &source, triangles, max_binding_bytes, start);
     let oom_error = pollster::block_on(oom.pop());
     let validation_error = pollster::block_on(scope.pop());
     if let Some(e) = validation_error.or(oom_error) {
@@ -289,6 +301,7 @@ fn run_batches(
     ctx: &GpuContext,
     sweep: &LineSweep<'_>,
     source: &str,
+    triangle_buffer: &wgpu::Buffer,
     max_binding_bytes: u64,
     start: Instant,
 ) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
@@ -317,7 +330,7 @@ fn run_batches(
     let largest_table = queue.iter().map(|b| b.iter().map(Piece::len).sum::<u64>()).max().unwrap_or(1);
     let mut b = Buffers {
         params_layout,
-        tris: storage_buffer(ctx, "triangles", sweep.bvh.triangle_bytes()),
+        tris: triangle_buffer.clone(),
         heads: zeroed_buffer(ctx, "line heads", largest_table * 4),
         nodes: zeroed_buffer(ctx, "hit nodes", NODE_BYTES),
         alloc: zeroed_buffer(ctx, "node counter", 4),

@@ -18,10 +18,12 @@ pub mod intersect;
 pub mod line_gpu;
 pub mod lines;
 pub mod mesh;
+pub mod prepared;
 pub mod shapes;
 pub mod sweep;
 pub mod winding;
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use linesweep_core::pattern::{
@@ -36,11 +38,11 @@ use thiserror::Error;
 
 pub use grid::{Resolution, VoxelGrid};
 pub use mesh::{Mesh, MeshFacts};
+pub use prepared::{GridMesh, MeshReuse, PreparedMesh};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{RunReport, SweepJob, run};
-use bvh::MeshBvh;
 use line_gpu::LinePassTimes;
 use lines::{LineFrame, LineSweep};
 use sweep::{DirectionFrame, InsideCondenser, VoteStore};
@@ -199,8 +201,15 @@ pub struct InsideReport {
     pub mesh: MeshFacts,
     /// The grid.
     pub grid: VoxelGrid,
-    /// BVH build time, ms.
+    /// BVH build time, ms: of the [`PreparedMesh`], paid once however many voxelisations
+    /// reuse it.
     pub bvh_build_ms: f64,
+    /// Preparation time (cleaning, components, BVH build) of the [`PreparedMesh`], ms.
+    pub prepare_ms: f64,
+    /// Time to map the BVH into this grid's cells, ms (0 where it was reused).
+    pub bvh_map_ms: f64,
+    /// What this voxelisation reused from earlier ones on the same [`PreparedMesh`].
+    pub reused: MeshReuse,
     /// BVH nodes.
     pub bvh_nodes: usize,
     /// BVH depth (root to deepest leaf, nodes).
@@ -234,37 +243,22 @@ pub struct Voxelisation {
     pub report: InsideReport,
 }
 
-/// Everything both executors share: cleaned mesh, grid, BVH, directions.
-struct Setup {
-    facts: MeshFacts,
+/// Everything both executors share: the prepared mesh in the grid's cells, directions.
+struct Setup<'p> {
+    prepared: &'p PreparedMesh,
     grid: VoxelGrid,
-    bvh: MeshBvh,
+    mesh: Arc<GridMesh>,
+    reused: MeshReuse,
     directions: DirectionSet,
     denominator: Option<u32>,
     t_start: f32,
 }
 
-impl Setup {
-    fn new(mesh: &Mesh, params: &InsideParams) -> Result<Self, InsideError> {
+impl<'p> Setup<'p> {
+    fn new(prepared: &'p PreparedMesh, params: &InsideParams) -> Result<Self, InsideError> {
         params.validate()?;
-        let (mesh, facts) = mesh.cleaned()?;
-        let (lo, hi) = mesh.bounds();
-        let grid = VoxelGrid::around(lo, hi, params.resolution, params.padding)?;
-        let (component, components) = mesh.components();
-        let closed = mesh.closed_components(&component, components);
-        // Closed components get bits 1..=31 of their own (wrapping), open parts share bit 0.
-        let mut next_bit = 0u32;
-        let mut bit_of = vec![0u32; components];
-        for (c, &is_closed) in closed.iter().enumerate() {
-            if is_closed {
-                bit_of[c] = 1 + next_bit % 31;
-                next_bit += 1;
-            }
-        }
-        let corners: Vec<[[f32; 3]; 3]> =
-            (0..mesh.triangles.len()).map(|i| mesh.corners(i).map(|p| grid.to_cells(p))).collect();
-        let bits: Vec<u32> = component.iter().map(|&c| bit_of[c as usize]).collect();
-        let bvh = MeshBvh::build(&corners, &bits)?;
+        let grid = prepared.grid(params)?;
+        let (mesh, grid_bvh) = prepared.at_grid(&grid);
         let (directions, denominator) = match params.pattern {
             InsidePattern::Snap { denominator } => {
                 let q = denominator.unwrap_or_else(|| directions::auto_denominator(params.directions));
@@ -286,7 +280,8 @@ impl Setup {
             InsidePattern::Uniform { grid } => grid,
         };
         let t_start = -(2.0 * diagonal / min_step + 4.0) as f32;
-        Ok(Self { facts, grid, bvh, directions, denominator, t_start })
+        let reused = MeshReuse { grid_bvh, device_triangles: false };
+        Ok(Self { prepared, grid, mesh, reused, directions, denominator, t_start })
     }
 
     /// z-slabs `(z0, nz)` whose votes fit one binding of `max_binding_bytes`.
@@ -324,7 +319,7 @@ impl Setup {
         params: &InsideParams,
     ) -> InsideCondenser<'a> {
         InsideCondenser {
-            bvh: &self.bvh,
+            bvh: &self.mesh.bvh,
             frames,
             offset: [0.0, 0.0, z0 as f32],
             max_lines: frames.iter().map(|f| f.lines).max().unwrap_or(1),
@@ -347,7 +342,7 @@ impl Setup {
             })
             .collect::<Result<Vec<_>, InsideError>>()?;
         Ok(LineSweep {
-            bvh: &self.bvh,
+            bvh: &self.mesh.bvh,
             frames,
             dims,
             offset: [0.0, 0.0, z0 as f32],
@@ -366,11 +361,14 @@ impl Setup {
         let gpu_ms = if runs.is_empty() { None } else { runs.iter().map(|r| r.gpu_ms).sum::<Option<f64>>() };
         InsideReport {
             parameters: params.clone(),
-            mesh: self.facts,
+            mesh: self.prepared.facts(),
             grid: self.grid,
-            bvh_build_ms: self.bvh.build_ms,
-            bvh_nodes: self.bvh.nodes.len(),
-            bvh_depth: self.bvh.depth,
+            bvh_build_ms: self.prepared.bvh_build_ms(),
+            prepare_ms: self.prepared.prepare_ms(),
+            bvh_map_ms: if self.reused.grid_bvh { 0.0 } else { self.mesh.map_ms },
+            reused: self.reused,
+            bvh_nodes: self.mesh.bvh.nodes.len(),
+            bvh_depth: self.mesh.bvh.depth,
             directions: self.directions.iter().map(|d| [d[0], d[1], d[2]]).collect(),
             denominator: self.denominator,
             rays: counts.0,
@@ -437,17 +435,56 @@ pub fn voxelise_within(
     budget: PlanLimits,
 ) -> Result<Voxelisation, InsideError> {
     let start = Instant::now();
-    let setup = Setup::new(mesh, params)?;
+    params.validate()?;
+    voxelise_prepared_from(ctx, &PreparedMesh::new(mesh)?, params, budget, start)
+}
+
+/// [`voxelise`] of a mesh prepared once ([`PreparedMesh::new`]) for any number of
+/// voxelisations: no cleaning or BVH build, and where the grid repeats the last one, no
+/// mapping or upload of the triangles either ([`InsideReport::reused`] says what was reused).
+/// The votes are those of [`voxelise`] on the same mesh.
+pub fn voxelise_prepared(
+    ctx: &GpuContext,
+    prepared: &PreparedMesh,
+    params: &InsideParams,
+) -> Result<Voxelisation, InsideError> {
+    voxelise_prepared_within(ctx, prepared, params, ctx.plan_limits())
+}
+
+/// [`voxelise_prepared`] with bindings of at most `budget` (capped by the device's limits).
+pub fn voxelise_prepared_within(
+    ctx: &GpuContext,
+    prepared: &PreparedMesh,
+    params: &InsideParams,
+    budget: PlanLimits,
+) -> Result<Voxelisation, InsideError> {
+    voxelise_prepared_from(ctx, prepared, params, budget, Instant::now())
+}
+
+fn voxelise_prepared_from(
+    ctx: &GpuContext,
+    prepared: &PreparedMesh,
+    params: &InsideParams,
+    budget: PlanLimits,
+    start: Instant,
+) -> Result<Voxelisation, InsideError> {
+    let mut setup = Setup::new(prepared, params)?;
     let limits = PlanLimits::binding(budget.max_binding_bytes.min(ctx.plan_limits().max_binding_bytes));
     let mut packed = Vec::with_capacity(setup.grid.len());
     let (mut runs, mut line_passes) = (Vec::new(), Vec::new());
     let (mut rays, mut samples) = (0, 0);
     let slabs = setup.slabs(limits.max_binding_bytes)?;
+    if matches!(params.pattern, InsidePattern::Snap { .. }) {
+        // Uploaded once for all slabs (their offset is a kernel parameter).
+        setup.reused.device_triangles = setup.mesh.triangle_buffer(ctx).1;
+    }
     for &(z0, nz) in &slabs {
         let out = match params.pattern {
             InsidePattern::Snap { .. } => {
+                let (triangles, _) = setup.mesh.triangle_buffer(ctx);
                 let sweep = setup.line_sweep(params, z0, nz)?;
-                let (votes, report, passes) = line_gpu::votes_gpu(ctx, &sweep, limits.max_binding_bytes)?;
+                let (votes, report, passes) =
+                    line_gpu::votes_gpu_on(ctx, &sweep, &triangles, limits.max_binding_bytes)?;
                 line_passes.push(passes);
                 (votes, report)
             }
@@ -478,7 +515,7 @@ fn condenser_votes_gpu(
     let plan = SweepPlan::new(&patterns, 0, limits)?;
     let frame_words = condenser.frame_words();
     let inputs: [&[u8]; 3] =
-        [setup.bvh.node_bytes(), setup.bvh.triangle_bytes(), bytemuck::cast_slice(&frame_words)];
+        [setup.mesh.bvh.node_bytes(), setup.mesh.bvh.triangle_bytes(), bytemuck::cast_slice(&frame_words)];
     let out = run(ctx, &k, &SweepJob { grid: &cells, patterns: &patterns, plan: &plan, inputs: &inputs })?;
     Ok((out.words_u32(), out.report))
 }
@@ -487,7 +524,24 @@ fn condenser_votes_gpu(
 /// condenser's on the reference executor (Uniform pattern).
 pub fn voxelise_cpu(mesh: &Mesh, params: &InsideParams) -> Result<Voxelisation, InsideError> {
     let start = Instant::now();
-    let setup = Setup::new(mesh, params)?;
+    params.validate()?;
+    voxelise_cpu_from(&PreparedMesh::new(mesh)?, params, start)
+}
+
+/// [`voxelise_cpu`] of a mesh prepared once (see [`voxelise_prepared`]).
+pub fn voxelise_cpu_prepared(
+    prepared: &PreparedMesh,
+    params: &InsideParams,
+) -> Result<Voxelisation, InsideError> {
+    voxelise_cpu_from(prepared, params, Instant::now())
+}
+
+fn voxelise_cpu_from(
+    prepared: &PreparedMesh,
+    params: &InsideParams,
+    start: Instant,
+) -> Result<Voxelisation, InsideError> {
+    let setup = Setup::new(prepared, params)?;
     let (packed, rays, samples) = match params.pattern {
         InsidePattern::Snap { .. } => {
             let sweep = setup.line_sweep(params, 0, setup.grid.dims[2])?;
@@ -545,7 +599,8 @@ mod tests {
                 trust_normals,
                 ..Default::default()
             };
-            let setup = Setup::new(&mesh, &params).unwrap();
+            let prepared = PreparedMesh::new(&mesh).unwrap();
+            let setup = Setup::new(&prepared, &params).unwrap();
             let (per_sample, _, samples) = condenser_votes_cpu(&setup, &params).unwrap();
             let lines = voxelise_cpu(&mesh, &params).unwrap();
             assert_eq!(lines.report.samples, samples);
