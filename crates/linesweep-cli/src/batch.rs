@@ -121,6 +121,9 @@ struct JobRecord {
     outputs: Vec<String>,
     /// Inputs served from the batch's cache instead of being read again.
     cached_inputs: Vec<String>,
+    /// Work on the inputs reused from earlier jobs instead of being redone, `WHAT:PATH` (the
+    /// job report's `reused`; e.g. `bvh:/data/part.obj`, see `lscli inside`).
+    reused: Vec<String>,
     /// Every flag of the job, defaults included.
     parameters: Value,
     /// The subcommand's `--json` report.
@@ -207,6 +210,7 @@ fn run_entry(entry: &Entry, session: &mut Session, skip_existing: bool) -> JobRe
         gpu_ms: None,
         outputs: Vec::new(),
         cached_inputs: Vec::new(),
+        reused: Vec::new(),
         parameters: Value::Null,
         report: None,
     };
@@ -242,14 +246,23 @@ fn run_entry(entry: &Entry, session: &mut Session, skip_existing: bool) -> JobRe
     for path in &outputs {
         session.inputs.invalidate(path);
     }
-    record.cached_inputs =
-        session.inputs.take_served().iter().map(|k| k.path().display().to_string()).collect();
+    record.cached_inputs = session
+        .inputs
+        .take_served()
+        .iter()
+        .filter(|k| !k.is_derived())
+        .map(|k| k.path().display().to_string())
+        .collect();
     record.wall_ms = start.elapsed().as_secs_f64() * 1e3;
     match result {
         Ok(report) => {
             record.status = Status::Ok;
             record.exit_code = 0;
             record.gpu_ms = report["gpu_ms"].as_f64();
+            record.reused = report["reused"]
+                .as_array()
+                .map(|r| r.iter().filter_map(|w| w.as_str().map(str::to_owned)).collect())
+                .unwrap_or_default();
             record.report = Some(report);
         }
         Err(f) => {

@@ -10,7 +10,8 @@ use linesweep::apps::inside::mesh::load_obj;
 use linesweep::apps::inside::shapes::Builtin;
 use linesweep::apps::inside::winding::{self, WindingMethod};
 use linesweep::apps::inside::{
-    InsideError, InsideParams, InsidePattern, Mesh, Resolution, VoxelGrid, agreement, voxelise, voxelise_cpu,
+    InsideError, InsideParams, InsidePattern, Mesh, PreparedMesh, Resolution, VoxelGrid, agreement,
+    voxelise_cpu_prepared, voxelise_prepared,
 };
 use linesweep::io::{NpyData, Raster, WriteOptions, write_npy, write_raster};
 use serde::{Deserialize, Serialize};
@@ -159,15 +160,58 @@ fn mesh_key(args: &InsideArgs) -> InputKey {
     }
 }
 
-fn load_mesh(args: &InsideArgs, inputs: &mut InputCache) -> Result<(Arc<Mesh>, String), Failure> {
+/// The key of the job's prepared mesh (cleaned, BVH built), derived from its mesh input.
+fn prepared_key(args: &InsideArgs) -> InputKey {
     match &args.input {
-        Some(path) => Ok((inputs.get(mesh_key(args), || Ok(load_obj(path)?))?, path.display().to_string())),
+        Some(path) => InputKey::derived("bvh", path),
+        None => InputKey::derived("built-in bvh", Path::new(&args.mesh)),
+    }
+}
+
+/// Whether the job reads the mesh itself (the winding number), not only its prepared form.
+fn reads_mesh(args: &InsideArgs) -> bool {
+    args.method == MethodArg::Winding || args.compare.is_some()
+}
+
+fn load_mesh(args: &InsideArgs, inputs: &mut InputCache) -> Result<Arc<Mesh>, Failure> {
+    match &args.input {
+        Some(path) => inputs.get(mesh_key(args), || Ok(load_obj(path)?)),
         None => {
             let b = Builtin::from_name(&args.mesh).ok_or_else(|| {
                 let names: Vec<&str> = Builtin::ALL.iter().map(|b| b.name()).collect();
                 usage(format!("unknown built-in mesh {:?}; choose one of {}", args.mesh, names.join(", ")))
             })?;
-            Ok((inputs.get(mesh_key(args), || Ok(b.mesh()))?, format!("built-in {}", b.name())))
+            inputs.get(mesh_key(args), || Ok(b.mesh()))
+        }
+    }
+}
+
+/// The mesh (where the job or the preparation needs it) and the prepared mesh of a sweep job,
+/// with whether it came from the batch's cache.
+type JobMesh = (Option<Arc<Mesh>>, Option<(Arc<PreparedMesh>, bool)>);
+
+fn job_mesh(args: &InsideArgs, inputs: &mut InputCache) -> Result<JobMesh, Failure> {
+    let sweep = args.method == MethodArg::Sweep;
+    let kept = if sweep { inputs.cached::<PreparedMesh>(&prepared_key(args)) } else { None };
+    let mesh = match (&kept, reads_mesh(args)) {
+        (Some(_), false) => None,
+        _ => Some(load_mesh(args, inputs)?),
+    };
+    let prepared = match (kept, &mesh) {
+        (Some(p), _) => Some((p, true)),
+        (None, Some(m)) if sweep => {
+            Some((inputs.get(prepared_key(args), || Ok(PreparedMesh::new(m)?))?, false))
+        }
+        (None, _) => None,
+    };
+    Ok((mesh, prepared))
+}
+
+fn input_label(args: &InsideArgs) -> String {
+    match &args.input {
+        Some(path) => path.display().to_string(),
+        None => {
+            format!("built-in {}", Builtin::from_name(&args.mesh).map_or(args.mesh.as_str(), |b| b.name()))
         }
     }
 }
@@ -175,7 +219,14 @@ fn load_mesh(args: &InsideArgs, inputs: &mut InputCache) -> Result<(Arc<Mesh>, S
 impl InsideArgs {
     /// The decoded inputs this job reads (for the batch's input cache).
     pub(crate) fn input_keys(&self) -> Vec<InputKey> {
-        vec![mesh_key(self)]
+        let mut keys = Vec::new();
+        if reads_mesh(self) {
+            keys.push(mesh_key(self));
+        }
+        if self.method == MethodArg::Sweep {
+            keys.push(prepared_key(self));
+        }
+        keys
     }
 
     /// The files this job writes (for `--slices`, the three cross sections).
@@ -238,31 +289,33 @@ pub(crate) fn execute(args: &InsideArgs, session: &mut Session) -> Result<Value,
     check_npy(&args.out, "--out")?;
     check_npy(&args.insideness, "--insideness")?;
     let p = params(args)?;
-    let (mesh, input) = load_mesh(args, &mut session.inputs)?;
+    let (mesh, prepared) = job_mesh(args, &mut session.inputs)?;
+    let input = input_label(args);
     let ctx: Option<&GpuContext> = match (args.method, args.cpu) {
         (MethodArg::Sweep, false) => Some(session.gpu()?),
         _ => None,
     };
-    let (grid, occupancy, insideness, run_report, method_label) = match args.method {
-        MethodArg::Sweep => {
+    let (grid, occupancy, insideness, run_report, method_label) = match (&prepared, &mesh) {
+        (Some((prepared, _)), _) => {
             let v = match ctx {
-                Some(ctx) => voxelise(ctx, &mesh, &p)?,
-                None => voxelise_cpu(&mesh, &p)?,
+                Some(ctx) => voxelise_prepared(ctx, prepared, &p)?,
+                None => voxelise_cpu_prepared(prepared, &p)?,
             };
             let label = if ctx.is_some() { "sweep" } else { "sweep (CPU reference executor)" };
             (v.votes.grid, v.votes.occupancy(), v.votes.insideness(), Some(v.report), label.to_string())
         }
-        MethodArg::Winding => {
+        (None, Some(mesh)) => {
             let (lo, hi) = mesh.cleaned()?.0.bounds();
             let grid = VoxelGrid::around(lo, hi, p.resolution, p.padding)?;
             let (w, method) = winding::reference(&mesh, &grid)?;
             (grid, winding::occupancy(&w), w, None, format!("winding number ({})", method_name(method)))
         }
+        (None, None) => return Err(runtime("internal error: neither the mesh nor its BVH was loaded")),
     };
-    let compare = match args.compare {
-        Some(CompareArg::Winding) => {
+    let compare = match (args.compare, &mesh) {
+        (Some(CompareArg::Winding), Some(mesh)) => {
             let t = Instant::now();
-            let (w, method) = winding::reference(&mesh, &grid)?;
+            let (w, method) = winding::reference(mesh, &grid)?;
             let reference = winding::occupancy(&w);
             let differing = occupancy.iter().zip(&reference).filter(|(a, b)| a != b).count();
             Some(json!({
@@ -272,7 +325,7 @@ pub(crate) fn execute(args: &InsideArgs, session: &mut Session) -> Result<Value,
                 "reference_ms": t.elapsed().as_secs_f64() * 1e3,
             }))
         }
-        None => None,
+        _ => None,
     };
     let shape = [grid.dims[2] as u64, grid.dims[1] as u64, grid.dims[0] as u64];
     if let Some(path) = &args.out {
@@ -290,16 +343,36 @@ pub(crate) fn execute(args: &InsideArgs, session: &mut Session) -> Result<Value,
         .iter()
         .flat_map(|r| r.runs.iter().flat_map(|run| run.batches.iter().map(|b| b.sweep_ms)))
         .collect();
+    let from_cache = prepared.as_ref().is_some_and(|(_, cached)| *cached);
+    let key_path = prepared_key(args).path().display().to_string();
+    let mut reused = Vec::new();
+    if from_cache {
+        reused.push(format!("bvh:{key_path}"));
+    }
+    if let Some(r) = &run_report {
+        if r.reused.grid_bvh {
+            reused.push(format!("grid-bvh:{key_path}"));
+        }
+        if r.reused.device_triangles {
+            reused.push(format!("gpu-triangles:{key_path}"));
+        }
+    }
+    let paid = |ms: f64| if from_cache { 0.0 } else { ms };
+    let triangles = prepared.as_ref().map(|(p, _)| p.facts().input_triangles);
+    let triangles = triangles.or(mesh.as_ref().map(|m| m.triangles.len()));
     Ok(json!({
         "app": "inside",
         "input": input,
         "method": method_label,
         "parameters": p,
-        "triangles": mesh.triangles.len(),
+        "triangles": triangles,
         "grid": { "dims": grid.dims, "shape_zyx": shape, "origin": grid.origin, "voxel_size": grid.voxel },
         "device": ctx.map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU".into()),
         "mesh": run_report.as_ref().map(|r| r.mesh),
-        "bvh_build_ms": run_report.as_ref().map(|r| r.bvh_build_ms),
+        "bvh_build_ms": run_report.as_ref().map(|r| paid(r.bvh_build_ms)),
+        "mesh_prepare_ms": run_report.as_ref().map(|r| paid(r.prepare_ms)),
+        "bvh_map_ms": run_report.as_ref().map(|r| r.bvh_map_ms),
+        "reused": reused,
         "bvh_nodes": run_report.as_ref().map(|r| r.bvh_nodes),
         "denominator": run_report.as_ref().and_then(|r| r.denominator),
         "rays": run_report.as_ref().map(|r| r.rays),

@@ -11,12 +11,14 @@ use linesweep::{BatchObserver, GpuContext};
 use crate::Failure;
 
 /// One decoded input: what was decoded (`kind`, e.g. `"depth"`), from which file (or built-in
-/// name) and with which decoding options (`variant`, e.g. the PNG depth scale).
+/// name) and with which decoding options (`variant`, e.g. the PNG depth scale); or work derived
+/// from one input alone (e.g. a mesh's BVH), which the cache keeps and drops the same way.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct InputKey {
     kind: &'static str,
     path: PathBuf,
     variant: String,
+    derived: bool,
 }
 
 impl InputKey {
@@ -24,7 +26,18 @@ impl InputKey {
     /// canonical where the file exists, so two spellings of one file share an entry.
     pub(crate) fn new(kind: &'static str, path: &Path, variant: impl Into<String>) -> Self {
         let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-        Self { kind, path, variant: variant.into() }
+        Self { kind, path, variant: variant.into(), derived: false }
+    }
+
+    /// The key of work derived from the input `path` alone (`kind`, e.g. `"bvh"`): dropped
+    /// with the input's other entries when a job rewrites `path`.
+    pub(crate) fn derived(kind: &'static str, path: &Path) -> Self {
+        Self { derived: true, ..Self::new(kind, path, "") }
+    }
+
+    /// Whether this is derived work rather than a decoded input.
+    pub(crate) fn is_derived(&self) -> bool {
+        self.derived
     }
 
     /// The file (or built-in name) this input was decoded from.
@@ -57,8 +70,7 @@ impl InputCache {
         key: InputKey,
         load: impl FnOnce() -> Result<T, Failure>,
     ) -> Result<Arc<T>, Failure> {
-        if let Some(item) = self.items.get(&key).cloned().and_then(|item| item.downcast::<T>().ok()) {
-            self.served.push(key);
+        if let Some(item) = self.cached(&key) {
             return Ok(item);
         }
         let item = Arc::new(load()?);
@@ -66,6 +78,13 @@ impl InputCache {
             self.items.insert(key, item.clone());
         }
         Ok(item)
+    }
+
+    /// The input `key` if the cache holds it (counted as served), else `None`.
+    pub(crate) fn cached<T: Any + Send + Sync>(&mut self, key: &InputKey) -> Option<Arc<T>> {
+        let item = self.items.get(key).cloned()?.downcast::<T>().ok()?;
+        self.served.push(key.clone());
+        Some(item)
     }
 
     /// Marks one job's reads of `keys` as done, dropping inputs no later job reads.

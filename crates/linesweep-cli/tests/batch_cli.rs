@@ -1,11 +1,14 @@
 //! `lscli batch` as a user runs it: a manifest with a failing job (reported, the others still
-//! run, exit code 2), inputs read once for two jobs, `--skip-existing` resuming, `--shard`
-//! slicing, and one-line exit-2 errors for a bad manifest or shard.
+//! run, exit code 2), inputs read once for two jobs, a mesh's BVH built once for jobs at two
+//! resolutions (and dropped when a job rewrites the mesh), `--skip-existing` resuming,
+//! `--shard` slicing, and one-line exit-2 errors for a bad manifest or shard.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use linesweep::apps::inpaint::scene::{disc_mask, smooth_image};
+use linesweep::apps::inside::Mesh;
+use linesweep::apps::inside::shapes::Builtin;
 use linesweep::io::{PngDepth, Raster, WriteOptions, write_raster};
 use serde_json::{Value, json};
 
@@ -312,4 +315,105 @@ fn oversized_parameters_fail_their_job_not_the_process() {
         assert_eq!(job["exit_code"], 2, "{job}");
         assert!(job["error"].as_str().unwrap().contains("more than"), "{job}");
     }
+}
+
+/// `mesh` as OBJ text at `path`.
+fn write_obj(path: &Path, mesh: &Mesh) {
+    let mut text = String::new();
+    for p in &mesh.positions {
+        text += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+    }
+    for t in &mesh.triangles {
+        text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+fn run_manifest(d: &Path, jobs: &Value) -> Output {
+    let m = d.join("manifest.json");
+    std::fs::write(&m, jobs.to_string()).unwrap();
+    lscli(&["batch", m.to_str().unwrap(), "--json"])
+}
+
+fn strings(v: &Value) -> Vec<String> {
+    v.as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_owned()).collect()
+}
+
+#[test]
+fn jobs_on_one_mesh_build_its_bvh_once_and_vote_as_separate_runs() {
+    let d = dir("reuse");
+    let obj = d.join("torus.obj");
+    write_obj(&obj, &Builtin::Torus.mesh());
+    let cases = [("r24", 24, 16), ("r32", 32, 16), ("r32_d8", 32, 8)];
+    let jobs: Vec<Value> = cases
+        .iter()
+        .map(|(name, n, directions)| {
+            json!({ "name": name, "app": "inside", "inputs": { "input": "torus.obj" },
+                    "params": { "resolution": n, "directions": directions }, "out": format!("{name}.npy") })
+        })
+        .collect();
+    let out = run_manifest(&d, &Value::Array(jobs));
+    let err = stderr(&out);
+    if !out.status.success()
+        && !std::env::var("CI").is_ok_and(|v| v == "true")
+        && err.contains("no GPU adapter")
+    {
+        eprintln!("skipping: {err}");
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let canonical = std::fs::canonicalize(&obj).unwrap().display().to_string();
+    let reused = |job: usize| strings(&r["jobs"][job]["reused"]);
+    let built = |job: usize| r["jobs"][job]["report"]["bvh_build_ms"].as_f64().unwrap();
+    assert!(reused(0).is_empty() && built(0) > 0.0, "{}", r["jobs"][0]);
+    assert_eq!(reused(1), [format!("bvh:{canonical}")], "a new grid maps the same BVH");
+    assert_eq!(built(1), 0.0);
+    assert_eq!(
+        reused(2),
+        ["bvh", "grid-bvh", "gpu-triangles"].map(|w| format!("{w}:{canonical}")),
+        "the same grid keeps its cell BVH and its triangles on the device"
+    );
+    assert_eq!(built(2), 0.0);
+    for job in 0..3 {
+        assert!(strings(&r["jobs"][job]["cached_inputs"]).is_empty(), "the OBJ is read only once");
+    }
+    for (name, n, directions) in cases {
+        let alone = d.join(format!("{name}_alone.npy"));
+        let (n, directions) = (n.to_string(), directions.to_string());
+        let out = lscli(&[
+            "inside",
+            obj.to_str().unwrap(),
+            "--resolution",
+            &n,
+            "--directions",
+            &directions,
+            "--out",
+            alone.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let batch = std::fs::read(d.join(format!("{name}.npy"))).unwrap();
+        assert!(batch == std::fs::read(&alone).unwrap(), "{name}: the batch's votes differ from a run alone");
+    }
+}
+
+#[test]
+fn a_job_that_rewrites_the_mesh_makes_later_jobs_read_it_again() {
+    let d = dir("rewrite");
+    // tobj reads OBJ text whatever the file is called; the AO job then writes an NPY over it.
+    write_obj(&d.join("mesh.npy"), &Builtin::BoxWithHole.mesh());
+    let inside = |out: &str| json!({ "app": "inside", "inputs": { "input": "mesh.npy" }, "params": { "resolution": 12, "cpu": true }, "out": out });
+    let rewrite =
+        json!({ "app": "ao", "params": { "scene": "8x8", "directions": 4, "cpu": true }, "out": "mesh.npy" });
+    let kept = run_manifest(&d, &json!([inside("a.npy"), inside("b.npy")]));
+    let r: Value = serde_json::from_slice(&kept.stdout).unwrap();
+    assert!(kept.status.success(), "{}", stderr(&kept));
+    let canonical = std::fs::canonicalize(d.join("mesh.npy")).unwrap().display().to_string();
+    assert!(strings(&r["jobs"][1]["reused"]).contains(&format!("bvh:{canonical}")), "{}", r["jobs"][1]);
+    let out = run_manifest(&d, &json!([inside("a.npy"), rewrite, inside("c.npy")]));
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(statuses(&r), [(0, "ok"), (1, "ok"), (2, "failed")].map(|(i, s)| (i, s.to_owned())));
+    let job = &r["jobs"][2];
+    assert!(strings(&job["reused"]).is_empty(), "{job}");
+    assert!(job["error"].as_str().unwrap().contains("mesh.npy"), "the rewritten file was read: {job}");
 }
