@@ -1,13 +1,16 @@
 //! Inside-outside voxelisation: accuracy against the generalised winding number, rays through
-//! edges and vertices, and GPU against the CPU reference executor.
+//! edges and vertices, GPU against the CPU reference executor, and a prepared mesh reused
+//! across grids voting as fresh runs.
 
 mod common;
 
 use linesweep::apps::inside::shapes::{Builtin, axis_box};
 use linesweep::apps::inside::winding::{self, WindingMethod};
 use linesweep::apps::inside::{
-    InsideParams, InsidePattern, Mesh, Resolution, VoxelGrid, agreement, voxelise, voxelise_cpu,
+    InsideParams, InsidePattern, Mesh, MeshReuse, PreparedMesh, Resolution, VoxelGrid, agreement, voxelise,
+    voxelise_cpu, voxelise_cpu_prepared, voxelise_prepared, voxelise_prepared_within,
 };
+use linesweep::core::PlanLimits;
 
 fn params(n: u32, directions: usize) -> InsideParams {
     InsideParams { resolution: Resolution::Longest(n), directions, ..Default::default() }
@@ -148,4 +151,35 @@ fn trusted_normals_withhold_votes_only_behind_holes() {
     let (w, _) = winding::reference(&Builtin::HoledSphere.mesh(), &open.votes.grid).unwrap();
     let a = agreement(&open.votes.occupancy(), &winding::occupancy(&w));
     assert!(a >= 0.995, "agreement {a}");
+}
+
+/// One prepared mesh voxelised at grids A, B, B (other directions and pattern), A (in slabs):
+/// the votes of fresh runs every time, and each report says what it reused.
+#[test]
+fn a_prepared_mesh_reused_across_grids_votes_as_fresh_runs() {
+    let Some(ctx) = common::gpu() else { return };
+    let mesh = Builtin::OverlappingShapes.mesh();
+    let prepared = PreparedMesh::new(&mesh).unwrap();
+    let a = params(20, 12);
+    let b = InsideParams { trust_normals: true, ..params(26, 16) };
+    let b_uniform = InsideParams { pattern: InsidePattern::Uniform { grid: 1.0 }, ..params(26, 6) };
+    let reuse = |grid_bvh, device_triangles| MeshReuse { grid_bvh, device_triangles };
+    let fresh = |p: &InsideParams| voxelise(&ctx, &mesh, p).unwrap().votes;
+    let first = voxelise_prepared(&ctx, &prepared, &a).unwrap();
+    assert_eq!((first.votes.clone(), first.report.reused), (fresh(&a), reuse(false, false)));
+    let second = voxelise_prepared(&ctx, &prepared, &b).unwrap();
+    assert_eq!((second.votes, second.report.reused), (fresh(&b), reuse(false, false)));
+    let again = voxelise_prepared(&ctx, &prepared, &InsideParams { directions: 8, ..b.clone() }).unwrap();
+    assert_eq!(again.report.reused, reuse(true, true), "the same grid keeps its triangles on the device");
+    assert_eq!(again.votes, fresh(&InsideParams { directions: 8, ..b.clone() }));
+    let uniform = voxelise_prepared(&ctx, &prepared, &b_uniform).unwrap();
+    assert_eq!(uniform.report.reused, reuse(true, false), "the executor uploads its own inputs");
+    assert_eq!(uniform.votes, voxelise_cpu_prepared(&prepared, &b_uniform).unwrap().votes);
+    let [nx, ny, nz] = first.votes.grid.dims.map(u64::from);
+    let thirds = PlanLimits::binding(nx * ny * 4 * nz.div_ceil(3));
+    let slabbed = voxelise_prepared_within(&ctx, &prepared, &a, thirds).unwrap();
+    assert!(slabbed.report.slabs > 1);
+    assert_eq!(slabbed.report.reused, reuse(false, false));
+    assert_eq!(slabbed.votes, first.votes);
+    assert_eq!(first.report.bvh_build_ms, slabbed.report.bvh_build_ms, "one build served every run");
 }

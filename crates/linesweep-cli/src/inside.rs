@@ -307,7 +307,7 @@ pub(crate) fn execute(args: &InsideArgs, session: &mut Session) -> Result<Value,
         (None, Some(mesh)) => {
             let (lo, hi) = mesh.cleaned()?.0.bounds();
             let grid = VoxelGrid::around(lo, hi, p.resolution, p.padding)?;
-            let (w, method) = winding::reference(&mesh, &grid)?;
+            let (w, method) = winding::reference(mesh, &grid)?;
             (grid, winding::occupancy(&w), w, None, format!("winding number ({})", method_name(method)))
         }
         (None, None) => return Err(runtime("internal error: neither the mesh nor its BVH was loaded")),

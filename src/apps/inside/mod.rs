@@ -230,7 +230,7 @@ pub struct InsideReport {
     pub line_passes: Vec<LinePassTimes>,
     /// Sum of GPU pass times, ms (None without timestamps or on the CPU).
     pub gpu_ms: Option<f64>,
-    /// Wall time from the cleaned mesh to the votes, ms.
+    /// Wall time of the call, ms (cleaning and BVH build included unless the mesh came prepared).
     pub wall_ms: f64,
 }
 
