@@ -170,3 +170,38 @@ impl Session {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::{InputCache, InputKey};
+
+    /// Work derived from an input (a mesh's BVH) is a cache entry of its own: kept while a
+    /// later job reads it, served without reloading, and dropped with the input's other
+    /// entries when a job writes over the input's file.
+    #[test]
+    fn derived_work_is_kept_for_later_readers_and_dropped_with_its_input() {
+        let path = Path::new("no/such/dir/part.obj");
+        let (mesh, bvh) = (InputKey::new("mesh", path, ""), InputKey::derived("bvh", path));
+        assert_ne!(mesh, bvh);
+        assert!(bvh.is_derived() && !mesh.is_derived());
+        let mut cache = InputCache::default();
+        for _ in 0..3 {
+            cache.expect(&[mesh.clone(), bvh.clone()]);
+        }
+        assert!(cache.cached::<u32>(&bvh).is_none());
+        assert_eq!(*cache.get(bvh.clone(), || Ok(7u32)).unwrap(), 7);
+        assert_eq!(*cache.get(mesh.clone(), || Ok(1u32)).unwrap(), 1);
+        cache.done(&[mesh.clone(), bvh.clone()]);
+        assert_eq!(cache.cached::<u32>(&bvh).as_deref(), Some(&7));
+        assert_eq!(cache.take_served(), [bvh.clone()]);
+        cache.invalidate(path);
+        assert!(cache.cached::<u32>(&bvh).is_none() && cache.cached::<u32>(&mesh).is_none());
+        let rebuilt = cache.get(bvh.clone(), || Ok(8u32)).unwrap();
+        assert_eq!(*rebuilt, 8, "a job after the rewrite builds it again");
+        cache.done(&[mesh.clone(), bvh.clone()]);
+        cache.done(&[mesh, bvh.clone()]);
+        assert!(cache.cached::<u32>(&bvh).is_none(), "dropped after its last reader");
+    }
+}

@@ -8,6 +8,22 @@
 //! slab). The map into cells is a positive scale and a shift per axis, rounded monotonically,
 //! so a node's mapped box is exactly the bounds of its mapped triangles and the tree stays
 //! valid at every grid (see [`MeshBvh::mapped`]).
+//!
+//! ```no_run
+//! use linesweep::GpuContext;
+//! use linesweep::apps::inside::shapes::Builtin;
+//! use linesweep::apps::inside::{InsideParams, PreparedMesh, Resolution, voxelise_prepared};
+//!
+//! let ctx = GpuContext::new()?;
+//! let prepared = PreparedMesh::new(&Builtin::TorusKnot.mesh())?; // cleaned, BVH built: once
+//! for n in [64, 128, 256] {
+//!     let params = InsideParams { resolution: Resolution::Longest(n), ..Default::default() };
+//!     let v = voxelise_prepared(&ctx, &prepared, &params)?;
+//!     let inside = v.votes.occupancy().iter().filter(|&&o| o == 1).count();
+//!     println!("{n}: {inside} voxels inside, reused {:?}", v.report.reused);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
