@@ -163,23 +163,28 @@ fn a_prepared_mesh_reused_across_grids_votes_as_fresh_runs() {
     let a = params(20, 12);
     let b = InsideParams { trust_normals: true, ..params(26, 16) };
     let b_uniform = InsideParams { pattern: InsidePattern::Uniform { grid: 1.0 }, ..params(26, 6) };
-    let reuse = |grid_bvh, device_triangles| MeshReuse { grid_bvh, device_triangles };
+    let reuse =
+        |grid_bvh, device_triangles, line_kernel| MeshReuse { grid_bvh, device_triangles, line_kernel };
     let fresh = |p: &InsideParams| voxelise(&ctx, &mesh, p).unwrap().votes;
     let first = voxelise_prepared(&ctx, &prepared, &a).unwrap();
-    assert_eq!((first.votes.clone(), first.report.reused), (fresh(&a), reuse(false, false)));
+    assert_eq!((first.votes.clone(), first.report.reused), (fresh(&a), reuse(false, false, false)));
     let second = voxelise_prepared(&ctx, &prepared, &b).unwrap();
-    assert_eq!((second.votes, second.report.reused), (fresh(&b), reuse(false, false)));
+    assert_eq!((second.votes, second.report.reused), (fresh(&b), reuse(false, false, false)));
     let again = voxelise_prepared(&ctx, &prepared, &InsideParams { directions: 8, ..b.clone() }).unwrap();
-    assert_eq!(again.report.reused, reuse(true, true), "the same grid keeps its triangles on the device");
+    assert_eq!(again.report.reused, reuse(true, true, true), "the same grid keeps its triangles and kernel");
     assert_eq!(again.votes, fresh(&InsideParams { directions: 8, ..b.clone() }));
     let uniform = voxelise_prepared(&ctx, &prepared, &b_uniform).unwrap();
-    assert_eq!(uniform.report.reused, reuse(true, false), "the executor uploads its own inputs");
+    assert_eq!(uniform.report.reused, reuse(true, false, false), "the executor uploads its own inputs");
+    let untrusted = InsideParams { trust_normals: false, ..b.clone() };
+    let other_kernel = voxelise_prepared(&ctx, &prepared, &untrusted).unwrap();
+    assert_eq!(other_kernel.report.reused, reuse(true, true, false), "trust_normals is in the source");
+    assert_eq!(other_kernel.votes, fresh(&untrusted));
     assert_eq!(uniform.votes, voxelise_cpu_prepared(&prepared, &b_uniform).unwrap().votes);
     let [nx, ny, nz] = first.votes.grid.dims.map(u64::from);
     let thirds = PlanLimits::binding(nx * ny * 4 * nz.div_ceil(3));
     let slabbed = voxelise_prepared_within(&ctx, &prepared, &a, thirds).unwrap();
     assert!(slabbed.report.slabs > 1);
-    assert_eq!(slabbed.report.reused, reuse(false, false));
+    assert_eq!(slabbed.report.reused, reuse(false, false, false), "its slabs share one kernel");
     assert_eq!(slabbed.votes, first.votes);
     assert_eq!(first.report.bvh_build_ms, slabbed.report.bvh_build_ms, "one build served every run");
 }

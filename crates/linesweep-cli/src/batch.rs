@@ -43,8 +43,8 @@ pub(crate) struct BatchArgs {
     /// The manifest: a JSON list of jobs, or an object whose "jobs" is that list. Relative
     /// input paths are relative to the manifest's folder.
     manifest: PathBuf,
-    /// Write the jobs report (JSON: per job its status, error, timings, outputs and
-    /// parameters) to this file; rewritten atomically after every job.
+    /// Write the jobs report (JSON: per job its status, error, timings, outputs, parameters
+    /// and what it reused from earlier jobs) to this file; rewritten atomically after every job.
     #[arg(long)]
     jobs_report: Option<PathBuf>,
     /// Skip every job whose output files all exist already (resume an interrupted batch).

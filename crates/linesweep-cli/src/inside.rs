@@ -356,6 +356,9 @@ pub(crate) fn execute(args: &InsideArgs, session: &mut Session) -> Result<Value,
         if r.reused.device_triangles {
             reused.push(format!("gpu-triangles:{key_path}"));
         }
+        if r.reused.line_kernel {
+            reused.push(format!("line-kernel:{key_path}"));
+        }
     }
     let paid = |ms: f64| if from_cache { 0.0 } else { ms };
     let triangles = prepared.as_ref().map(|(p, _)| p.facts().input_triangles);

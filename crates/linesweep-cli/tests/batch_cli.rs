@@ -371,8 +371,8 @@ fn jobs_on_one_mesh_build_its_bvh_once_and_vote_as_separate_runs() {
     assert_eq!(built(1), 0.0);
     assert_eq!(
         reused(2),
-        ["bvh", "grid-bvh", "gpu-triangles"].map(|w| format!("{w}:{canonical}")),
-        "the same grid keeps its cell BVH and its triangles on the device"
+        ["bvh", "grid-bvh", "gpu-triangles", "line-kernel"].map(|w| format!("{w}:{canonical}")),
+        "the same grid keeps its cell BVH, its triangles on the device and its compiled kernel"
     );
     assert_eq!(built(2), 0.0);
     for job in 0..3 {

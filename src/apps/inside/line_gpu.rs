@@ -149,6 +149,7 @@ struct Buffers {
     frames: wgpu::Buffer,
 }
 
+#[derive(Debug)]
 struct Pipelines {
     collect: wgpu::ComputePipeline,
     vote: wgpu::ComputePipeline,
@@ -264,15 +265,54 @@ pub fn votes_gpu(
     sweep: &LineSweep<'_>,
     max_binding_bytes: u64,
 ) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
+    let kernel = LineKernel::new(ctx, sweep)?;
     let triangles = storage_buffer(ctx, "triangles", sweep.bvh.triangle_bytes());
-    votes_gpu_on(ctx, sweep, &triangles, max_binding_bytes)
+    votes_gpu_with(ctx, sweep, &kernel, &triangles, max_binding_bytes)
 }
 
-/// [`votes_gpu`] with the triangles of `sweep.bvh` already on the device in `triangles` (its
-/// [`super::bvh::MeshBvh::triangle_bytes`], e.g. kept by a [`super::GridMesh`] for later runs).
-pub fn votes_gpu_on(
+/// The line kernel compiled on one device for one source (its constants: the ray start, which
+/// depends on the grid, and whether normals are trusted): the bind group layout and the three
+/// pipelines, for every run with that source (e.g. kept by a [`super::GridMesh`]).
+#[derive(Debug)]
+pub struct LineKernel {
+    device: wgpu::Device,
+    source: String,
+    layout: wgpu::BindGroupLayout,
+    pipelines: Pipelines,
+}
+
+impl LineKernel {
+    /// Validates the kernel of `sweep` and compiles it on `ctx`'s device.
+    pub fn new(ctx: &GpuContext, sweep: &LineSweep<'_>) -> Result<Self, InsideError> {
+        let source = kernel_source(sweep);
+        validate_wgsl("shaders/inside_lines.wgsl", &source)?;
+        let device = &ctx.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let entries: Vec<_> = (0..7).map(|b| storage_entry(b, b < 3)).collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("inside lines"),
+            entries: &entries,
+        });
+        let pipelines = pipelines(ctx, &source, &layout);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RuntimeError::Gpu(e.to_string()).into());
+        }
+        Ok(Self { device: ctx.device.clone(), source, layout, pipelines })
+    }
+
+    /// Whether this kernel runs `sweep` on `ctx`: the same device and the same source.
+    pub fn serves(&self, ctx: &GpuContext, sweep: &LineSweep<'_>) -> bool {
+        self.device == ctx.device && self.source == kernel_source(sweep)
+    }
+}
+
+/// [`votes_gpu`] with the kernel compiled (`kernel`, which must [`LineKernel::serves`] the
+/// sweep) and the triangles of `sweep.bvh` already on the device in `triangles` (its
+/// [`super::bvh::MeshBvh::triangle_bytes`]), e.g. both kept by a [`super::GridMesh`].
+pub fn votes_gpu_with(
     ctx: &GpuContext,
     sweep: &LineSweep<'_>,
+    kernel: &LineKernel,
     triangles: &wgpu::Buffer,
     max_binding_bytes: u64,
 ) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
@@ -284,11 +324,12 @@ pub fn votes_gpu_on(
             "the votes of {voxels} voxels exceed one binding of {max_binding_bytes} bytes"
         )));
     }
-    let source = kernel_source(sweep);
-    validate_wgsl("shaders/inside_lines.wgsl", &source)?;
+    if !kernel.serves(ctx, sweep) {
+        return Err(InsideError::Input("the line kernel was compiled for another grid or device".into()));
+    }
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-    let result = run_batches(ctx, sweep, &source, triangles, max_binding_bytes, start);
+    let result = run_batches(ctx, sweep, kernel, triangles, max_binding_bytes, start);
     let oom_error = pollster::block_on(oom.pop());
     let validation_error = pollster::block_on(scope.pop());
     if let Some(e) = validation_error.or(oom_error) {
@@ -300,18 +341,12 @@ pub fn votes_gpu_on(
 fn run_batches(
     ctx: &GpuContext,
     sweep: &LineSweep<'_>,
-    source: &str,
+    kernel: &LineKernel,
     triangle_buffer: &wgpu::Buffer,
     max_binding_bytes: u64,
     start: Instant,
 ) -> Result<(Vec<u32>, RunReport, LinePassTimes), InsideError> {
-    let device = &ctx.device;
-    let entries: Vec<_> = (0..7).map(|b| storage_entry(b, b < 3)).collect();
-    let params_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("inside lines"),
-        entries: &entries,
-    });
-    let p = pipelines(ctx, source, &params_layout);
+    let p = &kernel.pipelines;
     let corners: Vec<[[f32; 3]; 3]> = (0..sweep.bvh.len())
         .map(|i| sweep.bvh.corners(i).map(|v| std::array::from_fn(|a| v[a] - sweep.offset[a])))
         .collect();
@@ -329,7 +364,7 @@ fn run_batches(
     }
     let largest_table = queue.iter().map(|b| b.iter().map(Piece::len).sum::<u64>()).max().unwrap_or(1);
     let mut b = Buffers {
-        params_layout,
+        params_layout: kernel.layout.clone(),
         tris: triangle_buffer.clone(),
         heads: zeroed_buffer(ctx, "line heads", largest_table * 4),
         nodes: zeroed_buffer(ctx, "hit nodes", NODE_BYTES),

@@ -280,7 +280,7 @@ impl<'p> Setup<'p> {
             InsidePattern::Uniform { grid } => grid,
         };
         let t_start = -(2.0 * diagonal / min_step + 4.0) as f32;
-        let reused = MeshReuse { grid_bvh, device_triangles: false };
+        let reused = MeshReuse { grid_bvh, ..MeshReuse::default() };
         Ok(Self { prepared, grid, mesh, reused, directions, denominator, t_start })
     }
 
@@ -478,13 +478,16 @@ fn voxelise_prepared_from(
         // Uploaded once for all slabs (their offset is a kernel parameter).
         setup.reused.device_triangles = setup.mesh.triangle_buffer(ctx).1;
     }
+    let mut kernel_kept = None;
     for &(z0, nz) in &slabs {
         let out = match params.pattern {
             InsidePattern::Snap { .. } => {
                 let (triangles, _) = setup.mesh.triangle_buffer(ctx);
                 let sweep = setup.line_sweep(params, z0, nz)?;
+                let (kernel, kept) = setup.mesh.line_kernel(ctx, &sweep)?;
+                kernel_kept.get_or_insert(kept);
                 let (votes, report, passes) =
-                    line_gpu::votes_gpu_on(ctx, &sweep, &triangles, limits.max_binding_bytes)?;
+                    line_gpu::votes_gpu_with(ctx, &sweep, &kernel, &triangles, limits.max_binding_bytes)?;
                 line_passes.push(passes);
                 (votes, report)
             }
@@ -495,6 +498,7 @@ fn voxelise_prepared_from(
         samples += out.1.samples;
         runs.push(out.1);
     }
+    setup.reused.line_kernel = kernel_kept.unwrap_or(false);
     let report = setup.report(params, (rays, samples, slabs.len()), (runs, line_passes), start);
     Ok(Voxelisation { votes: Votes { grid: setup.grid, packed }, report })
 }

@@ -31,6 +31,8 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::bvh::MeshBvh;
+use super::line_gpu::LineKernel;
+use super::lines::LineSweep;
 use super::{InsideError, InsideParams, Mesh, MeshFacts, VoxelGrid};
 use crate::context::GpuContext;
 use crate::gpu::storage_buffer;
@@ -53,6 +55,9 @@ pub struct MeshReuse {
     /// The triangle buffer on the device came from an earlier voxelisation at this grid on
     /// this device (snap pattern on the GPU; the Uniform pattern's executor uploads its own).
     pub device_triangles: bool,
+    /// The line kernel's pipelines came from an earlier voxelisation at this grid on this
+    /// device with the same `trust_normals` (snap pattern on the GPU).
+    pub line_kernel: bool,
 }
 
 impl PreparedMesh {
@@ -129,13 +134,18 @@ impl PreparedMesh {
             bvh,
             map_ms: start.elapsed().as_secs_f64() * 1e3,
             device: Mutex::new(None),
+            kernels: Mutex::new(Vec::new()),
         });
         *last = Some(Arc::clone(&mapped));
         (mapped, false)
     }
 }
 
-/// A prepared mesh in the cells of one grid, and its triangles on the device last used.
+/// Line kernels a [`GridMesh`] keeps (one per `trust_normals` setting).
+const KEPT_KERNELS: usize = 2;
+
+/// A prepared mesh in the cells of one grid, its triangles on the device last used and the
+/// line kernels compiled for the grid.
 #[derive(Debug)]
 pub struct GridMesh {
     /// The grid.
@@ -145,6 +155,7 @@ pub struct GridMesh {
     /// Wall time of mapping the BVH into the grid's cells, ms.
     pub map_ms: f64,
     device: Mutex<Option<(wgpu::Device, wgpu::Buffer)>>,
+    kernels: Mutex<Vec<Arc<LineKernel>>>,
 }
 
 impl GridMesh {
@@ -158,6 +169,27 @@ impl GridMesh {
         let buffer = storage_buffer(ctx, "triangles", self.bvh.triangle_bytes());
         *kept = Some((ctx.device.clone(), buffer.clone()));
         (buffer, false)
+    }
+
+    /// The line kernel of `sweep` (a slab of this grid) on `ctx`: kept from an earlier call
+    /// (`true`), else compiled now and kept in place of the oldest of [`KEPT_KERNELS`]
+    /// (`false`). Its source depends only on the grid and `trust_normals`, so every slab and
+    /// direction count shares it.
+    pub fn line_kernel(
+        &self,
+        ctx: &GpuContext,
+        sweep: &LineSweep<'_>,
+    ) -> Result<(Arc<LineKernel>, bool), InsideError> {
+        let mut kept = self.kernels.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(kernel) = kept.iter().find(|k| k.serves(ctx, sweep)) {
+            return Ok((Arc::clone(kernel), true));
+        }
+        let kernel = Arc::new(LineKernel::new(ctx, sweep)?);
+        if kept.len() == KEPT_KERNELS {
+            kept.remove(0);
+        }
+        kept.push(Arc::clone(&kernel));
+        Ok((kernel, false))
     }
 }
 
