@@ -195,7 +195,7 @@ mod tests {
         assert_eq!(*cache.get(mesh.clone(), || Ok(1u32)).unwrap(), 1);
         cache.done(&[mesh.clone(), bvh.clone()]);
         assert_eq!(cache.cached::<u32>(&bvh).as_deref(), Some(&7));
-        assert_eq!(cache.take_served(), [bvh.clone()]);
+        assert_eq!(cache.take_served(), std::slice::from_ref(&bvh));
         cache.invalidate(path);
         assert!(cache.cached::<u32>(&bvh).is_none() && cache.cached::<u32>(&mesh).is_none());
         let rebuilt = cache.get(bvh.clone(), || Ok(8u32)).unwrap();
