@@ -7,7 +7,8 @@
 //!   repeat the last grid also keep its cell BVH and triangle buffer).
 //!
 //! Host wall time per job and per pass over the jobs (preparation included), median of
-//! `LINESWEEP_BENCH_RUNS` (default 3) after one untimed pass of each mode (pipelines compiled);
+//! `LINESWEEP_BENCH_RUNS` (default 3; the modes alternate run by run) after one untimed pass of
+//! each mode;
 //! the votes of the two modes are checked to be identical. Writes
 //! `target/bench/inside_reuse.json`, and in `target/bench/inside_reuse/` the mesh as OBJ, four
 //! copies of it, and two manifests of the same jobs for `lscli batch`: `reuse.json` (one OBJ)
@@ -141,10 +142,18 @@ fn main() {
     };
     let mut report = serde_json::Map::new();
     let mut votes: Vec<Vec<Vec<u32>>> = Vec::new();
-    for (mode, reuse) in [("fresh", false), ("reused", true)] {
+    let modes = [("fresh", false), ("reused", true)];
+    for (_, reuse) in modes {
         pass(&ctx, &mesh, &jobs, reuse).unwrap_or_else(|e| fail(e));
-        let timed: Vec<_> =
-            (0..runs).map(|_| pass(&ctx, &mesh, &jobs, reuse).unwrap_or_else(|e| fail(e))).collect();
+    }
+    // The modes alternate run by run, so that a change in load hits both alike.
+    let mut timed: [Vec<_>; 2] = [Vec::new(), Vec::new()];
+    for _ in 0..runs {
+        for (m, (_, reuse)) in modes.iter().enumerate() {
+            timed[m].push(pass(&ctx, &mesh, &jobs, *reuse).unwrap_or_else(|e| fail(e)));
+        }
+    }
+    for ((mode, reuse), timed) in modes.into_iter().zip(timed) {
         let last = &timed[timed.len() - 1].0;
         votes.push(last.iter().map(|(_, v)| v.votes.packed.clone()).collect());
         let figures: Vec<JobFigures> = shapes
