@@ -44,7 +44,8 @@ pub(crate) struct BenchArgs {
     /// Folder for the JSON reports and PNG charts.
     #[arg(long, default_value = "bench-out")]
     out: PathBuf,
-    /// Timed runs per row after one untimed warm-up run; the median is reported.
+    /// Timed runs per row after one untimed warm-up run; the median is reported (AO: the
+    /// fastest and the median).
     #[arg(long, default_value_t = 3)]
     runs: usize,
     /// AO: image sizes of the built-in scene, comma-separated WIDTHxHEIGHT.
@@ -212,7 +213,7 @@ fn ao_chart(r: &AoBenchReport) -> Chart {
     }
     Chart {
         title: format!("Ambient obscurance: RMSE vs GPU time on {} ({})", r.device, r.backend),
-        x_label: "GPU time, ms (median)".into(),
+        x_label: "GPU time, ms (fastest run)".into(),
         y_label: format!("RMSE vs {}", r.reference),
         series,
         markers: Vec::new(),

@@ -2,7 +2,7 @@
 //! the line sweep (both estimators; spacing 1 and 2; two-pass and direct accumulation; with and
 //! without interpolation onto exact lines; on GPUs also whole rays against ray segments) and the brute-force march (a fixed 1-pixel-step
 //! per-pixel sampler, the usual screen-space method) on the built-in scene, each timed by GPU
-//! timestamps (median of [`AoBenchConfig::runs`] after one untimed run) and compared by RMSE with the brute-force
+//! timestamps (fastest and median of [`AoBenchConfig::runs`] after one untimed run) and compared by RMSE with the brute-force
 //! `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on the same device.
 
 use serde::Serialize;
@@ -23,7 +23,7 @@ pub struct AoBenchConfig {
     pub brute_azimuths: Vec<usize>,
     /// Azimuths of the brute-force reference.
     pub reference_azimuths: usize,
-    /// Timed runs per row (the median is kept).
+    /// Timed runs per row (the fastest and the median are kept).
     pub runs: usize,
 }
 
@@ -57,9 +57,12 @@ pub struct AoBenchRow {
     /// Whether occluders were interpolated onto exact lines (the sweep) or the depth sampled
     /// bilinearly (brute force); false: pixel-centre depths.
     pub interpolate: bool,
-    /// Median GPU time (sweep + gather + finish, or the march), ms; wall time without
-    /// timestamps.
+    /// Fastest GPU time of the runs (sweep + gather + finish, or the march), ms; wall time
+    /// without timestamps. The fastest, since an H100 between short runs read up to 3x slower
+    /// in some runs of a long bench than the same kernel in a fresh process.
     pub gpu_ms: f64,
+    /// Median GPU time of the runs, ms.
+    pub gpu_ms_median: f64,
     /// RMSE against the reference over pixels where both are finite.
     pub rmse: f64,
     /// Largest absolute difference from the reference.
@@ -87,9 +90,10 @@ pub struct AoBenchReport {
     pub rows: Vec<AoBenchRow>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The fastest and the median of `v` (not empty).
+fn fastest_and_median(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    (v[0], v[v.len() / 2])
 }
 
 /// RMSE and largest absolute difference of `a` from `b` over pixels where both are finite.
@@ -159,6 +163,7 @@ pub fn run_ao_bench(
                         ao = out.ao;
                     }
                     let (rmse, max_error) = errors(&ao, &reference);
+                    let (gpu_ms, gpu_ms_median) = fastest_and_median(times);
                     record(AoBenchRow {
                         size: size.clone(),
                         method: estimator.name().into(),
@@ -172,7 +177,8 @@ pub fn run_ao_bench(
                         .into(),
                         segment_steps: segments,
                         interpolate,
-                        gpu_ms: median(times),
+                        gpu_ms,
+                        gpu_ms_median,
                         rmse,
                         max_error,
                     });
@@ -189,6 +195,7 @@ pub fn run_ao_bench(
                 ao = out.ao;
             }
             let (rmse, max_error) = errors(&ao, &reference);
+            let (gpu_ms, gpu_ms_median) = fastest_and_median(times);
             record(AoBenchRow {
                 size: size.clone(),
                 method: "brute".into(),
@@ -197,7 +204,8 @@ pub fn run_ao_bench(
                 accumulation: "-".into(),
                 segment_steps: 0,
                 interpolate: true,
-                gpu_ms: median(times),
+                gpu_ms,
+                gpu_ms_median,
                 rmse,
                 max_error,
             });
