@@ -1,7 +1,8 @@
 // Brute-force ambient obscurance from a depth map (height field; orthographic camera, or
 // pinhole with distances measured at each receiver's depth): for every pixel and azimuth, march outward from the pixel centre with a fixed step, sampling
 // the depth bilinearly, and evaluate the `integral` or `largest` estimator exactly as defined in
-// linesweep::apps::ao. The reference the line sweep is measured against. Each pixel's output is
+// linesweep::apps::ao, from the pixel's tangent elevation where a normal map is given
+// (linesweep::apps::ao::normals). The reference the line sweep is measured against. Each pixel's output is
 // the sum of its per-azimuth obscurance over this dispatch's azimuths (NaN where the pixel is
 // no geometry); the host adds the dispatches up and forms 1 - sum / k.
 
@@ -15,18 +16,33 @@ struct BruteParams {
     falloff: f32,       // R of W(d) = R / (R + d^2); <= 0 means no falloff
     max_distance: f32,  // stop beyond this distance, where W(d) < cutoff
     invalid_below: f32, // depth below this is "no geometry"
+    normals: u32,       // 1: `normal` holds each pixel's unit normal (x, y); 0: tangents are 0
 }
 
 @group(0) @binding(0) var<storage, read> params: BruteParams;
-// Per azimuth: the step vector in pixels (direction times step length).
-@group(0) @binding(1) var<storage, read> steps: array<vec2<f32>>;
+// Per azimuth: the step vector in pixels (direction times step length), then the unit azimuth.
+@group(0) @binding(1) var<storage, read> steps: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> depth: array<f32>;
-@group(0) @binding(3) var<storage, read_write> output: array<f32>;
+// Per pixel: the unit normal's (x, y), z = sqrt(1 - x^2 - y^2) (one unused entry without normals).
+@group(0) @binding(3) var<storage, read> normal: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read_write> output: array<f32>;
 // First thread (pixel) of this dispatch: CPU devices get the image in several dispatches.
-@group(0) @binding(4) var<storage, read> first: u32;
+@group(0) @binding(5) var<storage, read> first: u32;
 
 fn depth_valid(z: f32) -> bool {
     return (bitcast<u32>(z) & 0x7f800000u) != 0x7f800000u && z >= params.invalid_below;
+}
+
+// Sine of the tangent elevation of pixel `index` along unit azimuth u (0 without normals); the
+// twin of linesweep::apps::ao::normals::tangent_sin.
+fn tangent_sin(index: u32, u: vec2<f32>) -> f32 {
+    if (params.normals == 0u) {
+        return 0.0;
+    }
+    let n = normal[index];
+    let nz = sqrt(max(1.0 - n.x * n.x - n.y * n.y, 0.0));
+    let a = -(n.x * u.x + n.y * u.y);
+    return a / max(sqrt(a * a + nz * nz), 1e-30);
 }
 
 fn falloff_weight(d: f32) -> f32 {
@@ -88,9 +104,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let size = vec2<f32>(f32(params.width), f32(params.height));
     var total = 0.0;
     for (var a = 0u; a < params.azimuths; a++) {
-        let s = steps[a];
+        let s = steps[a].xy;
         let step_world = length(s) * pixel;
-        var sin_star = 0.0;
+        let sin_t = tangent_sin(index, steps[a].zw);
+        var sin_star = sin_t;
         var occlusion = 0.0;
         for (var j = 1u; ; j++) {
             let q = p + f32(j) * s;
@@ -107,17 +124,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 continue;
             }
             let dh = -zq - hp;
-            if (dh <= 0.0) {
+            let sin_phi = dh / sqrt(dh * dh + d * d);
+            if (!(sin_phi > sin_t)) {
                 continue;
             }
-            let sin_phi = dh / sqrt(dh * dh + d * d);
             if (params.estimator == 0u) {
                 if (sin_phi > sin_star) {
                     occlusion += (sin_phi - sin_star) * w;
                     sin_star = sin_phi;
                 }
             } else if (params.estimator == 1u) {
-                occlusion = max(occlusion, sin_phi * w);
+                occlusion = max(occlusion, (sin_phi - sin_t) * w);
             } else {
                 occlusion = max(occlusion, sin_phi);
             }

@@ -1,10 +1,12 @@
 //! The brute-force reference: every pixel marches outward along every azimuth with a fixed
-//! step, sampling the nearest pixel (`shaders/ao_brute.wgsl` on the GPU, [`brute_cpu`] here).
+//! step, sampling the depth bilinearly (`shaders/ao_brute.wgsl` on the GPU, [`brute_cpu`]
+//! here), starting at the pixel's tangent elevation with a normal map.
 
 use linesweep_core::pattern::SweepPattern;
 use rayon::prelude::*;
 
-use super::estimator::{Estimator, Walk, depth_valid, distance_f32, obscurance};
+use super::estimator::{Walk, depth_valid, distance_f32, obscurance};
+use super::normals::{Tangents, receiver_normals, tangent_sin, unit_azimuth};
 use super::occluder::{Occluder, snap_minor_axis};
 use super::{AoError, AoParams, DepthMap};
 use crate::context::GpuContext;
@@ -59,6 +61,12 @@ pub fn brute(
     // back with too little occlusion; dispatches of CPU_AZIMUTHS azimuths each matched the CPU
     // twin.
     let per_dispatch = if ctx.summary.device_type == "Cpu" { CPU_AZIMUTHS } else { azimuths.len() };
+    let normal_xy = normals_of(depth, params)?;
+    // wgpu refuses empty bindings: one unused normal without a normal map.
+    let normal_input: &[u8] = match &normal_xy {
+        Some(n) => bytemuck::cast_slice(n),
+        None => &[0; 8],
+    };
     let scalars = [
         params.camera.pixel_size_at(0.0),
         params.camera.focal() as f32,
@@ -71,13 +79,20 @@ pub fn brute(
     for chunk in azimuths.chunks(per_dispatch) {
         let mut p: Vec<u32> = vec![depth.width, depth.height, chunk.len() as u32, params.estimator.tag()];
         p.extend(scalars.map(f32::to_bits));
-        let steps: Vec<f32> = chunk.iter().flat_map(|s| [s[0] as f32, s[1] as f32]).collect();
+        p.push(normal_xy.is_some() as u32);
+        let steps: Vec<f32> = chunk
+            .iter()
+            .flat_map(|&s| {
+                let u = unit_azimuth(s);
+                [s[0] as f32, s[1] as f32, u[0], u[1]]
+            })
+            .collect();
         let out = run_pointwise(
             ctx,
             "shaders/ao_brute.wgsl",
             SHADER,
             bytemuck::cast_slice(&p),
-            &[bytemuck::cast_slice(&steps), bytemuck::cast_slice(&depth.depth)],
+            &[bytemuck::cast_slice(&steps), bytemuck::cast_slice(&depth.depth), normal_input],
             depth.depth.len() as u64 * 4,
             depth.depth.len() as u64,
         )?;
@@ -125,15 +140,21 @@ pub fn interpolated_depth(depth: &DepthMap, q: [f32; 2], invalid_below: f32) -> 
     nearest + sum
 }
 
-/// The obscurance of one pixel along one azimuth, marching with step vector `s`.
-fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estimator: Estimator) -> f64 {
+/// Each receiver's unit normal `(x, y)` where `params` has a normal map.
+fn normals_of(depth: &DepthMap, params: &AoParams) -> Result<Option<Vec<[f32; 2]>>, AoError> {
+    params.normals.as_ref().map(|n| receiver_normals(n, depth, params.no_geometry_below())).transpose()
+}
+
+/// The obscurance of one pixel along one azimuth, marching with step vector `s` from the
+/// tangent elevation of sine `sin_t`.
+fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], sin_t: f32) -> f64 {
     let zp = depth.at(x, y);
     let hp = -(zp as f64);
     let pixel = params.camera.pixel_size_at(zp) as f64;
     let invalid_below = params.no_geometry_below();
     let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
     let step_length = s[0].hypot(s[1]);
-    let mut walk = Walk::new(estimator);
+    let mut walk = Walk::from_tangent(params.estimator, sin_t as f64);
     for j in 1u32.. {
         let (qx, qy) = (px + j as f64 * s[0], py + j as f64 * s[1]);
         if qx < 0.0 || qy < 0.0 || qx >= depth.width as f64 || qy >= depth.height as f64 {
@@ -156,6 +177,8 @@ fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], estim
 pub fn brute_cpu(depth: &DepthMap, params: &AoParams, azimuths: &[[f64; 2]]) -> Result<Vec<f32>, AoError> {
     check(azimuths)?;
     params.validate()?;
+    let normal_xy = normals_of(depth, params)?;
+    let units: Vec<[f32; 2]> = azimuths.iter().map(|&s| unit_azimuth(s)).collect();
     Ok((0..depth.depth.len())
         .into_par_iter()
         .map(|i| {
@@ -163,7 +186,9 @@ pub fn brute_cpu(depth: &DepthMap, params: &AoParams, azimuths: &[[f64; 2]]) -> 
             if !depth_valid(depth.at(x, y), params.no_geometry_below()) {
                 return f32::NAN;
             }
-            let total: f64 = azimuths.iter().map(|&s| march(depth, params, x, y, s, params.estimator)).sum();
+            let sin_t = |u: [f32; 2]| normal_xy.as_ref().map_or(0.0, |n| tangent_sin(n[i], u));
+            let total: f64 =
+                azimuths.iter().zip(&units).map(|(&s, &u)| march(depth, params, x, y, s, sin_t(u))).sum();
             obscurance(total, azimuths.len()) as f32
         })
         .collect())
@@ -198,6 +223,7 @@ pub fn brute_along_patterns_at(
     }
     let valid_from = params.no_geometry_below();
     let dims = [depth.width, depth.height];
+    let tangents = Tangents::for_patterns(depth, params, patterns)?;
     Ok(pixels
         .par_iter()
         .map(|&(x, y)| {
@@ -208,15 +234,18 @@ pub fn brute_along_patterns_at(
             let hp = -zp;
             let pixel = params.camera.pixel_size_at(zp) as f64;
             let centre = [x as f64 + 0.5, y as f64 + 0.5];
+            let cell = y as usize * depth.width as usize + x as usize;
             let total: f64 = patterns
                 .iter()
-                .map(|pattern| {
+                .enumerate()
+                .map(|(direction, pattern)| {
                     let Some((ray, step)) = pattern.nearest_sample(&centre) else {
                         return 0.0;
                     };
                     let minor = snap_minor_axis(pattern, params.interpolate);
                     let rho = minor.map_or(0.0, |a| pattern.line_offset(ray, step)[a] as f32);
-                    let mut walk = Walk::new(params.estimator);
+                    let sin_t = tangents.as_ref().map_or(0.0, |t| t.sin_at(cell, direction));
+                    let mut walk = Walk::from_tangent(params.estimator, sin_t as f64);
                     for j in (0..step).rev() {
                         let d = distance_f32(step - j, pattern.step_length(), pixel);
                         if params.falloff.beyond(d) {

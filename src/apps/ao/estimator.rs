@@ -81,6 +81,7 @@ impl Falloff {
 #[derive(Debug, Clone, Copy)]
 pub struct Walk {
     estimator: Estimator,
+    sin_t: f64,
     sin_star: f64,
     occlusion: f64,
 }
@@ -88,16 +89,22 @@ pub struct Walk {
 impl Walk {
     /// A walk starting at tangent elevation 0 (no normal map).
     pub fn new(estimator: Estimator) -> Self {
-        Self { estimator, sin_star: 0.0, occlusion: 0.0 }
+        Self::from_tangent(estimator, 0.0)
     }
 
-    /// Takes in an occluder `dh` above the pixel (world units) at horizontal distance `d`
-    /// with falloff weight `w`.
+    /// A walk starting at the tangent elevation t with sine `sin_t` (from a normal map, see
+    /// [`super::normals`]): only occluders above it count.
+    pub fn from_tangent(estimator: Estimator, sin_t: f64) -> Self {
+        Self { estimator, sin_t, sin_star: sin_t, occlusion: 0.0 }
+    }
+
+    /// Takes in an occluder `dh` above the pixel (world units, negative below) at horizontal
+    /// distance `d > 0` with falloff weight `w`.
     pub fn visit(&mut self, dh: f64, d: f64, w: f64) {
-        if dh <= 0.0 {
+        let sin_phi = dh / (dh * dh + d * d).sqrt();
+        if !(sin_phi > self.sin_t) {
             return;
         }
-        let sin_phi = dh / (dh * dh + d * d).sqrt();
         match self.estimator {
             Estimator::Integral => {
                 if sin_phi > self.sin_star {
@@ -105,7 +112,7 @@ impl Walk {
                     self.sin_star = sin_phi;
                 }
             }
-            Estimator::Largest => self.occlusion = self.occlusion.max(sin_phi * w),
+            Estimator::Largest => self.occlusion = self.occlusion.max((sin_phi - self.sin_t) * w),
             Estimator::Horizon => self.occlusion = self.occlusion.max(sin_phi),
         }
     }

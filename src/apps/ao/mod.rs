@@ -10,6 +10,9 @@
 //! flat plane gives 1. Depth that is not finite or below `invalid_below` is "no geometry": it
 //! occludes nothing and its own output is NaN.
 //!
+//! With a normal map ([`AoParams::normals`]) each pixel starts at its tangent elevation
+//! instead of `phi* = 0` ([`normals`]).
+//!
 //! [`sweep()`] runs the line sweep on the GPU (each sweep direction `d` yields the azimuth
 //! `u = -d`, since a ray meets the occluders of a pixel before the pixel); [`sweep_cpu`] is its
 //! CPU twin; [`brute::brute`] and [`brute::brute_cpu`] march every pixel (the reference).
@@ -18,10 +21,13 @@ pub mod bench;
 pub mod brute;
 pub mod directional;
 pub mod estimator;
+pub mod normals;
 pub mod occluder;
 pub mod renderer;
 pub mod scene;
 pub mod sweep;
+
+use std::sync::Arc;
 
 use linesweep_core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
 use linesweep_core::plan::{PlanLimits, SweepPlan};
@@ -33,6 +39,7 @@ use thiserror::Error;
 
 use directional::{EnvMap, SkyAccumulator, pattern_azimuths_radians};
 pub use estimator::{Camera, Estimator, Falloff};
+pub use normals::{NormalMap, Tangents, normals_from_depth};
 use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish};
 
 use crate::context::{AdapterSummary, GpuContext};
@@ -171,6 +178,20 @@ pub struct AoParams {
     /// falloff reach early, so they give exactly the whole ray's result when the stack holds
     /// that reach; they need a falloff with a cutoff.
     pub segment_steps: Option<u32>,
+    /// A normal map of the depth map's size: each pixel's obscurance then starts at its
+    /// tangent elevation (see [`normals`] for the convention); `None` starts at the
+    /// horizontal. Not with [`Estimator::Horizon`] nor directional occlusion. Reported as
+    /// its size.
+    #[serde(serialize_with = "serialize_normals")]
+    pub normals: Option<Arc<NormalMap>>,
+}
+
+/// Writes a normal map as its `[width, height]` (or null): reports name the map, not its data.
+fn serialize_normals<S: serde::Serializer>(
+    normals: &Option<Arc<NormalMap>>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    normals.as_ref().map(|n| [n.width, n.height]).serialize(s)
 }
 
 impl Default for AoParams {
@@ -187,6 +208,7 @@ impl Default for AoParams {
             accumulation: AoAccumulation::Auto,
             interpolate: true,
             segment_steps: None,
+            normals: None,
         }
     }
 }
@@ -226,6 +248,9 @@ impl AoParams {
         }
         if self.invalid_below.is_nan() {
             return bad("invalid-below must be a number".into());
+        }
+        if self.normals.is_some() && self.estimator == Estimator::Horizon {
+            return bad("the horizon estimator (directional occlusion) does not take a normal map".into());
         }
         if self.segment_steps.is_some_and(|s| s > 0) && self.falloff.max_distance().is_none() {
             return bad("ray segments need a falloff with a cutoff (a bounded reach); use --segment 0".into());
@@ -312,6 +337,9 @@ pub fn patterns(depth: &DepthMap, params: &AoParams) -> Result<(CellGrid, Vec<Sw
             occluder::MAX_RAY_STEPS - 1
         )));
     }
+    if let Some(n) = &params.normals {
+        normals::check_size(n, depth)?;
+    }
     let grid = CellGrid::new(vec![depth.width, depth.height])?;
     let directions = DirectionSet::spread(
         2,
@@ -349,6 +377,7 @@ fn parts<'a>(
     depth: &'a DepthMap,
     params: &AoParams,
     patterns: &[SweepPattern],
+    tangents: Option<&'a Tangents>,
     capacity: u32,
     max_binding_bytes: u64,
 ) -> (ObscuranceCondenser<'a>, ObscuranceAccumulator<'a>) {
@@ -366,6 +395,7 @@ fn parts<'a>(
             interpolate: params.interpolate,
             snap_minor_axis,
             max_binding_bytes,
+            tangents,
         },
         ObscuranceAccumulator {
             depth: &depth.depth,
@@ -386,12 +416,23 @@ fn kernel_options(
     KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, depth, samples))
 }
 
+/// The condenser's inputs in binding order: the depth, then with a normal map the normals and
+/// the per-direction azimuths ([`Tangents`]).
+fn condenser_inputs<'a>(depth: &'a DepthMap, tangents: Option<&'a Tangents>) -> Vec<&'a [u8]> {
+    let mut inputs: Vec<&[u8]> = vec![bytemuck::cast_slice(&depth.depth)];
+    if let Some(t) = tangents {
+        inputs.extend([bytemuck::cast_slice(&t.normal_xy), bytemuck::cast_slice(&t.azimuths)]);
+    }
+    inputs
+}
+
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
-    let k = sweep_kernel(ctx, depth, params, &patterns)?;
+    let tangents = Tangents::for_patterns(depth, params, &patterns)?;
+    let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
-    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
+    let inputs = condenser_inputs(depth, tangents.as_ref());
     let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
     Ok(AoOutput { ao: out.values_f32(), report: out.report })
 }
@@ -414,27 +455,31 @@ pub fn sweep_spread(
         ));
     }
     let (grid, patterns) = patterns(depth, params)?;
-    let k = sweep_kernel(first, depth, params, &patterns)?;
+    let tangents = Tangents::for_patterns(depth, params, &patterns)?;
+    let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
     // One progressive step per device: at least as many batches as devices.
     let plan = SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
-    let inputs: [&[u8]; 1] = [bytemuck::cast_slice(&depth.depth)];
+    let inputs = condenser_inputs(depth, tangents.as_ref());
     let job = SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs };
     let out = crate::spread::run_spread(contexts, &k, &job)?;
     Ok(AoOutput { ao: out.values_f32(), report: out.report })
 }
 
 /// The GPU kernel of an AO run over `depth` (its size, and its nearest depth under the
-/// pinhole camera) with `patterns`: direct accumulation where [`AoAccumulation`] allows it.
+/// pinhole camera) with `patterns` and the normal map's `tangents`: direct accumulation where
+/// [`AoAccumulation`] allows it.
 fn sweep_kernel(
     ctx: &GpuContext,
     depth: &DepthMap,
     params: &AoParams,
     patterns: &[SweepPattern],
+    tangents: Option<&Tangents>,
 ) -> Result<linesweep_wgsl::Kernel, AoError> {
     let (condenser, accumulator) = parts(
         depth,
         params,
         patterns,
+        tangents,
         params.capacity_on(&ctx.summary.name, depth),
         ctx.plan_limits().max_binding_bytes,
     );
@@ -467,6 +512,12 @@ struct DirectionalSetup {
 
 impl DirectionalSetup {
     fn new(depth: &DepthMap, params: &AoParams, env: &EnvMap, pre_averaged: bool) -> Result<Self, AoError> {
+        if params.normals.is_some() {
+            return Err(AoError::Input(
+                "directional occlusion does not take a normal map (its sky map has no texels below the horizon)"
+                    .into(),
+            ));
+        }
         let params = AoParams {
             estimator: Estimator::Horizon,
             accumulation: AoAccumulation::TwoPass,
@@ -496,6 +547,7 @@ pub fn directional_occlusion(
         depth,
         &params,
         &patterns,
+        None,
         params.capacity_on(&ctx.summary.name, depth),
         ctx.plan_limits().max_binding_bytes,
     );
@@ -523,7 +575,7 @@ pub fn directional_occlusion_cpu(
 ) -> Result<Vec<f32>, AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(depth, &params, &patterns, params.capacity(depth), u64::MAX);
+    let (condenser, _) = parts(depth, &params, &patterns, None, params.capacity(depth), u64::MAX);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
@@ -555,7 +607,9 @@ pub fn sweep_cpu_progressive(
         return Err(AoError::Input(format!("step {step} of {steps} does not exist")));
     }
     let swept = &patterns[..(step + 1) * patterns.len() / steps];
-    let (condenser, mut accumulator) = parts(depth, params, &patterns, params.capacity(depth), u64::MAX);
+    let tangents = Tangents::for_patterns(depth, params, &patterns)?;
+    let (condenser, mut accumulator) =
+        parts(depth, params, &patterns, tangents.as_ref(), params.capacity(depth), u64::MAX);
     accumulator.azimuths = swept.len();
     let plan = SweepPlan::new(swept, 4, PlanLimits::binding(u64::MAX))?;
     Ok(linesweep_core::cpu::run_two_pass(&grid, swept, &plan, &condenser, &accumulator))

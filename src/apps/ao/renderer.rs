@@ -192,6 +192,9 @@ impl AoRenderer {
         if steps == 0 {
             return Err(AoError::Input("at least one progressive step is needed".into()));
         }
+        if params.normals.is_some() {
+            return Err(AoError::Input("the AO renderer does not take a normal map; use ao::sweep".into()));
+        }
         let conversions = Conversions::new(ctx)?;
         let timer = FrameTimer::new(ctx);
         let mut params = params.clone();
@@ -511,7 +514,7 @@ fn prepare(
     previous: Option<&Prepared>,
 ) -> Result<Prepared, AoError> {
     let (grid, patterns): (CellGrid, _) = patterns(proxy, params)?;
-    let kernel = sweep_kernel(ctx, proxy, params, &patterns)?;
+    let kernel = sweep_kernel(ctx, proxy, params, &patterns, None)?;
     if kernel.user_bindings.iter().map(|b| b.buffers()).sum::<u32>() != 1 {
         return Err(AoError::Input(format!(
             "a {}x{} depth map does not fit one binding of this device; the renderer takes one binding of depth",

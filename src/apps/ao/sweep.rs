@@ -5,7 +5,10 @@
 //! pixel: with tangent elevation 0, an older sample no higher than a newer one never can (the
 //! newer one is nearer and at least as high, so it shadows it for every later pixel), so it
 //! is popped when the newer one is pushed. Heights thus increase from the top (nearest) to
-//! the bottom (farthest). Each pixel walks the stack from the top, which meets occluders in
+//! the bottom (farthest). With a normal map each pixel starts at its tangent elevation (the
+//! hook `tangent_sin`), and an older sample is popped only when it is lower than the newer one
+//! by the direction's margin per pixel of distance (the hook `tangent_drop`; 0 without normals,
+//! see [`super::normals`] for why that keeps the stack exact). Each pixel walks the stack from the top, which meets occluders in
 //! the order of the outward walk, and stops at the first one whose falloff weight is below
 //! the cutoff, dropping it and everything beyond for good. The stack is a ring of
 //! `capacity` entries; when it is full the farthest entry is dropped.
@@ -19,6 +22,7 @@ use linesweep_wgsl::{
 };
 
 use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
+use super::normals::{Tangents, tangent_wgsl};
 use super::occluder::{OCCLUDER_WGSL, Occluder, pack_entry, unpack_entry};
 
 /// The AO condenser over a depth map of `width * height` pixels.
@@ -50,6 +54,9 @@ pub struct ObscuranceCondenser<'a> {
     pub snap_minor_axis: Vec<Option<usize>>,
     /// Largest buffer binding of the device: the depth map is split into buffers of this size.
     pub max_binding_bytes: u64,
+    /// The normal map's tangents (bindings `normal` and `normal_azimuth`); `None` starts every
+    /// pixel at the horizontal.
+    pub tangents: Option<&'a Tangents>,
 }
 
 impl ObscuranceCondenser<'_> {
@@ -128,15 +135,18 @@ fn stack_entry(state: ptr<function, CondenserState>, slot: u32) -> Occluder {
 }
 
 // Pushes the occluder of `sample` (geometry) onto the stack: pops every entry that is no
-// higher for any receiver (it can never occlude a later pixel), and drops the farthest when
-// the ring is full.
+// higher for any receiver, by the tangent margin (it can never occlude a later pixel), and
+// drops the farthest when the ring is full.
 fn stack_push(state: ptr<function, CondenserState>, sample: Sample) {
     let mask = STACK_CAPACITY - 1u;
     let o = occluder_at(sample.cell, line_offset_of(sample), sample.part);
+    let drop = tangent_drop(sample.direction);
     loop {
         if ((*state).len == 0u) { break; }
         let top = ((*state).base + (*state).len - 1u) & mask;
-        if (!dominated_by(stack_entry(state, top), o)) { break; }
+        var older = stack_entry(state, top);
+        older.h += drop * f32(sample.step - entry_step((*state).tag[top])) * sample.step_length;
+        if (!dominated_by(older, o)) { break; }
         (*state).len -= 1u;
     }
     if ((*state).len == STACK_CAPACITY) {
@@ -164,7 +174,8 @@ let hp = -z;
 let rho = line_offset_of(sample);
 let step_world = sample.step_length * receiver_pixel_size(z);
 let mask = STACK_CAPACITY - 1u;
-var sin_star = 0.0;
+let sin_t = tangent_sin(sample);
+var sin_star = sin_t;
 var occlusion = 0.0;
 for (var i = 0u; i < (*state).len; i++) {
     let slot = ((*state).base + (*state).len - 1u - i) & mask;
@@ -181,15 +192,15 @@ for (var i = 0u; i < (*state).len; i++) {
     }
     let w = falloff_weight(d);
     let dh = occluder_height(stack_entry(state, slot), rho) - hp;
-    if (dh > 0.0) {
-        let sin_phi = dh / sqrt(dh * dh + d * d);
+    let sin_phi = dh / sqrt(dh * dh + d * d);
+    if (sin_phi > sin_t) {
         if (ESTIMATOR == 0u) {
             if (sin_phi > sin_star) {
                 occlusion += (sin_phi - sin_star) * w;
                 sin_star = sin_phi;
             }
         } else if (ESTIMATOR == 1u) {
-            occlusion = max(occlusion, sin_phi * w);
+            occlusion = max(occlusion, (sin_phi - sin_t) * w);
         } else {
             occlusion = max(occlusion, sin_phi);
         }
@@ -239,15 +250,26 @@ impl Condenser for ObscuranceCondenser<'_> {
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
-        vec![Binding::read_chunked_for(
+        let mut bindings = vec![Binding::read_chunked_for(
             "depth",
             WgslType::F32,
             self.depth.len() as u64,
             self.max_binding_bytes,
-        )]
+        )];
+        if self.tangents.is_some() {
+            let pixels = self.depth.len() as u64;
+            bindings.push(Binding::read_chunked_for(
+                "normal",
+                WgslType::VecF32(2),
+                pixels,
+                self.max_binding_bytes,
+            ));
+            bindings.push(Binding::read("normal_azimuth", "array<vec4<f32>>"));
+        }
+        bindings
     }
     fn helpers(&self) -> String {
-        format!("{HELPERS}\n{OCCLUDER_WGSL}")
+        format!("{HELPERS}\n{OCCLUDER_WGSL}\n{}", tangent_wgsl(self.tangents.is_some()))
     }
     fn memory(&self) -> RayMemory {
         // Entries beyond the falloff cutoff are dropped by the next digest's walk, so a pixel's
@@ -313,7 +335,12 @@ impl ObscuranceCondenser<'_> {
     /// The kernel's `stack_push`.
     fn push(&self, state: &mut StackState, sample: &Sample, cell: usize) {
         let o = self.occluder(sample.direction, cell, self.line_offset_of(sample));
-        while state.stack.back().is_some_and(|(top, _)| top.dominated_by(&o)) {
+        let drop = self.tangents.map_or(0.0, |t| t.drop(sample.direction));
+        let lifted = |(top, word): &(Occluder, u32)| {
+            let back = (sample.step - unpack_entry(*word).0) as f32;
+            Occluder { h: top.h + drop * back * sample.step_length as f32, ..*top }
+        };
+        while state.stack.back().is_some_and(|entry| lifted(entry).dominated_by(&o)) {
             state.stack.pop_back();
         }
         if state.stack.len() == self.capacity as usize {
@@ -344,7 +371,8 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
         let rho = self.line_offset_of(sample);
         let pixel = self.camera.pixel_size_at(z) as f64;
         let pinhole = matches!(self.camera, Camera::Pinhole { .. });
-        let mut walk = Walk::new(self.estimator);
+        let sin_t = self.tangents.map_or(0.0, |t| t.sin_at(cell, sample.direction));
+        let mut walk = Walk::from_tangent(self.estimator, sin_t as f64);
         let mut keep = state.stack.len();
         for (i, (o, word)) in state.stack.iter().rev().enumerate() {
             let at = unpack_entry(*word).0;
