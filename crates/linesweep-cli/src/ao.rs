@@ -9,8 +9,8 @@ use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff,
-    directional_occlusion, directional_occlusion_cpu, sweep, sweep_cpu, sweep_spread,
+    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
+    directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu, sweep_spread,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -85,6 +85,14 @@ pub(crate) struct AoArgs {
     /// The --env map is already pre-averaged (each texel the mean of its column above it).
     #[arg(long)]
     pre_averaged: bool,
+    /// Normal map of the depth map's size: each pixel's obscurance starts at its tangent
+    /// elevation. x right, y down the rows, z towards the camera (-depth); float EXR/NPY/PFM
+    /// (H, W, 3) as is, 8/16-bit PNG as n * 0.5 + 0.5. Not with --env or --estimator horizon.
+    #[arg(long)]
+    normals: Option<PathBuf>,
+    /// Use normals of the depth map itself (central differences) as the --normals map.
+    #[arg(long)]
+    derive_normals: bool,
     /// Method: the line sweep, or the brute-force march (with --brute-azimuths azimuths).
     #[arg(long, value_enum, default_value_t = MethodArg::Sweep)]
     method: MethodArg,
@@ -286,6 +294,34 @@ fn env_key(path: &Path) -> InputKey {
     InputKey::new("ao environment", path, "")
 }
 
+fn normals_key(path: &Path) -> InputKey {
+    InputKey::new("ao normals", path, "")
+}
+
+/// Reads a normal map (see `--normals`).
+fn read_normals(path: &Path) -> Result<NormalMap, Failure> {
+    let raster = read_raster(path).map_err(|e| usage(e.to_string()))?;
+    NormalMap::from_raster(&raster).map_err(|e| usage(format!("{}: {e}", path.display())))
+}
+
+/// `p` with the normal map `args` asks for over `depth` (read, or derived from the depth).
+fn with_normals(
+    args: &AoArgs,
+    p: AoParams,
+    depth: &DepthMap,
+    inputs: &mut InputCache,
+) -> Result<AoParams, Failure> {
+    let normals = match (&args.normals, args.derive_normals) {
+        (Some(_), true) => return Err(usage("give --normals or --derive-normals, not both")),
+        (Some(path), false) => Some(inputs.get(normals_key(path), || read_normals(path))?),
+        (None, true) => Some(Arc::new(normals_from_depth(depth, p.camera, p.no_geometry_below()))),
+        (None, false) => None,
+    };
+    let p = AoParams { normals, ..p };
+    p.validate()?;
+    Ok(p)
+}
+
 /// `lscli ao --env`: directional occlusion, RGB output.
 fn run_directional(
     args: &AoArgs,
@@ -335,7 +371,8 @@ impl AoArgs {
     /// The decoded inputs this job reads (for the batch's input cache).
     pub(crate) fn input_keys(&self) -> Vec<InputKey> {
         let depth = self.input.iter().map(|p| depth_key(p, self.depth_scale));
-        depth.chain(self.env.iter().map(|p| env_key(p))).collect()
+        let normals = self.normals.iter().map(|p| normals_key(p));
+        depth.chain(self.env.iter().map(|p| env_key(p))).chain(normals).collect()
     }
 
     /// The files this job writes.
@@ -345,7 +382,7 @@ impl AoArgs {
 
     /// Makes relative input paths relative to `inputs` and output paths to `outputs`.
     pub(crate) fn resolve_paths(&mut self, inputs: &Path, outputs: &Path) {
-        for p in [&mut self.input, &mut self.env].into_iter().flatten() {
+        for p in [&mut self.input, &mut self.env, &mut self.normals].into_iter().flatten() {
             *p = inputs.join(&*p);
         }
         if let Some(p) = &mut self.out {
@@ -362,9 +399,15 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
     }
     let p = params(args)?;
     if let Some(env) = &args.env {
+        if args.normals.is_some() || args.derive_normals {
+            return Err(usage(
+                "--normals and --derive-normals do not go with --env (directional occlusion takes no normal map)",
+            ));
+        }
         return run_directional(args, &p, env, session, start);
     }
     let depth = load_depth(args, &mut session.inputs)?;
+    let p = with_normals(args, p, &depth, &mut session.inputs)?;
     if args.adapters.is_some() && (args.cpu || args.method != MethodArg::Sweep) {
         return Err(usage("--adapters spreads the GPU sweep; it does not go with --cpu or --method brute"));
     }
@@ -418,6 +461,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "input": args.input.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| format!("built-in scene {}", args.scene)),
         "size": [depth.width, depth.height],
         "parameters": p,
+        "normals": args.normals.as_ref().map(|p| p.display().to_string()).or_else(|| args.derive_normals.then(|| "derived from the depth".into())),
         "falloff": p.falloff.radius_sq,
         "cutoff": p.falloff.cutoff,
         "method": format!("{:?}", args.method).to_lowercase(),

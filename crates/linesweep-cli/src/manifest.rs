@@ -3,7 +3,8 @@
 //! argument structs.
 //!
 //! A job's `inputs`, `params` and `out` together are the flags of `lscli APP` (kebab-case
-//! names): `inputs` holds the input files (`input`, and `env` for `ao`, `mask` for `inpaint`),
+//! names): `inputs` holds the input files (`input`, and `env` and `normals` for `ao`, `mask`
+//! for `inpaint`),
 //! `out` the output files (a string is the main output `out`; an object names them, e.g.
 //! `{ "out": "a.npy", "slices": "dir" }` for `inside`), `params` everything else. Every
 //! problem with one job (unknown key, wrong type, unknown app) makes that job fail with a
@@ -30,7 +31,7 @@ const JOB_KEYS: [&str; 5] = ["app", "name", "inputs", "params", "out"];
 /// The input and output flags of `app` (the other flags are parameters).
 fn files_of(app: &str) -> (&'static [&'static str], &'static [&'static str]) {
     match app {
-        "ao" => (&["input", "env"], &["out"]),
+        "ao" => (&["input", "env", "normals"], &["out"]),
         "inpaint" => (&["input", "mask"], &["out"]),
         _ => (&["input"], &["out", "insideness", "slices"]),
     }
@@ -261,7 +262,7 @@ mod tests {
     use crate::{Cli, Command};
 
     /// Every flag name of every app (inputs, outputs and parameters).
-    const FLAGS: [&str; 37] = [
+    const FLAGS: [&str; 39] = [
         "input",
         "out",
         "camera",
@@ -279,6 +280,8 @@ mod tests {
         "stack",
         "env",
         "pre-averaged",
+        "normals",
+        "derive-normals",
         "method",
         "brute-azimuths",
         "compare-brute",
@@ -385,8 +388,11 @@ mod tests {
                     "--estimator",
                     "largest",
                     "--cpu",
+                    "--normals",
+                    "n.exr",
                 ],
-                json!({ "app": "ao", "params": { "directions": 8, "falloff": "inf", "estimator": "largest", "cpu": true } }),
+                json!({ "app": "ao", "inputs": { "normals": "n.exr" },
+                        "params": { "directions": 8, "falloff": "inf", "estimator": "largest", "cpu": true } }),
             ),
             (
                 vec![
@@ -467,6 +473,7 @@ mod tests {
             (json!({ "app": "inside", "params": { "slices": "d" } }), "params.slices"),
             (json!({ "app": "inside", "out": { "occupancy": "x.npy" } }), "out.occupancy"),
             (json!({ "app": "ao", "params": { "json": true } }), "json"),
+            (json!({ "app": "ao", "params": { "normals": "n.png" } }), "put it under \"inputs\""),
             (json!({ "app": "sdf" }), "unknown app"),
             (json!({ "params": {} }), "no \"app\""),
             (json!({ "app": "ao", "extra": 1 }), "\"extra\""),

@@ -1,7 +1,13 @@
 //! `lscli ao --adapters`: the sweep spread over several devices (two devices of one adapter
 //! here) gives the one-device result, and bad specs or combinations fail with one line.
+//! `lscli ao --normals`: normal maps from files or derived from the depth, and bad ones.
 
+use std::path::Path;
 use std::process::Command;
+
+use linesweep::apps::ao::scene::builtin_scene;
+use linesweep::apps::ao::{Camera, normals_from_depth};
+use linesweep::io::{Raster, WriteOptions, write_raster};
 
 fn lscli(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_lscli")).arg("ao").args(args).output().unwrap()
@@ -31,5 +37,57 @@ fn adapters_spread_the_sweep_and_match_one_device() {
         let stderr = String::from_utf8_lossy(&run.stderr);
         let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("lscli:")).collect();
         assert_eq!(lines.len(), 1, "{args:?}: {stderr}");
+    }
+}
+
+/// Exactly one `lscli:` line on stderr and exit code `code`.
+fn fails_with_one_line(args: &[&str], code: i32) -> String {
+    let run = lscli(args);
+    assert_eq!(run.status.code(), Some(code), "{args:?}");
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("lscli:")).collect();
+    assert_eq!(lines.len(), 1, "{args:?}: {stderr}");
+    stderr
+}
+
+#[test]
+fn normals_from_a_file_equal_the_derived_ones_and_bad_maps_exit_2() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("ao_cli_normals");
+    std::fs::create_dir_all(&dir).unwrap();
+    let normals =
+        normals_from_depth(&builtin_scene(64, 48), Camera::Ortho { pixel_size: 1.0 }, f32::NEG_INFINITY);
+    let exr = dir.join("normals.exr");
+    write_raster(&exr, &normals.to_raster(), &WriteOptions::default()).unwrap();
+    let exr = exr.to_str().unwrap();
+    let base = ["--scene", "64x48", "--directions", "8", "--cpu", "--json"];
+    let run = |extra: &[&str]| report(&[&base[..], extra].concat());
+    let plain = run(&[]);
+    let derived = run(&["--derive-normals"]);
+    let from_file = run(&["--normals", exr]);
+    assert_eq!(from_file["parameters"]["normals"], serde_json::json!([64, 48]));
+    assert!(plain["parameters"]["normals"].is_null());
+    let mean = |r: &serde_json::Value| r["mean_obscurance"].as_f64().unwrap();
+    assert!((mean(&derived) - mean(&from_file)).abs() < 1e-6, "{} vs {}", mean(&derived), mean(&from_file));
+    assert!((mean(&plain) - mean(&derived)).abs() > 1e-3, "the normals change the result");
+
+    let small = dir.join("small.exr");
+    write_raster(&small, &Raster::filled(8, 8, 3, 0.5).unwrap(), &WriteOptions::default()).unwrap();
+    let grey = dir.join("grey.exr");
+    write_raster(&grey, &Raster::filled(64, 48, 1, 1.0).unwrap(), &WriteOptions::default()).unwrap();
+    let mut down = normals.to_raster();
+    down.data[3 * (10 * 64 + 20) + 2] = -1.0;
+    let downward = dir.join("downward.exr");
+    write_raster(&downward, &down, &WriteOptions::default()).unwrap();
+    for (extra, needle) in [
+        (vec!["--normals", "missing.exr"], "missing.exr"),
+        (vec!["--normals", small.to_str().unwrap()], "8x8"),
+        (vec!["--normals", grey.to_str().unwrap()], "3 channels"),
+        (vec!["--normals", downward.to_str().unwrap()], "pixel (20, 10)"),
+        (vec!["--normals", exr, "--derive-normals"], "--derive-normals"),
+        (vec!["--normals", exr, "--estimator", "horizon"], "normal map"),
+        (vec!["--derive-normals", "--env", exr], "--env"),
+    ] {
+        let stderr = fails_with_one_line(&[&base[..], &extra].concat(), 2);
+        assert!(stderr.contains(needle), "{extra:?}: {stderr}");
     }
 }
