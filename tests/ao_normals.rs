@@ -108,14 +108,14 @@ fn a_tilted_plane_with_its_normals_is_unoccluded() {
 
 /// Closed form of a flat plane under a constant tilted normal map: every sample is at the
 /// receiver's height (elevation 0), so along azimuth u only the first sample, at distance
-/// `L` (one step), is a record when the tangent points down: `A_u = max(0, -sin t_u) W(L)` for
-/// both estimators.
-fn tilted_normals_on_a_plane(steps: &[[f64; 2]], normal: [f32; 3], r: f64) -> f64 {
+/// `L` (one step of `pixel` world units per pixel), is a record when the tangent points down:
+/// `A_u = max(0, -sin t_u) W(L)` for both estimators.
+fn tilted_normals_on_a_plane(steps: &[[f64; 2]], normal: [f32; 3], r: f64, pixel: f64) -> f64 {
     let total: f64 = steps
         .iter()
         .map(|&s| {
             let sin_t = tangent_sin([normal[0], normal[1]], unit_azimuth(s)) as f64;
-            let l2 = s[0] * s[0] + s[1] * s[1];
+            let l2 = (s[0] * s[0] + s[1] * s[1]) * pixel * pixel;
             (-sin_t).max(0.0) * r / (r + l2)
         })
         .sum();
@@ -129,27 +129,36 @@ fn a_flat_plane_under_tilted_normals_matches_its_closed_form() {
     let n = [0.6f32, 0.0, 0.8];
     let normals = Arc::new(NormalMap::new(w, h, vec![n; (w * h) as usize]).unwrap());
     let ctx = common::gpu();
-    for estimator in [Estimator::Integral, Estimator::Largest] {
-        let p =
-            AoParams { estimator, directions: 12, normals: Some(Arc::clone(&normals)), ..Default::default() };
+    // Away from the border every direction has a sample behind each pixel.
+    let centre = ((h / 2) * w + w / 2) as usize;
+    // Pinhole at focal 25 over depth 50: two world units per pixel at every receiver.
+    let cameras = [(Camera::Ortho { pixel_size: 1.0 }, 1.0), (Camera::Pinhole { focal: 25.0 }, 2.0)];
+    for ((camera, pixel), estimator) in
+        cameras.iter().flat_map(|&c| [Estimator::Integral, Estimator::Largest].map(|e| (c, e)))
+    {
+        let p = AoParams {
+            estimator,
+            camera,
+            directions: 12,
+            normals: Some(Arc::clone(&normals)),
+            ..Default::default()
+        };
         let (_, pats) = patterns(&depth, &p).unwrap();
-        let want = tilted_normals_on_a_plane(&pattern_azimuths(&pats), n, 400.0);
+        let want = tilted_normals_on_a_plane(&pattern_azimuths(&pats), n, 400.0, pixel);
         let mut runs = vec![("sweep cpu", sweep_cpu(&depth, &p).unwrap())];
         if let Some(ctx) = &ctx {
             runs.push(("sweep gpu", sweep(ctx, &depth, &p).unwrap().ao));
         }
-        // Away from the border every direction has a sample behind each pixel.
-        let centre = ((h / 2) * w + w / 2) as usize;
         for (name, ao) in runs {
             let got = ao[centre] as f64;
-            println!("{estimator:?} {name}: {got:.6} vs closed form {want:.6}");
-            assert!((got - want).abs() <= 1e-5, "{estimator:?} {name}: {got} vs {want}");
+            println!("{camera:?} {estimator:?} {name}: {got:.6} vs closed form {want:.6}");
+            assert!((got - want).abs() <= 1e-5, "{camera:?} {estimator:?} {name}: {got} vs {want}");
             assert!(want < 0.9, "the downhill tangents occlude: {want}");
         }
         let az = uniform_azimuths(24, 1.0);
-        let brute_want = tilted_normals_on_a_plane(&az, n, 400.0);
+        let brute_want = tilted_normals_on_a_plane(&az, n, 400.0, pixel);
         let got = brute_cpu(&depth, &p, &az).unwrap()[centre] as f64;
-        assert!((got - brute_want).abs() <= 1e-5, "{estimator:?} brute: {got} vs {brute_want}");
+        assert!((got - brute_want).abs() <= 1e-5, "{camera:?} {estimator:?} brute: {got} vs {brute_want}");
     }
 }
 
@@ -328,4 +337,23 @@ fn bad_normal_maps_are_clear_errors() {
     let env = EnvMap::new(4, 2, vec![1.0; 24]).unwrap();
     let err = directional_occlusion_cpu(&depth, &with(up(20, 16)), &env, false).unwrap_err();
     assert!(err.to_string().contains("normal map"), "{err}");
+}
+
+#[test]
+fn spread_runs_take_the_normals_and_the_renderer_refuses_them() {
+    use linesweep::apps::ao::renderer::AoRenderer;
+    use linesweep::apps::ao::sweep_spread;
+    let Some(ctx) = common::gpu() else { return };
+    let devices = linesweep::GpuContext::open_many("2").expect("a second device on the adapter");
+    let (depth, normals) = scene_with_normals(96, 64);
+    let p = AoParams { directions: 12, normals: Some(normals), ..Default::default() };
+    let one = sweep(&ctx, &depth, &p).unwrap().ao;
+    let spread = sweep_spread(&devices, &depth, &p).unwrap();
+    assert_eq!(spread.report.devices, 2);
+    let err = max_error(&one, &spread.ao);
+    assert!(err <= 1e-5, "|spread - one| = {err}");
+    let Err(refused) = AoRenderer::new(&ctx, 96, 64, &p, 1.0, 1) else {
+        panic!("the renderer takes no normal map")
+    };
+    assert!(refused.to_string().contains("normal map"), "{refused}");
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
-use linesweep::apps::ao::{AoParams, sweep as ao_sweep, sweep_cpu};
+use linesweep::apps::ao::{AoParams, normals_from_depth, sweep as ao_sweep, sweep_cpu};
 use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
 use linesweep::apps::inpaint::{InpaintParams, compare, inpaint, inpaint_cpu};
 use linesweep::apps::inside::shapes::Builtin;
@@ -160,10 +160,15 @@ fn sample_count(ctx: Option<&GpuContext>, dims: Vec<u32>, directions: usize) -> 
 }
 
 /// Line-sweep AO of the built-in depth scene: GPU vs CPU twin, error against the 64-azimuth
-/// brute-force integral, and the picture `ao.png` in `out`.
-fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry, Failure> {
+/// brute-force integral, and the picture `ao.png` in `out`; with `normals`, from the scene's
+/// central-difference normals (`ao_normals.png`).
+fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path, normals: bool) -> Result<DemoEntry, Failure> {
     let depth = builtin_scene(256, 256);
-    let params = AoParams::default();
+    let mut params = AoParams::default();
+    if normals {
+        let n = normals_from_depth(&depth, params.camera, params.no_geometry_below());
+        params.normals = Some(std::sync::Arc::new(n));
+    }
     let t = Instant::now();
     let cpu = sweep_cpu(&depth, &params)?;
     let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -183,13 +188,13 @@ fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path) -> Result<DemoEntry,
     let rmse = (ao.iter().zip(&reference).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>()
         / ao.len() as f64)
         .sqrt();
-    let picture = out.join("ao.png");
+    let picture = out.join(if normals { "ao_normals.png" } else { "ao.png" });
     let raster = Raster::new(depth.width, depth.height, 1, ao)
         .map_err(|e| Failure { code: 1, message: e.to_string() })?;
     write_raster(&picture, &raster, &WriteOptions::default())
         .map_err(|e| Failure { code: 1, message: e.to_string() })?;
     Ok(DemoEntry {
-        name: "ambient obscurance".into(),
+        name: if normals { "ambient obscurance, normals" } else { "ambient obscurance" }.into(),
         pattern: "snap-to-grid",
         gpu_vs_cpu,
         cpu_ms,
@@ -294,7 +299,8 @@ pub(crate) fn run_demo(out: &Path, json: bool, verbosity: Verbosity) -> Result<(
         running_max(ctx, vec![256, 256], 32)?,
         running_max(ctx, vec![64, 64, 64], 16)?,
         sample_count(ctx, vec![64, 64, 64], 16)?,
-        ambient_obscurance(ctx, out)?,
+        ambient_obscurance(ctx, out, false)?,
+        ambient_obscurance(ctx, out, true)?,
         diffusion_inpainting(ctx, out)?,
         inside_outside(ctx, out)?,
     ];

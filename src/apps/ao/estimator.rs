@@ -102,7 +102,7 @@ impl Walk {
     /// distance `d > 0` with falloff weight `w`.
     pub fn visit(&mut self, dh: f64, d: f64, w: f64) {
         let sin_phi = dh / (dh * dh + d * d).sqrt();
-        if !(sin_phi > self.sin_t) {
+        if sin_phi.is_nan() || sin_phi <= self.sin_t {
             return;
         }
         match self.estimator {

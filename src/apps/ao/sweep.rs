@@ -5,13 +5,15 @@
 //! pixel: with tangent elevation 0, an older sample no higher than a newer one never can (the
 //! newer one is nearer and at least as high, so it shadows it for every later pixel), so it
 //! is popped when the newer one is pushed. Heights thus increase from the top (nearest) to
-//! the bottom (farthest). With a normal map each pixel starts at its tangent elevation (the
-//! hook `tangent_sin`), and an older sample is popped only when it is lower than the newer one
-//! by the direction's margin per pixel of distance (the hook `tangent_drop`; 0 without normals,
-//! see [`super::normals`] for why that keeps the stack exact). Each pixel walks the stack from the top, which meets occluders in
+//! the bottom (farthest). Each pixel walks the stack from the top, which meets occluders in
 //! the order of the outward walk, and stops at the first one whose falloff weight is below
 //! the cutoff, dropping it and everything beyond for good. The stack is a ring of
 //! `capacity` entries; when it is full the farthest entry is dropped.
+//!
+//! With a normal map each pixel starts at its tangent elevation (the WGSL hook `tangent_sin`),
+//! and an older sample is popped only when it is lower than the newer one by the direction's
+//! margin per pixel of distance (the hook `tangent_drop`; 0 without normals). See
+//! [`super::normals`] for why that keeps the stack exact.
 
 use std::collections::VecDeque;
 
