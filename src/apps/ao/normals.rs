@@ -128,7 +128,9 @@ fn normalised(v: [f32; 3]) -> [f32; 3] {
 /// world pixel size `P` (`camera.pixel_size_at(depth(p))`), `dH/dx = (H(x+1) - H(x-1)) / 2P`,
 /// one-sided (`/ P`) where one neighbour is outside the image or no geometry, 0 where both
 /// are; likewise along y; the normal is `(-dH/dx, -dH/dy, 1)` normalised. Exact for a plane.
-/// Pixels whose depth is no geometry get `(0, 0, 1)`.
+/// Pixels whose depth is no geometry get `(0, 0, 1)`. Across a depth discontinuity (a box's
+/// rim) the difference tilts the rim pixels' normals far outwards, so they see the ground below
+/// as an occluder: a thin dark outline that a rendered normal map would not have.
 pub fn normals_from_depth(depth: &DepthMap, camera: Camera, no_geometry_below: f32) -> NormalMap {
     let (w, h) = (depth.width as i64, depth.height as i64);
     let height_at = |x: i64, y: i64| {
