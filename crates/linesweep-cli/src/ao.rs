@@ -454,6 +454,11 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
     if let Some(out) = &args.out {
         write_output(out, &depth, &ao)?;
     }
+    let normals_source = match (&args.normals, args.derive_normals) {
+        (Some(path), _) => Some(path.display().to_string()),
+        (None, true) => Some("derived from the depth".to_string()),
+        (None, false) => None,
+    };
     let finite = ao.iter().filter(|v| v.is_finite());
     let mean = finite.clone().map(|&v| v as f64).sum::<f64>() / finite.count().max(1) as f64;
     Ok(json!({
@@ -461,7 +466,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "input": args.input.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| format!("built-in scene {}", args.scene)),
         "size": [depth.width, depth.height],
         "parameters": p,
-        "normals": args.normals.as_ref().map(|p| p.display().to_string()).or_else(|| args.derive_normals.then(|| "derived from the depth".into())),
+        "normals": normals_source,
         "falloff": p.falloff.radius_sq,
         "cutoff": p.falloff.cutoff,
         "method": format!("{:?}", args.method).to_lowercase(),

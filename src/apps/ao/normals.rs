@@ -280,9 +280,10 @@ fn lowest_slopes(
         .reduce(none, |a, b| a.iter().zip(b).map(|(x, y)| x.min(y)).collect())
 }
 
-/// The unit normal `(x, y)` of every receiver of `depth` (`z = sqrt(1 - x^2 - y^2)`), zero
-/// where the depth is no geometry (below `invalid_below` or not finite). Fails when the sizes
-/// differ or a receiver's normal is not finite or has `z <= 0` (a zero normal included).
+/// The unit normal `(x, y)` of every receiver of `depth` (normalised; `z` is then
+/// `sqrt(1 - x^2 - y^2)`), zero where the depth is no geometry (below `invalid_below` or not
+/// finite). Fails when the sizes differ or a receiver's normal is not finite or has `z <= 0`
+/// (a zero normal included).
 pub fn receiver_normals(
     normals: &NormalMap,
     depth: &DepthMap,
@@ -301,7 +302,9 @@ pub fn receiver_normals(
                 n[0], n[1], n[2]
             )));
         }
-        normal_xy[i] = [n[0], n[1]];
+        // Normalised again: the fields are public, so a map need not come from `new`.
+        let [x, y, _] = normalised(*n);
+        normal_xy[i] = [x, y];
     }
     Ok(normal_xy)
 }
