@@ -69,6 +69,13 @@ fn normals_from_a_file_equal_the_derived_ones_and_bad_maps_exit_2() {
     let mean = |r: &serde_json::Value| r["mean_obscurance"].as_f64().unwrap();
     assert!((mean(&derived) - mean(&from_file)).abs() < 1e-6, "{} vs {}", mean(&derived), mean(&from_file));
     assert!((mean(&plain) - mean(&derived)).abs() > 1e-3, "the normals change the result");
+    // A 16-bit PNG holds n * 0.5 + 0.5.
+    let mut encoded = normals.to_raster();
+    encoded.data.iter_mut().for_each(|v| *v = *v * 0.5 + 0.5);
+    let png = dir.join("normals.png");
+    write_raster(&png, &encoded, &WriteOptions::default()).unwrap();
+    let from_png = run(&["--normals", png.to_str().unwrap()]);
+    assert!((mean(&from_png) - mean(&from_file)).abs() < 1e-4, "{} vs {}", mean(&from_png), mean(&from_file));
 
     let small = dir.join("small.exr");
     write_raster(&small, &Raster::filled(8, 8, 3, 0.5).unwrap(), &WriteOptions::default()).unwrap();
