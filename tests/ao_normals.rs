@@ -357,3 +357,27 @@ fn spread_runs_take_the_normals_and_the_renderer_refuses_them() {
     };
     assert!(refused.to_string().contains("normal map"), "{refused}");
 }
+
+#[test]
+fn ray_segments_with_normals_equal_whole_rays() {
+    let Some(ctx) = common::gpu() else { return };
+    let (depth, normals) = rough_terrain_with_tilted_normals(120, 90);
+    // Reach sqrt(100 * 19) ~ 44 px: fits the stack, so segments warm up over all of it.
+    let falloff = linesweep::apps::ao::Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    for estimator in [Estimator::Integral, Estimator::Largest] {
+        let whole = AoParams {
+            estimator,
+            falloff,
+            directions: 12,
+            segment_steps: Some(0),
+            normals: Some(Arc::clone(&normals)),
+            ..Default::default()
+        };
+        let cpu = sweep_cpu(&depth, &whole).unwrap();
+        for steps in [0, 16, 37] {
+            let p = AoParams { segment_steps: Some(steps), ..whole.clone() };
+            let err = max_error(&sweep(&ctx, &depth, &p).unwrap().ao, &cpu);
+            assert!(err <= 1e-5, "{estimator:?}, {steps}-sample segments vs CPU: {err}");
+        }
+    }
+}
