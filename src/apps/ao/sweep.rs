@@ -23,6 +23,11 @@
 //! where a ring buffer drifts through all of its slots: on an H100, whole rays at 1920x1080
 //! with 16 directions and 256-entry stacks took 11.4 ms this way against 18.3 ms with a ring
 //! of four separate arrays.
+//!
+//! With a normal map each pixel starts at its tangent elevation (the WGSL hook `tangent_sin`),
+//! and an older sample is popped only when it is lower than the newer one by the direction's
+//! margin per pixel of distance (the hook `tangent_drop`; 0 without normals). See
+//! [`super::normals`] for why that keeps the stack exact.
 
 use std::collections::VecDeque;
 
@@ -33,6 +38,7 @@ use linesweep_wgsl::{
 };
 
 use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
+use super::normals::{Tangents, tangent_wgsl};
 use super::occluder::{OCCLUDER_WGSL, Occluder, pack_entry, unpack_entry};
 
 /// The AO condenser over a depth map of `width * height` pixels.
@@ -64,6 +70,9 @@ pub struct ObscuranceCondenser<'a> {
     pub snap_minor_axis: Vec<Option<usize>>,
     /// Largest buffer binding of the device: the depth map is split into buffers of this size.
     pub max_binding_bytes: u64,
+    /// The normal map's tangents (bindings `normal` and `normal_azimuth`); `None` starts every
+    /// pixel at the horizontal.
+    pub tangents: Option<&'a Tangents>,
 }
 
 impl ObscuranceCondenser<'_> {
@@ -155,18 +164,22 @@ fn upper_height(o: Occluder) -> f32 {
 }
 
 // Pushes the occluder of `sample` (geometry) onto the stack: pops every entry that is no
-// higher for any receiver (it can never occlude a later pixel), moves the live entries down
-// to slot 0 when the last slot is taken, dropping the farthest if every slot is live. Each
-// entry also keeps `slope`, a bound on the rise per ray step of `upper_height` from it to
-// any entry below it: the larger of the rise to the entry just below and that entry's bound
-// (a rise over two spans is at most the larger of their rises).
+// higher for any receiver, by the tangent margin (it can never occlude a later pixel), moves
+// the live entries down to slot 0 when the last slot is taken, dropping the farthest if every
+// slot is live. Each entry also keeps `slope`, a bound on the rise per ray step of
+// `upper_height` from it to any entry below it: the larger of the rise to the entry just below
+// and that entry's bound (a rise over two spans is at most the larger of their rises).
 fn stack_push(state: ptr<function, CondenserState>, sample: Sample) {
     let o = occluder_at(sample);
+    let drop = tangent_drop(sample.direction);
     var top = (*state).top;
     var bottom = (*state).bottom;
     loop {
         if (top == bottom) { break; }
-        if (!dominated_by(entry_occluder((*state).entries[top - 1u]), o)) { break; }
+        let e = (*state).entries[top - 1u];
+        var older = entry_occluder(e);
+        older.h += drop * f32(sample.step - entry_step(e.w)) * sample.step_length;
+        if (!dominated_by(older, o)) { break; }
         top -= 1u;
     }
     if (top == bottom) {
@@ -215,7 +228,8 @@ loop {
 let hp = -z;
 let rho = line_offset_of(sample);
 let step_world = sample.step_length * receiver_pixel_size(z);
-var sin_star = 0.0;
+let sin_t = tangent_sin(sample);
+var sin_star = sin_t;
 var occlusion = 0.0;
 for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     let e = (*state).entries[slot - 1u];
@@ -224,21 +238,21 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
         break;
     }
     let w = falloff_weight(d);
-    if (ESTIMATOR == 1u && w <= occlusion) {
+    if (ESTIMATOR == 1u && (1.0 - sin_t) * w <= occlusion) {
         // The largest occluder: farther entries weigh less and sin(phi) <= 1, so none beats it.
         break;
     }
     let o = entry_occluder(e);
     let dh = occluder_height(o, rho) - hp;
-    if (dh > 0.0) {
-        let sin_phi = dh / sqrt(dh * dh + d * d);
+    let sin_phi = dh / sqrt(dh * dh + d * d);
+    if (sin_phi > sin_t) {
         if (ESTIMATOR == 0u) {
             if (sin_phi > sin_star) {
                 occlusion += (sin_phi - sin_star) * w;
                 sin_star = sin_phi;
             }
         } else if (ESTIMATOR == 1u) {
-            occlusion = max(occlusion, sin_phi * w);
+            occlusion = max(occlusion, (sin_phi - sin_t) * w);
         } else {
             occlusion = max(occlusion, sin_phi);
         }
@@ -247,8 +261,8 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     // unit here): stop where none can add, for the integral up to SKIP_BELOW in sine.
     let t = max((upper_height(o) - hp) / d, (*state).slope[slot - 1u] / step_world);
     let bound = t / sqrt(1.0 + min(t * t, 1e30));
-    if ((ESTIMATOR == 0u && bound <= sin_star + SKIP_BELOW) || (ESTIMATOR == 1u && bound * w <= occlusion)
-        || (ESTIMATOR == 2u && bound <= occlusion)) {
+    if ((ESTIMATOR == 0u && bound <= sin_star + SKIP_BELOW)
+        || (ESTIMATOR == 1u && (bound - sin_t) * w <= occlusion) || (ESTIMATOR == 2u && bound <= occlusion)) {
         break;
     }
 }
@@ -296,15 +310,26 @@ impl Condenser for ObscuranceCondenser<'_> {
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
-        vec![Binding::read_chunked_for(
+        let mut bindings = vec![Binding::read_chunked_for(
             "depth",
             WgslType::F32,
             self.depth.len() as u64,
             self.max_binding_bytes,
-        )]
+        )];
+        if self.tangents.is_some() {
+            let pixels = self.depth.len() as u64;
+            bindings.push(Binding::read_chunked_for(
+                "normal",
+                WgslType::VecF32(2),
+                pixels,
+                self.max_binding_bytes,
+            ));
+            bindings.push(Binding::read("normal_azimuth", "array<vec4<f32>>"));
+        }
+        bindings
     }
     fn helpers(&self) -> String {
-        format!("{HELPERS}\n{OCCLUDER_WGSL}")
+        format!("{HELPERS}\n{OCCLUDER_WGSL}\n{}", tangent_wgsl(self.tangents.is_some()))
     }
     fn memory(&self) -> RayMemory {
         // Entries beyond the falloff cutoff are dropped by the next digest's walk, so a pixel's
@@ -370,7 +395,12 @@ impl ObscuranceCondenser<'_> {
     /// The kernel's `stack_push`.
     fn push(&self, state: &mut StackState, sample: &Sample, cell: usize) {
         let o = self.occluder(sample.direction, cell, self.line_offset_of(sample));
-        while state.stack.back().is_some_and(|(top, _)| top.dominated_by(&o)) {
+        let drop = self.tangents.map_or(0.0, |t| t.drop(sample.direction));
+        let lifted = |(top, word): &(Occluder, u32)| {
+            let back = (sample.step - unpack_entry(*word).0) as f32;
+            Occluder { h: top.h + drop * back * sample.step_length as f32, ..*top }
+        };
+        while state.stack.back().is_some_and(|entry| lifted(entry).dominated_by(&o)) {
             state.stack.pop_back();
         }
         if state.stack.len() == self.capacity as usize {
@@ -408,7 +438,8 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
         let hp = -z;
         let rho = self.line_offset_of(sample);
         let pixel = self.camera.pixel_size_at(z) as f64;
-        let mut walk = Walk::new(self.estimator);
+        let sin_t = self.tangents.map_or(0.0, |t| t.sin_at(cell, sample.direction));
+        let mut walk = Walk::from_tangent(self.estimator, sin_t as f64);
         for (o, word) in state.stack.iter().rev() {
             let d = distance_f32(back(*word), sample.step_length, pixel);
             if self.falloff.beyond(d) {
