@@ -38,6 +38,53 @@ impl<'a> SweepJob<'a> {
     }
 }
 
+/// A user binding's contents uploaded to one device ([`upload_binding`]), to be reused by
+/// later runs on that device ([`run_with`]): one storage buffer per binding buffer.
+#[derive(Debug, Clone)]
+pub struct UploadedBinding {
+    buffers: Vec<wgpu::Buffer>,
+    bytes: usize,
+}
+
+impl UploadedBinding {
+    /// Bytes of the contents (before padding to whole words).
+    pub fn bytes(&self) -> usize {
+        self.bytes
+    }
+}
+
+/// The contents of one user binding of [`run_with`].
+#[derive(Debug, Clone, Copy)]
+pub enum BindingInput<'a> {
+    /// Host bytes, uploaded for the run.
+    Bytes(&'a [u8]),
+    /// Buffers uploaded before on the same device.
+    Uploaded(&'a UploadedBinding),
+}
+
+impl BindingInput<'_> {
+    fn len(&self) -> usize {
+        match self {
+            BindingInput::Bytes(b) => b.len(),
+            BindingInput::Uploaded(u) => u.bytes,
+        }
+    }
+}
+
+/// Uploads `bytes` as the contents of `binding` to `ctx`, split as the binding's chunks are
+/// (see [`Binding::read_chunked`]), for runs that reuse it.
+pub fn upload_binding(ctx: &GpuContext, binding: &Binding, bytes: &[u8]) -> UploadedBinding {
+    let buffers = split_input(bytes, binding).into_iter().map(|part| upload_part(ctx, part)).collect();
+    UploadedBinding { buffers, bytes: bytes.len() }
+}
+
+/// One storage buffer holding `part`, padded to whole words.
+fn upload_part(ctx: &GpuContext, part: &[u8]) -> wgpu::Buffer {
+    let mut padded = part.to_vec();
+    padded.resize(part.len().max(4).div_ceil(4) * 4, 0);
+    storage_buffer(ctx, "user input", &padded)
+}
+
 /// Timing and memory of one batch.
 #[derive(Debug, Clone, Serialize)]
 pub struct BatchReport {
@@ -265,9 +312,22 @@ pub(crate) fn batch_tables(
 
 /// Runs `job` with `kernel` on `ctx`; blocks until the output is read back.
 pub fn run(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> Result<RunOutput, RuntimeError> {
+    let inputs: Vec<BindingInput> = job.inputs.iter().map(|b| BindingInput::Bytes(b)).collect();
+    run_with(ctx, kernel, &job.shape(), &inputs)
+}
+
+/// [`run`] over `shape` with the user bindings' contents given as host bytes or as buffers
+/// uploaded before ([`upload_binding`]), so that runs on the same inputs upload them once.
+pub fn run_with(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    shape: &SweepShape<'_>,
+    inputs: &[BindingInput<'_>],
+) -> Result<RunOutput, RuntimeError> {
     let start = Instant::now();
-    validate_job(ctx, kernel, job)?;
-    scoped(ctx, || execute(ctx, kernel, job, start))
+    validate_shape(ctx, kernel, shape)?;
+    validate_inputs(ctx, kernel, inputs)?;
+    scoped(ctx, || execute(ctx, kernel, shape, inputs, start))
 }
 
 /// Checks that the grid, patterns and plan suit `kernel` and fit `ctx`'s device.
@@ -331,91 +391,123 @@ pub(crate) fn validate_job(
     job: &SweepJob<'_>,
 ) -> Result<(), RuntimeError> {
     validate_shape(ctx, kernel, &job.shape())?;
+    let inputs: Vec<BindingInput> = job.inputs.iter().map(|b| BindingInput::Bytes(b)).collect();
+    validate_inputs(ctx, kernel, &inputs)
+}
+
+/// Checks that `inputs` match the kernel's user bindings: their number, their sizes, and for
+/// uploaded ones the buffers the binding's chunks need.
+fn validate_inputs(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    inputs: &[BindingInput<'_>],
+) -> Result<(), RuntimeError> {
     let limit = ctx.plan_limits().max_binding_bytes;
-    if job.inputs.len() != kernel.user_bindings.len() {
+    if inputs.len() != kernel.user_bindings.len() {
         return Err(RuntimeError::Input(format!(
             "kernel has {} user bindings ({}), got {} inputs",
             kernel.user_bindings.len(),
             kernel.user_bindings.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
-            job.inputs.len()
+            inputs.len()
         )));
     }
-    for (bytes, b) in job.inputs.iter().zip(&kernel.user_bindings) {
+    for (input, b) in inputs.iter().zip(&kernel.user_bindings) {
+        let len = input.len();
         let capacity = match &b.chunking {
             Some(c) => c.chunks as u64 * c.elements_per_chunk as u64 * stride_of(&c.element) as u64,
             None => u64::MAX,
         };
-        if bytes.len() as u64 > capacity {
+        if len as u64 > capacity {
             return Err(RuntimeError::Input(format!(
-                "input `{}` has {} bytes, more than its {} chunks hold ({capacity} bytes)",
+                "input `{}` has {len} bytes, more than its {} chunks hold ({capacity} bytes)",
                 b.name,
-                bytes.len(),
                 b.buffers()
             )));
         }
-        if let Some(big) = split_input(bytes, b).iter().map(|p| p.len() as u64).find(|&n| n > limit) {
+        let parts = chunk_ranges(len, b);
+        if let Some(big) = parts.iter().map(|r| r.len() as u64).find(|&n| n > limit) {
             return Err(RuntimeError::Input(format!(
                 "input `{}` needs a buffer of {big} bytes, more than one binding ({limit} bytes) holds; \
                  declare it with Binding::read_chunked_for",
                 b.name
             )));
         }
+        if let BindingInput::Uploaded(u) = input {
+            let padded = |n: usize| n.max(4).div_ceil(4) * 4;
+            if u.buffers.len() != parts.len()
+                || u.buffers.iter().zip(&parts).any(|(buf, r)| buf.size() != padded(r.len()) as u64)
+            {
+                return Err(RuntimeError::Input(format!(
+                    "the uploaded input `{}` was split for another binding ({} buffers, this one takes {})",
+                    b.name,
+                    u.buffers.len(),
+                    parts.len()
+                )));
+            }
+        }
     }
     Ok(())
 }
 
-/// The buffers' contents of one user binding: the whole input, or one slice per chunk of a
-/// chunked binding (empty slices for chunks past the end of the data).
-fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
+/// The byte ranges of the buffers of one user binding holding `len` bytes: the whole input, or
+/// one range per chunk of a chunked binding (empty past the end of the data).
+fn chunk_ranges(len: usize, binding: &Binding) -> Vec<Range<usize>> {
     match &binding.chunking {
-        None => vec![bytes],
+        None => vec![0..len],
         Some(c) => {
             let chunk = c.elements_per_chunk as usize * stride_of(&c.element) as usize;
-            (0..c.chunks as usize)
-                .map(|i| &bytes[(i * chunk).min(bytes.len())..((i + 1) * chunk).min(bytes.len())])
-                .collect()
+            (0..c.chunks as usize).map(|i| (i * chunk).min(len)..((i + 1) * chunk).min(len)).collect()
         }
     }
 }
 
+/// The buffers' contents of one user binding (see [`chunk_ranges`]).
+fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
+    chunk_ranges(bytes.len(), binding).into_iter().map(|r| &bytes[r]).collect()
+}
+
 /// Uploads the job's inputs to `ctx` and builds the run's pipelines and buffers there.
 pub(crate) fn core_for(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> SweepCore {
-    let user_buffers: Vec<wgpu::Buffer> = job
-        .inputs
+    let inputs: Vec<BindingInput> = job.inputs.iter().map(|b| BindingInput::Bytes(b)).collect();
+    core_with(ctx, kernel, &job.shape(), &inputs)
+}
+
+/// Builds the run's pipelines and buffers on `ctx` over `inputs`, uploading the host bytes.
+fn core_with(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    shape: &SweepShape<'_>,
+    inputs: &[BindingInput<'_>],
+) -> SweepCore {
+    let user_buffers: Vec<wgpu::Buffer> = inputs
         .iter()
         .zip(&kernel.user_bindings)
-        .flat_map(|(bytes, b)| split_input(bytes, b))
-        .map(|part| {
-            let mut padded = part.to_vec();
-            padded.resize(part.len().max(4).div_ceil(4) * 4, 0);
-            storage_buffer(ctx, "user input", &padded)
+        .flat_map(|(input, b)| match input {
+            BindingInput::Bytes(bytes) => {
+                split_input(bytes, b).into_iter().map(|p| upload_part(ctx, p)).collect()
+            }
+            BindingInput::Uploaded(u) => u.buffers.clone(),
         })
         .collect();
-    SweepCore::new(
-        ctx,
-        kernel,
-        ctx.pipelines_for(kernel),
-        &job.shape(),
-        &user_buffers.iter().collect::<Vec<_>>(),
-    )
+    SweepCore::new(ctx, kernel, ctx.pipelines_for(kernel), shape, &user_buffers.iter().collect::<Vec<_>>())
 }
 
 fn execute(
     ctx: &GpuContext,
     kernel: &Kernel,
-    job: &SweepJob<'_>,
+    shape: &SweepShape<'_>,
+    inputs: &[BindingInput<'_>],
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
-    let core = core_for(ctx, kernel, job);
-    let shape = job.shape();
+    let core = core_with(ctx, kernel, shape, inputs);
     let mut batches = Vec::new();
     let mut finish_ms = None;
     let mut wall_timed = false;
-    let total = job.patterns.len() as u32;
-    for (index, batch) in job.plan.batches.iter().enumerate() {
-        let last = index + 1 == job.plan.batches.len();
+    let total = shape.patterns.len() as u32;
+    for (index, batch) in shape.plan.batches.iter().enumerate() {
+        let last = index + 1 == shape.plan.batches.len();
         // One submission per batch: its timestamps are read before the next batch starts.
-        let resources = core.batch(ctx, kernel, &shape, (index, index == 0), total)?;
+        let resources = core.batch(ctx, kernel, shape, (index, index == 0), total)?;
         let passes = core.passes(last);
         let (encoder, timer) = core.encode_batch(ctx, &resources, last);
         let times = submit_timed(ctx, encoder, timer.as_ref())?;
@@ -433,22 +525,30 @@ fn execute(
             0,
         ));
         wall_timed = timer.is_none();
-        ctx.batch_done(index + 1, job.plan.batches.len());
+        ctx.batch_done(index + 1, shape.plan.batches.len());
     }
     let timing = if wall_timed { Timing::Wall } else { Timing::Timestamps };
-    finalize(ctx, kernel, job, &core.buffers.output, (batches, core.chunks.len()), (finish_ms, timing), start)
+    finalize(
+        ctx,
+        kernel,
+        shape,
+        &core.buffers.output,
+        (batches, core.chunks.len()),
+        (finish_ms, timing),
+        start,
+    )
 }
 
 pub(crate) fn finalize(
     ctx: &GpuContext,
     kernel: &Kernel,
-    job: &SweepJob<'_>,
+    shape: &SweepShape<'_>,
     output: &wgpu::Buffer,
     (batches, cell_chunks): (Vec<BatchReport>, usize),
     (finish_ms, timing): (Option<f64>, Timing),
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
-    let bytes = job.grid.len() as u64 * kernel.output_bytes;
+    let bytes = shape.grid.len() as u64 * kernel.output_bytes;
     let mut data = read_back(ctx, output, output.size())?;
     data.truncate(bytes as usize);
     let gpu_ms = batches
@@ -464,11 +564,11 @@ pub(crate) fn finalize(
             Mode::TwoPass => "two-pass",
             Mode::Direct => "direct",
         },
-        dim: job.grid.dim(),
-        grid: job.grid.dims().to_vec(),
-        directions: job.patterns.len(),
-        rays: job.patterns.iter().map(|p| p.rays().len() as u64).sum(),
-        samples: job.patterns.iter().map(|p| p.samples()).sum(),
+        dim: shape.grid.dim(),
+        grid: shape.grid.dims().to_vec(),
+        directions: shape.patterns.len(),
+        rays: shape.patterns.iter().map(|p| p.rays().len() as u64).sum(),
+        samples: shape.patterns.iter().map(|p| p.samples()).sum(),
         segment_steps: kernel.options.segment_steps,
         batches,
         cell_chunks,

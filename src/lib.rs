@@ -19,7 +19,9 @@ pub mod spread;
 
 pub use context::{AdapterSummary, BatchObserver, GpuContext};
 pub use error::RuntimeError;
-pub use executor::{RunOutput, RunReport, SweepJob, run};
+pub use executor::{
+    BindingInput, RunOutput, RunReport, SweepJob, UploadedBinding, run, run_with, upload_binding,
+};
 pub use linesweep_core as core;
 pub use linesweep_wgsl as wgsl;
 pub use prepared::{PreparedSweep, SweepPipelines, SweepShape, TimestampSpan};

@@ -164,7 +164,7 @@ fn spread(
     let mut out = finalize(
         ctx,
         kernel,
-        job,
+        &shape,
         &core.buffers.output,
         (batches, core.chunks.len()),
         (None, timing),

@@ -99,6 +99,23 @@ fn full_stacks_match_the_cpu_twin() {
     }
 }
 
+/// A depth map uploaded once serves sweeps with other parameters, and a copy of another size
+/// is refused.
+#[test]
+fn an_uploaded_depth_map_serves_later_sweeps() {
+    let Some(ctx) = common::gpu() else { return };
+    let depth = builtin_scene(64, 48);
+    let upload = linesweep::apps::ao::upload_depth(&ctx, &depth);
+    for p in [params(Estimator::Integral, 8), params(Estimator::Largest, 12)] {
+        let fresh = sweep(&ctx, &depth, &p).unwrap().ao;
+        let reused = linesweep::apps::ao::sweep_uploaded(&ctx, &depth, &upload, &p).unwrap().ao;
+        assert!(max_error(&fresh, &reused) < 1e-6, "{}", max_error(&fresh, &reused));
+    }
+    let other = builtin_scene(32, 48);
+    let err = linesweep::apps::ao::sweep_uploaded(&ctx, &other, &upload, &params(Estimator::Integral, 8));
+    assert!(matches!(err, Err(linesweep::apps::ao::AoError::Input(_))));
+}
+
 #[test]
 fn gpu_brute_matches_cpu_brute() {
     let Some(ctx) = common::gpu() else { return };

@@ -9,8 +9,9 @@ use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
-    directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu, sweep_spread,
+    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, DepthUpload, Estimator, Falloff,
+    NormalMap, directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu,
+    sweep_spread, sweep_uploaded, upload_depth,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -290,6 +291,18 @@ fn depth_key(path: &Path, depth_scale: Option<f32>) -> InputKey {
     InputKey::new("ao depth", path, format!("{depth_scale:?}"))
 }
 
+/// The key of the depth map's copy on the GPU, kept for later sweeps of the same file.
+fn depth_upload_key(path: &Path, depth_scale: Option<f32>) -> InputKey {
+    InputKey::derived_from("gpu depth", path, format!("{depth_scale:?}"))
+}
+
+/// The depth file of a job whose GPU sweep can read an uploaded copy (one device, a file).
+fn uploadable_depth(args: &AoArgs) -> Option<&Path> {
+    let gpu_sweep =
+        args.method == MethodArg::Sweep && !args.cpu && args.adapters.is_none() && args.env.is_none();
+    args.input.as_deref().filter(|_| gpu_sweep)
+}
+
 fn env_key(path: &Path) -> InputKey {
     InputKey::new("ao environment", path, "")
 }
@@ -371,8 +384,9 @@ impl AoArgs {
     /// The decoded inputs this job reads (for the batch's input cache).
     pub(crate) fn input_keys(&self) -> Vec<InputKey> {
         let depth = self.input.iter().map(|p| depth_key(p, self.depth_scale));
+        let upload = uploadable_depth(self).map(|p| depth_upload_key(p, self.depth_scale));
         let normals = self.normals.iter().map(|p| normals_key(p));
-        depth.chain(self.env.iter().map(|p| env_key(p))).chain(normals).collect()
+        depth.chain(self.env.iter().map(|p| env_key(p))).chain(normals).chain(upload).collect()
     }
 
     /// The files this job writes.
@@ -415,6 +429,22 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         Some(spec) => Some(sweep_spread(session.devices(spec)?, &depth, &p)?),
         None => None,
     };
+    // A depth file that other jobs of the batch sweep too is uploaded once and kept.
+    let mut reused = Vec::new();
+    let upload = match uploadable_depth(args) {
+        Some(path) => {
+            let key = depth_upload_key(path, args.depth_scale);
+            let (ctx, inputs) = session.gpu_and_inputs()?;
+            match inputs.cached::<DepthUpload>(&key) {
+                Some(kept) => {
+                    reused.push(format!("gpu-depth:{}", key.path().display()));
+                    Some(kept)
+                }
+                None => Some(inputs.get(key, || Ok(upload_depth(ctx, &depth)))?),
+            }
+        }
+        None => None,
+    };
     let ctx = if args.cpu { None } else { Some(session.gpu()?) };
     let (ao, run_report, method_ms) = match (args.method, ctx) {
         (MethodArg::Sweep, Some(_)) if spread.is_some() => {
@@ -423,7 +453,10 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
             (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms)
         }
         (MethodArg::Sweep, Some(ctx)) => {
-            let out = sweep(ctx, &depth, &p)?;
+            let out = match &upload {
+                Some(u) => sweep_uploaded(ctx, &depth, u, &p)?,
+                None => sweep(ctx, &depth, &p)?,
+            };
             let ms = out.report.gpu_ms;
             (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms)
         }
@@ -477,6 +510,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "mean_obscurance": mean,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),
+        "reused": reused,
     }))
 }
 

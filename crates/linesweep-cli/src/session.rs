@@ -35,6 +35,12 @@ impl InputKey {
         Self { derived: true, ..Self::new(kind, path, "") }
     }
 
+    /// The key of work derived from the input `path` decoded with options `variant` (`kind`,
+    /// e.g. `"gpu depth"`): dropped with its input like [`InputKey::derived`].
+    pub(crate) fn derived_from(kind: &'static str, path: &Path, variant: impl Into<String>) -> Self {
+        Self { derived: true, ..Self::new(kind, path, variant) }
+    }
+
     /// Whether this is derived work rather than a decoded input.
     pub(crate) fn is_derived(&self) -> bool {
         self.derived
@@ -137,6 +143,16 @@ impl Session {
             })
             .as_ref()
             .map_err(Failure::clone)
+    }
+
+    /// The GPU context (opened on first use, see [`Session::gpu`]) together with the input
+    /// cache, for work on the device that the cache keeps (an uploaded depth map).
+    pub(crate) fn gpu_and_inputs(&mut self) -> Result<(&GpuContext, &mut InputCache), Failure> {
+        self.gpu()?;
+        match &self.gpu {
+            Some(Ok(ctx)) => Ok((ctx, &mut self.inputs)),
+            _ => unreachable!("opened above"),
+        }
     }
 
     /// Has `observer` told about every batch the session's devices finish (a progress bar

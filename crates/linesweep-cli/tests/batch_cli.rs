@@ -1,6 +1,7 @@
 //! `lscli batch` as a user runs it: a manifest with a failing job (reported, the others still
 //! run, exit code 2), inputs read once for two jobs, a mesh's BVH built once for jobs at two
-//! resolutions (and dropped when a job rewrites the mesh), `--skip-existing` resuming,
+//! resolutions (and dropped when a job rewrites the mesh), a depth map uploaded once for three
+//! AO jobs, `--skip-existing` resuming,
 //! `--shard` slicing, and one-line exit-2 errors for a bad manifest or shard.
 
 use std::path::{Path, PathBuf};
@@ -416,4 +417,61 @@ fn a_job_that_rewrites_the_mesh_makes_later_jobs_read_it_again() {
     let job = &r["jobs"][2];
     assert!(strings(&job["reused"]).is_empty(), "{job}");
     assert!(job["error"].as_str().unwrap().contains("mesh.npy"), "the rewritten file was read: {job}");
+}
+
+#[test]
+fn jobs_on_one_depth_map_upload_it_once_and_match_separate_runs() {
+    let d = dir("depth-reuse");
+    let depth = linesweep::apps::ao::scene::builtin_scene(48, 32);
+    write_raster(
+        &d.join("depth.npy"),
+        &Raster::new(48, 32, 1, depth.depth).unwrap(),
+        &WriteOptions::default(),
+    )
+    .unwrap();
+    let cases = [("integral", "integral", 8), ("largest", "largest", 8), ("d16", "integral", 16)];
+    let jobs: Vec<Value> = cases
+        .iter()
+        .map(|(name, estimator, directions)| {
+            json!({ "name": name, "app": "ao", "inputs": { "input": "depth.npy" },
+                    "params": { "estimator": estimator, "directions": directions }, "out": format!("{name}.npy") })
+        })
+        .collect();
+    let out = run_manifest(&d, &Value::Array(jobs));
+    let err = stderr(&out);
+    if !out.status.success()
+        && !std::env::var("CI").is_ok_and(|v| v == "true")
+        && err.contains("no GPU adapter")
+    {
+        eprintln!("skipping: {err}");
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let canonical = std::fs::canonicalize(d.join("depth.npy")).unwrap().display().to_string();
+    assert!(strings(&r["jobs"][0]["reused"]).is_empty(), "{}", r["jobs"][0]);
+    for job in 1..3 {
+        assert_eq!(
+            strings(&r["jobs"][job]["reused"]),
+            [format!("gpu-depth:{canonical}")],
+            "{}",
+            r["jobs"][job]
+        );
+    }
+    for (name, estimator, directions) in cases {
+        let alone = d.join(format!("{name}_alone.npy"));
+        let directions = directions.to_string();
+        let depth = d.join("depth.npy");
+        let args = ["ao", depth.to_str().unwrap(), "--estimator", estimator, "--directions", &directions];
+        let out = lscli(&[&args[..], &["--out", alone.to_str().unwrap()]].concat());
+        assert!(out.status.success(), "{}", stderr(&out));
+        // Direct accumulation adds with float atomics in no fixed order: equal to rounding.
+        let read = |p: &Path| linesweep::io::read_raster(p).unwrap().data;
+        let (batch, alone) = (read(&d.join(format!("{name}.npy"))), read(&alone));
+        let worst = batch.iter().zip(&alone).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(
+            batch.len() == alone.len() && worst < 1e-6,
+            "{name}: the batch's AO differs from a run alone by {worst}"
+        );
+    }
 }

@@ -44,7 +44,8 @@ use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish};
 
 use crate::context::{AdapterSummary, GpuContext};
 use crate::error::RuntimeError;
-use crate::executor::{RunReport, SweepJob, run};
+use crate::executor::{BindingInput, RunReport, SweepJob, UploadedBinding, run, run_with, upload_binding};
+use crate::prepared::SweepShape;
 
 /// Largest occluder stack the kernels hold (entries per ray). On an NVIDIA H100 (driver
 /// 580.159) kernels with 1024-entry stacks (16 KiB per thread) could not run: the sweep's
@@ -432,12 +433,60 @@ fn condenser_inputs<'a>(depth: &'a DepthMap, tangents: Option<&'a Tangents>) -> 
 
 /// Line-sweep AO on the GPU.
 pub fn sweep(ctx: &GpuContext, depth: &DepthMap, params: &AoParams) -> Result<AoOutput, AoError> {
+    sweep_on(ctx, depth, None, params)
+}
+
+/// A depth map's copy on one device ([`upload_depth`]), for sweeps of the same depth map with
+/// other parameters ([`sweep_uploaded`]) that skip the upload.
+#[derive(Debug, Clone)]
+pub struct DepthUpload {
+    binding: UploadedBinding,
+    size: (u32, u32),
+}
+
+/// Uploads `depth` to `ctx` as the sweep kernels read it.
+pub fn upload_depth(ctx: &GpuContext, depth: &DepthMap) -> DepthUpload {
+    let binding = sweep::depth_binding(depth.depth.len(), ctx.plan_limits().max_binding_bytes);
+    DepthUpload {
+        binding: upload_binding(ctx, &binding, bytemuck::cast_slice(&depth.depth)),
+        size: (depth.width, depth.height),
+    }
+}
+
+/// [`sweep()`] of `depth` reading its copy `upload` on `ctx` (made by [`upload_depth`] from
+/// this depth map on this device) instead of uploading it again.
+pub fn sweep_uploaded(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    upload: &DepthUpload,
+    params: &AoParams,
+) -> Result<AoOutput, AoError> {
+    if upload.size != (depth.width, depth.height) {
+        return Err(AoError::Input(format!(
+            "the uploaded depth map is {}x{}, the depth map {}x{}",
+            upload.size.0, upload.size.1, depth.width, depth.height
+        )));
+    }
+    sweep_on(ctx, depth, Some(upload), params)
+}
+
+fn sweep_on(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    upload: Option<&DepthUpload>,
+    params: &AoParams,
+) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
     let tangents = Tangents::for_patterns(depth, params, &patterns)?;
     let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
-    let inputs = condenser_inputs(depth, tangents.as_ref());
-    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+    let bytes = condenser_inputs(depth, tangents.as_ref());
+    let mut inputs: Vec<BindingInput> = bytes.iter().map(|b| BindingInput::Bytes(b)).collect();
+    if let Some(u) = upload {
+        inputs[0] = BindingInput::Uploaded(&u.binding);
+    }
+    let shape = SweepShape { grid: &grid, patterns: &patterns, plan: &plan };
+    let out = run_with(ctx, &k, &shape, &inputs)?;
     Ok(AoOutput { ao: out.values_f32(), report: out.report })
 }
 

@@ -269,6 +269,12 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
 (*state).occlusion = occlusion;
 stack_push(state, sample);"#;
 
+/// The depth map's binding of the AO kernels: `pixels` f32 depths in buffers of at most
+/// `max_binding_bytes`.
+pub fn depth_binding(pixels: usize, max_binding_bytes: u64) -> Binding {
+    Binding::read_chunked_for("depth", WgslType::F32, pixels as u64, max_binding_bytes)
+}
+
 impl Condenser for ObscuranceCondenser<'_> {
     fn name(&self) -> &str {
         "ObscuranceCondenser"
@@ -310,12 +316,7 @@ impl Condenser for ObscuranceCondenser<'_> {
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
-        let mut bindings = vec![Binding::read_chunked_for(
-            "depth",
-            WgslType::F32,
-            self.depth.len() as u64,
-            self.max_binding_bytes,
-        )];
+        let mut bindings = vec![depth_binding(self.depth.len(), self.max_binding_bytes)];
         if self.tangents.is_some() {
             let pixels = self.depth.len() as u64;
             bindings.push(Binding::read_chunked_for(
