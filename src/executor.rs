@@ -452,13 +452,11 @@ fn validate_inputs(
 /// The byte ranges of the buffers of one user binding holding `len` bytes: the whole input, or
 /// one range per chunk of a chunked binding (empty past the end of the data).
 fn chunk_ranges(len: usize, binding: &Binding) -> Vec<Range<usize>> {
-    match &binding.chunking {
-        None => vec![0..len],
-        Some(c) => {
-            let chunk = c.elements_per_chunk as usize * stride_of(&c.element) as usize;
-            (0..c.chunks as usize).map(|i| (i * chunk).min(len)..((i + 1) * chunk).min(len)).collect()
-        }
-    }
+    let (chunk, chunks) = match &binding.chunking {
+        None => (len, 1),
+        Some(c) => (c.elements_per_chunk as usize * stride_of(&c.element) as usize, c.chunks as usize),
+    };
+    (0..chunks).map(|i| (i * chunk).min(len)..((i + 1) * chunk).min(len)).collect()
 }
 
 /// The buffers' contents of one user binding (see [`chunk_ranges`]).
