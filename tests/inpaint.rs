@@ -97,3 +97,22 @@ fn error_falls_as_directions_grow() {
     println!("two-sided RMSE at 4/8/16/32/64/128 directions: {rmse:?}");
     assert!(rmse.windows(2).all(|w| w[1] < w[0]), "{rmse:?}");
 }
+
+/// Inputs uploaded once serve inpaintings with other parameters, and an upload of another
+/// image size is refused.
+#[test]
+fn uploaded_inputs_serve_later_inpaintings() {
+    let Some(ctx) = common::gpu() else { return };
+    let (image, mask) = builtin_scene(48, 40);
+    let upload = linesweep::apps::inpaint::upload(&ctx, &image, &mask).unwrap();
+    for weight in [Weight::TwoSided, Weight::Uniform] {
+        let p = InpaintParams { directions: 8, weight, ..Default::default() };
+        let fresh = inpaint(&ctx, &image, &mask, &p).unwrap().image;
+        let reused =
+            linesweep::apps::inpaint::inpaint_uploaded(&ctx, &image, &mask, &upload, &p).unwrap().image;
+        assert_eq!(fresh.data, reused.data, "{weight:?}");
+    }
+    let (other, other_mask) = builtin_scene(40, 40);
+    let p = InpaintParams::default();
+    assert!(linesweep::apps::inpaint::inpaint_uploaded(&ctx, &other, &other_mask, &upload, &p).is_err());
+}

@@ -9,7 +9,10 @@ use clap::{Args, ValueEnum};
 use linesweep::GpuContext;
 use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
 use linesweep::apps::inpaint::scene::builtin_scene;
-use linesweep::apps::inpaint::{InpaintError, InpaintParams, Mask, Weight, compare, inpaint, inpaint_cpu};
+use linesweep::apps::inpaint::{
+    InpaintError, InpaintParams, InpaintUpload, Mask, Weight, compare, inpaint, inpaint_cpu,
+    inpaint_uploaded, upload,
+};
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -120,6 +123,19 @@ fn raster_key(path: &Path) -> InputKey {
     InputKey::new("raster", path, "")
 }
 
+/// The key of the sweep inputs of a GPU job's image (and mask file) uploaded to the device,
+/// kept for later jobs on the same files.
+fn upload_key(args: &InpaintArgs) -> Option<InputKey> {
+    let gpu_sweep = args.method == MethodArg::Sweep && !args.cpu;
+    match (&args.input, &args.mask) {
+        (Some(input), Some(mask)) if gpu_sweep => {
+            Some(InputKey::derived_from_both("gpu inpaint", input, mask))
+        }
+        (Some(input), None) if gpu_sweep => Some(InputKey::derived("gpu inpaint", input)),
+        _ => None,
+    }
+}
+
 /// The image, its mask and where the mask came from.
 fn load(args: &InpaintArgs, inputs: &mut InputCache) -> Result<(Raster, Mask, String), Failure> {
     let mut read = |p: &Path| {
@@ -149,7 +165,12 @@ fn load(args: &InpaintArgs, inputs: &mut InputCache) -> Result<(Raster, Mask, St
 impl InpaintArgs {
     /// The decoded inputs this job reads (for the batch's input cache).
     pub(crate) fn input_keys(&self) -> Vec<InputKey> {
-        [&self.input, &self.mask].into_iter().flatten().map(|p| raster_key(p)).collect()
+        [&self.input, &self.mask]
+            .into_iter()
+            .flatten()
+            .map(|p| raster_key(p))
+            .chain(upload_key(self))
+            .collect()
     }
 
     /// The files this job writes.
@@ -194,11 +215,29 @@ pub(crate) fn execute(args: &InpaintArgs, session: &mut Session) -> Result<Value
     let p = params(args)?;
     let options = LaplaceOptions { tolerance: args.tolerance, ..Default::default() };
     let (image, mask, mask_source) = load(args, &mut session.inputs)?;
+    // Image and mask files that other jobs of the batch inpaint too are uploaded once and kept.
+    let mut reused = Vec::new();
+    let upload = match upload_key(args) {
+        Some(key) => {
+            let (ctx, inputs) = session.gpu_and_inputs()?;
+            match inputs.cached::<InpaintUpload>(&key) {
+                Some(kept) => {
+                    reused.push(format!("gpu-inputs:{}", key.path().display()));
+                    Some(kept)
+                }
+                None => Some(inputs.get(key, || Ok(upload(ctx, &image, &mask)?))?),
+            }
+        }
+        None => None,
+    };
     let gpu = args.method == MethodArg::Sweep && !args.cpu;
     let ctx: Option<&GpuContext> = if gpu { Some(session.gpu()?) } else { None };
     let (result, sweep_report, laplace_report) = match (args.method, ctx) {
         (MethodArg::Sweep, Some(ctx)) => {
-            let out = inpaint(ctx, &image, &mask, &p)?;
+            let out = match &upload {
+                Some(u) => inpaint_uploaded(ctx, &image, &mask, u, &p)?,
+                None => inpaint(ctx, &image, &mask, &p)?,
+            };
             (out.image, Some(out.report), None)
         }
         (MethodArg::Sweep, None) => {
@@ -249,6 +288,7 @@ pub(crate) fn execute(args: &InpaintArgs, session: &mut Session) -> Result<Value
         "compare_laplace": comparison,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),
+        "reused": reused,
     }))
 }
 

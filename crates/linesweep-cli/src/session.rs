@@ -19,6 +19,8 @@ pub(crate) struct InputKey {
     path: PathBuf,
     variant: String,
     derived: bool,
+    /// A second file the derived work comes from (an inpainting mask), dropped with it too.
+    also: Option<PathBuf>,
 }
 
 impl InputKey {
@@ -26,7 +28,7 @@ impl InputKey {
     /// canonical where the file exists, so two spellings of one file share an entry.
     pub(crate) fn new(kind: &'static str, path: &Path, variant: impl Into<String>) -> Self {
         let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-        Self { kind, path, variant: variant.into(), derived: false }
+        Self { kind, path, variant: variant.into(), derived: false, also: None }
     }
 
     /// The key of work derived from the input `path` alone (`kind`, e.g. `"bvh"`): dropped
@@ -39,6 +41,13 @@ impl InputKey {
     /// e.g. `"gpu depth"`): dropped with its input like [`InputKey::derived`].
     pub(crate) fn derived_from(kind: &'static str, path: &Path, variant: impl Into<String>) -> Self {
         Self { derived: true, ..Self::new(kind, path, variant) }
+    }
+
+    /// The key of work derived from two input files (an image and its mask): dropped when
+    /// either is written over.
+    pub(crate) fn derived_from_both(kind: &'static str, path: &Path, also: &Path) -> Self {
+        let also = std::fs::canonicalize(also).unwrap_or_else(|_| also.to_path_buf());
+        Self { also: Some(also), ..Self::derived(kind, path) }
     }
 
     /// Whether this is derived work rather than a decoded input.
@@ -109,7 +118,7 @@ impl InputCache {
     /// Drops every input decoded from `path` (a job has just written that file).
     pub(crate) fn invalidate(&mut self, path: &Path) {
         let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-        self.items.retain(|key, _| key.path != path);
+        self.items.retain(|key, _| key.path != path && key.also.as_ref() != Some(&path));
     }
 
     /// The inputs served from the cache since the last call, in order.

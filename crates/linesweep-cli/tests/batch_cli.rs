@@ -475,3 +475,51 @@ fn jobs_on_one_depth_map_upload_it_once_and_match_separate_runs() {
         );
     }
 }
+
+#[test]
+fn jobs_on_one_image_and_mask_upload_them_once_and_match_separate_runs() {
+    let d = dir("inpaint-reuse");
+    image_and_mask(&d);
+    let files = json!({ "input": "image.png", "mask": "mask.png" });
+    let cases = [("two-sided", "two-sided", 8), ("uniform", "uniform", 8), ("d16", "two-sided", 16)];
+    let jobs: Vec<Value> = cases
+        .iter()
+        .map(|(name, weight, directions)| {
+            json!({ "name": name, "app": "inpaint", "inputs": files,
+                    "params": { "weight": weight, "directions": directions }, "out": format!("{name}.npy") })
+        })
+        .collect();
+    let out = run_manifest(&d, &Value::Array(jobs));
+    let err = stderr(&out);
+    if !out.status.success()
+        && !std::env::var("CI").is_ok_and(|v| v == "true")
+        && err.contains("no GPU adapter")
+    {
+        eprintln!("skipping: {err}");
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let canonical = std::fs::canonicalize(d.join("image.png")).unwrap().display().to_string();
+    assert!(strings(&r["jobs"][0]["reused"]).is_empty(), "{}", r["jobs"][0]);
+    for job in 1..3 {
+        assert_eq!(
+            strings(&r["jobs"][job]["reused"]),
+            [format!("gpu-inputs:{canonical}")],
+            "{}",
+            r["jobs"][job]
+        );
+    }
+    let (image, mask) = (d.join("image.png"), d.join("mask.png"));
+    for (name, weight, directions) in cases {
+        let alone = d.join(format!("{name}_alone.npy"));
+        let directions = directions.to_string();
+        let files = ["inpaint", image.to_str().unwrap(), "--mask", mask.to_str().unwrap()];
+        let options = ["--weight", weight, "--directions", &directions, "--out", alone.to_str().unwrap()];
+        let out = lscli(&[&files[..], &options[..]].concat());
+        assert!(out.status.success(), "{}", stderr(&out));
+        let read = |p: &Path| linesweep::io::read_raster(p).unwrap().data;
+        let (batch, alone) = (read(&d.join(format!("{name}.npy"))), read(&alone));
+        assert!(batch == alone, "{name}: the batch's inpainting differs from a run alone");
+    }
+}

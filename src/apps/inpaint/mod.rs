@@ -41,8 +41,8 @@ use linesweep_core::cpu::run_two_pass;
 use linesweep_core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
 use linesweep_core::plan::{PlanLimits, SweepPlan};
 use linesweep_core::{DirectionSet, SweepError};
-use linesweep_wgsl::CodegenError;
 use linesweep_wgsl::kernel::{self, KernelOptions};
+use linesweep_wgsl::{Accumulator, CodegenError, Condenser};
 use serde::Serialize;
 use thiserror::Error;
 
@@ -52,8 +52,9 @@ use sweep::{HitMean, LastKnown};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::executor::{RunReport, SweepJob, run};
+use crate::executor::{BindingInput, RunReport, UploadedBinding, run_with, upload_binding};
 use crate::io::Raster;
+use crate::prepared::SweepShape;
 
 /// Most channels one gather handles (its output is a `vec4<f32>` per pixel).
 pub const CHANNELS_PER_RUN: usize = 4;
@@ -305,6 +306,71 @@ pub fn inpaint(
     mask: &Mask,
     params: &InpaintParams,
 ) -> Result<InpaintOutput, InpaintError> {
+    inpaint_on(ctx, image, mask, None, params)
+}
+
+/// An image and mask's sweep inputs (the known cells' bits and the colours of each group of
+/// four channels) on one device ([`upload`]), for inpaintings of the same image and mask with
+/// other parameters ([`inpaint_uploaded`]) that skip the upload.
+#[derive(Debug, Clone)]
+pub struct InpaintUpload {
+    size: (u32, u32, u32),
+    /// The known bits and one colour binding per channel group; `None` with nothing to fill.
+    inputs: Option<(UploadedBinding, Vec<UploadedBinding>)>,
+}
+
+/// Uploads the sweep inputs of `image` and `mask` to `ctx`.
+pub fn upload(ctx: &GpuContext, image: &Raster, mask: &Mask) -> Result<InpaintUpload, InpaintError> {
+    let size = (image.width, image.height, image.channels);
+    let Some(p) = problem(image, mask)? else {
+        return Ok(InpaintUpload { size, inputs: None });
+    };
+    let device = ctx.plan_limits().max_binding_bytes;
+    let known_bits = p.known_bits();
+    let condenser = LastKnown { known_bits: &known_bits };
+    let known = upload_binding(ctx, &condenser.bindings()[0], bytemuck::cast_slice(&known_bits));
+    let colours = (0..p.channels)
+        .step_by(CHANNELS_PER_RUN)
+        .map(|first| {
+            let colours = p.channel_group(first, CHANNELS_PER_RUN.min(p.channels - first));
+            let accumulator = HitMean {
+                weight: Weight::Uniform,
+                colours: &colours,
+                width: p.width(),
+                known: condenser.clone(),
+                max_binding_bytes: device,
+            };
+            upload_binding(ctx, &accumulator.bindings()[0], bytemuck::cast_slice(&colours))
+        })
+        .collect();
+    Ok(InpaintUpload { size, inputs: Some((known, colours)) })
+}
+
+/// [`inpaint`] reading the sweep inputs `upload` (made by [`upload`] from this image and mask
+/// on this device) instead of uploading them again.
+pub fn inpaint_uploaded(
+    ctx: &GpuContext,
+    image: &Raster,
+    mask: &Mask,
+    upload: &InpaintUpload,
+    params: &InpaintParams,
+) -> Result<InpaintOutput, InpaintError> {
+    if upload.size != (image.width, image.height, image.channels) {
+        return Err(InpaintError::Input(format!(
+            "the upload was made from a {}x{} image of {} channels, this one is {}x{} of {}",
+            upload.size.0, upload.size.1, upload.size.2, image.width, image.height, image.channels
+        )));
+    }
+    inpaint_on(ctx, image, mask, Some(upload), params)
+}
+
+fn inpaint_on(
+    ctx: &GpuContext,
+    image: &Raster,
+    mask: &Mask,
+    upload: Option<&InpaintUpload>,
+    params: &InpaintParams,
+) -> Result<InpaintOutput, InpaintError> {
     let start = std::time::Instant::now();
     params.validate()?;
     let Some(p) = problem(image, mask)? else {
@@ -329,9 +395,17 @@ pub fn inpaint(
         };
         let k = kernel::two_pass(KernelOptions::new(2), &condenser, &accumulator)?;
         let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, limits)?;
-        let inputs: [&[u8]; 2] = [bytemuck::cast_slice(&known_bits), bytemuck::cast_slice(&colours)];
-        let out =
-            run(ctx, &k, &SweepJob { grid: &p.grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+        let inputs = match upload.and_then(|u| u.inputs.as_ref()) {
+            Some((known, colours)) => {
+                [BindingInput::Uploaded(known), BindingInput::Uploaded(&colours[first / CHANNELS_PER_RUN])]
+            }
+            None => [
+                BindingInput::Bytes(bytemuck::cast_slice(&known_bits)),
+                BindingInput::Bytes(bytemuck::cast_slice(&colours)),
+            ],
+        };
+        let shape = SweepShape { grid: &p.grid, patterns: &patterns, plan: &plan };
+        let out = run_with(ctx, &k, &shape, &inputs)?;
         let values = out.values_f32().chunks_exact(4).map(|v| [v[0], v[1], v[2], v[3]]).collect();
         runs.push(out.report);
         Ok(values)
