@@ -1,7 +1,11 @@
 //! Ambient obscurance: GPU sweep vs its CPU twin, sweep vs brute force, analytic cases and
 //! convergence against the 256-azimuth brute-force reference.
 
+#[path = "common/ao_errors.rs"]
+mod ao_errors;
 mod common;
+
+use ao_errors::{max_error, rmse};
 
 use linesweep::apps::ao::brute::{brute, brute_along_patterns_cpu, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::scene::builtin_scene;
@@ -9,22 +13,6 @@ use linesweep::apps::ao::{
     AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, pattern_azimuths, patterns,
     sweep, sweep_cpu,
 };
-
-fn rmse(a: &[f32], b: &[f32]) -> f64 {
-    let (sum, n) = a
-        .iter()
-        .zip(b)
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .fold((0.0, 0usize), |(s, n), (x, y)| (s + ((x - y) as f64).powi(2), n + 1));
-    (sum / n.max(1) as f64).sqrt()
-}
-
-fn max_error(a: &[f32], b: &[f32]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| if x.is_nan() && y.is_nan() { 0.0 } else { ((x - y) as f64).abs() })
-        .fold(0.0, f64::max)
-}
 
 fn params(estimator: Estimator, directions: usize) -> AoParams {
     AoParams { estimator, directions, ..Default::default() }

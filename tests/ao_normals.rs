@@ -3,7 +3,11 @@
 //! stack against the unpruned walk over the same samples where tangents point down, GPU vs
 //! CPU twin, sweep vs brute force, and bad normal maps.
 
+#[path = "common/ao_errors.rs"]
+mod ao_errors;
 mod common;
+
+use ao_errors::{max_error, rmse};
 
 use std::sync::Arc;
 
@@ -16,27 +20,6 @@ use linesweep::apps::ao::{
     normals_from_depth, pattern_azimuths, patterns, sweep, sweep_cpu,
 };
 use linesweep::io::Raster;
-
-fn rmse(a: &[f32], b: &[f32]) -> f64 {
-    let (sum, n) = a
-        .iter()
-        .zip(b)
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .fold((0.0, 0usize), |(s, n), (x, y)| (s + ((x - y) as f64).powi(2), n + 1));
-    (sum / n.max(1) as f64).sqrt()
-}
-
-/// Largest |a - b|; NaN on one side only counts as infinite.
-fn max_error(a: &[f32], b: &[f32]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| match (x.is_nan(), y.is_nan()) {
-            (true, true) => 0.0,
-            (false, false) => ((x - y) as f64).abs(),
-            _ => f64::INFINITY,
-        })
-        .fold(0.0, f64::max)
-}
 
 /// `depth = 100 - gx x - gy y` (pixel centres, one world unit per pixel) and its exact normal
 /// `(-gx, -gy, 1)` normalised: the height `H = -depth` rises by `gx` per pixel along x.

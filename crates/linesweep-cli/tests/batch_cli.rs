@@ -419,6 +419,34 @@ fn a_job_that_rewrites_the_mesh_makes_later_jobs_read_it_again() {
     assert!(job["error"].as_str().unwrap().contains("mesh.npy"), "the rewritten file was read: {job}");
 }
 
+/// Runs `jobs` in `d` (skipped without an adapter outside CI) and checks that the first job
+/// uploads `file` and every later one reuses it as `what:PATH`; the jobs report.
+fn run_reusing(d: &Path, jobs: Vec<Value>, file: &str, what: &str) -> Option<Value> {
+    let out = run_manifest(d, &Value::Array(jobs));
+    let err = stderr(&out);
+    if !out.status.success()
+        && !std::env::var("CI").is_ok_and(|v| v == "true")
+        && err.contains("no GPU adapter")
+    {
+        eprintln!("skipping: {err}");
+        return None;
+    }
+    assert!(out.status.success(), "{err}");
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let canonical = std::fs::canonicalize(d.join(file)).unwrap().display().to_string();
+    let jobs = r["jobs"].as_array().unwrap();
+    assert!(strings(&jobs[0]["reused"]).is_empty(), "{}", jobs[0]);
+    for job in &jobs[1..] {
+        assert_eq!(strings(&job["reused"]), [format!("{what}:{canonical}")], "{job}");
+    }
+    Some(r)
+}
+
+/// The f32 values of an NPY output.
+fn npy_values(path: &Path) -> Vec<f32> {
+    linesweep::io::read_raster(path).unwrap().data
+}
+
 #[test]
 fn jobs_on_one_depth_map_upload_it_once_and_match_separate_runs() {
     let d = dir("depth-reuse");
@@ -437,26 +465,8 @@ fn jobs_on_one_depth_map_upload_it_once_and_match_separate_runs() {
                     "params": { "estimator": estimator, "directions": directions }, "out": format!("{name}.npy") })
         })
         .collect();
-    let out = run_manifest(&d, &Value::Array(jobs));
-    let err = stderr(&out);
-    if !out.status.success()
-        && !std::env::var("CI").is_ok_and(|v| v == "true")
-        && err.contains("no GPU adapter")
-    {
-        eprintln!("skipping: {err}");
+    if run_reusing(&d, jobs, "depth.npy", "gpu-depth").is_none() {
         return;
-    }
-    assert!(out.status.success(), "{err}");
-    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let canonical = std::fs::canonicalize(d.join("depth.npy")).unwrap().display().to_string();
-    assert!(strings(&r["jobs"][0]["reused"]).is_empty(), "{}", r["jobs"][0]);
-    for job in 1..3 {
-        assert_eq!(
-            strings(&r["jobs"][job]["reused"]),
-            [format!("gpu-depth:{canonical}")],
-            "{}",
-            r["jobs"][job]
-        );
     }
     for (name, estimator, directions) in cases {
         let alone = d.join(format!("{name}_alone.npy"));
@@ -466,8 +476,7 @@ fn jobs_on_one_depth_map_upload_it_once_and_match_separate_runs() {
         let out = lscli(&[&args[..], &["--out", alone.to_str().unwrap()]].concat());
         assert!(out.status.success(), "{}", stderr(&out));
         // Direct accumulation adds with float atomics in no fixed order: equal to rounding.
-        let read = |p: &Path| linesweep::io::read_raster(p).unwrap().data;
-        let (batch, alone) = (read(&d.join(format!("{name}.npy"))), read(&alone));
+        let (batch, alone) = (npy_values(&d.join(format!("{name}.npy"))), npy_values(&alone));
         let worst = batch.iter().zip(&alone).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
         assert!(
             batch.len() == alone.len() && worst < 1e-6,
@@ -489,26 +498,8 @@ fn jobs_on_one_image_and_mask_upload_them_once_and_match_separate_runs() {
                     "params": { "weight": weight, "directions": directions }, "out": format!("{name}.npy") })
         })
         .collect();
-    let out = run_manifest(&d, &Value::Array(jobs));
-    let err = stderr(&out);
-    if !out.status.success()
-        && !std::env::var("CI").is_ok_and(|v| v == "true")
-        && err.contains("no GPU adapter")
-    {
-        eprintln!("skipping: {err}");
+    if run_reusing(&d, jobs, "image.png", "gpu-inputs").is_none() {
         return;
-    }
-    assert!(out.status.success(), "{err}");
-    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let canonical = std::fs::canonicalize(d.join("image.png")).unwrap().display().to_string();
-    assert!(strings(&r["jobs"][0]["reused"]).is_empty(), "{}", r["jobs"][0]);
-    for job in 1..3 {
-        assert_eq!(
-            strings(&r["jobs"][job]["reused"]),
-            [format!("gpu-inputs:{canonical}")],
-            "{}",
-            r["jobs"][job]
-        );
     }
     let (image, mask) = (d.join("image.png"), d.join("mask.png"));
     for (name, weight, directions) in cases {
@@ -518,8 +509,7 @@ fn jobs_on_one_image_and_mask_upload_them_once_and_match_separate_runs() {
         let options = ["--weight", weight, "--directions", &directions, "--out", alone.to_str().unwrap()];
         let out = lscli(&[&files[..], &options[..]].concat());
         assert!(out.status.success(), "{}", stderr(&out));
-        let read = |p: &Path| linesweep::io::read_raster(p).unwrap().data;
-        let (batch, alone) = (read(&d.join(format!("{name}.npy"))), read(&alone));
+        let (batch, alone) = (npy_values(&d.join(format!("{name}.npy"))), npy_values(&alone));
         assert!(batch == alone, "{name}: the batch's inpainting differs from a run alone");
     }
 }
