@@ -54,8 +54,8 @@ pub const MAX_STACK: u32 = 512;
 
 /// Threads an automatic segment length aims at: fewer than an H100 holds (132 x 2048), but
 /// with fewer warm-ups. At 1920x1080 with 16 directions on an H100, 507-sample segments (2^16
-/// threads) took 9.2 ms against 14.8 ms for 127-sample ones (2^18), and with 16-entry stacks
-/// 512 samples took 2.7 ms, 256 3.0 ms and 128 3.6 ms.
+/// threads) took 9.2 ms against 14.8 ms for 127-sample ones (2^18); on an H200 with 16-entry
+/// stacks, 512 samples took 2.7 ms, 256 3.0 ms and 128 3.6 ms.
 pub const SEGMENT_THREADS: u64 = 1 << 16;
 /// Shortest automatic ray segment in samples: shorter ones spend most of their time warming up.
 pub const MIN_SEGMENT: u32 = 64;
