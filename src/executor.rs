@@ -78,11 +78,9 @@ pub fn upload_binding(ctx: &GpuContext, binding: &Binding, bytes: &[u8]) -> Uplo
     UploadedBinding { buffers, bytes: bytes.len() }
 }
 
-/// One storage buffer holding `part`, padded to whole words.
+/// One storage buffer holding `part` (padded to whole words by [`storage_buffer`]).
 fn upload_part(ctx: &GpuContext, part: &[u8]) -> wgpu::Buffer {
-    let mut padded = part.to_vec();
-    padded.resize(part.len().max(4).div_ceil(4) * 4, 0);
-    storage_buffer(ctx, "user input", &padded)
+    storage_buffer(ctx, "user input", part)
 }
 
 /// Timing and memory of one batch.

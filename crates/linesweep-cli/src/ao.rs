@@ -9,9 +9,9 @@ use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, DepthUpload, Estimator, Falloff,
-    NormalMap, directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu,
-    sweep_spread, sweep_uploaded, upload_depth,
+    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
+    directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu, sweep_spread,
+    sweep_uploaded, upload_depth,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -430,20 +430,14 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         None => None,
     };
     // A depth file that other jobs of the batch sweep too is uploaded once and kept.
-    let mut reused = Vec::new();
-    let upload = match uploadable_depth(args) {
+    let (upload, reused) = match uploadable_depth(args) {
         Some(path) => {
             let key = depth_upload_key(path, args.depth_scale);
-            let (ctx, inputs) = session.gpu_and_inputs()?;
-            match inputs.cached::<DepthUpload>(&key) {
-                Some(kept) => {
-                    reused.push(format!("gpu-depth:{}", key.path().display()));
-                    Some(kept)
-                }
-                None => Some(inputs.get(key, || Ok(upload_depth(ctx, &depth)))?),
-            }
+            let (upload, reused) =
+                session.kept_on_gpu(key, "gpu-depth", |ctx| Ok(upload_depth(ctx, &depth)))?;
+            (Some(upload), reused)
         }
-        None => None,
+        None => (None, None),
     };
     let ctx = if args.cpu { None } else { Some(session.gpu()?) };
     let (ao, run_report, method_ms) = match (args.method, ctx) {
@@ -510,7 +504,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "mean_obscurance": mean,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),
-        "reused": reused,
+        "reused": Vec::from_iter(reused),
     }))
 }
 

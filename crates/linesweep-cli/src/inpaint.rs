@@ -10,8 +10,7 @@ use linesweep::GpuContext;
 use linesweep::apps::inpaint::laplace::{LaplaceOptions, solve};
 use linesweep::apps::inpaint::scene::builtin_scene;
 use linesweep::apps::inpaint::{
-    InpaintError, InpaintParams, InpaintUpload, Mask, Weight, compare, inpaint, inpaint_cpu,
-    inpaint_uploaded, upload,
+    InpaintError, InpaintParams, Mask, Weight, compare, inpaint, inpaint_cpu, inpaint_uploaded, upload,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -216,19 +215,13 @@ pub(crate) fn execute(args: &InpaintArgs, session: &mut Session) -> Result<Value
     let options = LaplaceOptions { tolerance: args.tolerance, ..Default::default() };
     let (image, mask, mask_source) = load(args, &mut session.inputs)?;
     // Image and mask files that other jobs of the batch inpaint too are uploaded once and kept.
-    let mut reused = Vec::new();
-    let upload = match upload_key(args) {
+    let (upload, reused) = match upload_key(args) {
         Some(key) => {
-            let (ctx, inputs) = session.gpu_and_inputs()?;
-            match inputs.cached::<InpaintUpload>(&key) {
-                Some(kept) => {
-                    reused.push(format!("gpu-inputs:{}", key.path().display()));
-                    Some(kept)
-                }
-                None => Some(inputs.get(key, || Ok(upload(ctx, &image, &mask)?))?),
-            }
+            let (upload, reused) =
+                session.kept_on_gpu(key, "gpu-inputs", |ctx| Ok(upload(ctx, &image, &mask)?))?;
+            (Some(upload), reused)
         }
-        None => None,
+        None => (None, None),
     };
     let gpu = args.method == MethodArg::Sweep && !args.cpu;
     let ctx: Option<&GpuContext> = if gpu { Some(session.gpu()?) } else { None };
@@ -288,7 +281,7 @@ pub(crate) fn execute(args: &InpaintArgs, session: &mut Session) -> Result<Value
         "compare_laplace": comparison,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),
-        "reused": reused,
+        "reused": Vec::from_iter(reused),
     }))
 }
 

@@ -154,14 +154,21 @@ impl Session {
             .map_err(Failure::clone)
     }
 
-    /// The GPU context (opened on first use, see [`Session::gpu`]) together with the input
-    /// cache, for work on the device that the cache keeps (an uploaded depth map).
-    pub(crate) fn gpu_and_inputs(&mut self) -> Result<(&GpuContext, &mut InputCache), Failure> {
-        self.gpu()?;
-        match &self.gpu {
-            Some(Ok(ctx)) => Ok((ctx, &mut self.inputs)),
-            _ => unreachable!("opened above"),
+    /// Work on the GPU kept in the input cache under `key` for later jobs (made by `make` on the
+    /// GPU context, opened on first use, when the cache does not hold it), with the job
+    /// report's `reused` entry `WHAT:PATH` when it came from the cache.
+    pub(crate) fn kept_on_gpu<T: Any + Send + Sync>(
+        &mut self,
+        key: InputKey,
+        what: &str,
+        make: impl FnOnce(&GpuContext) -> Result<T, Failure>,
+    ) -> Result<(Arc<T>, Option<String>), Failure> {
+        if let Some(kept) = self.inputs.cached::<T>(&key) {
+            return Ok((kept, Some(format!("{what}:{}", key.path().display()))));
         }
+        self.gpu()?;
+        let Some(Ok(ctx)) = &self.gpu else { unreachable!("opened above") };
+        Ok((self.inputs.get(key, || make(ctx))?, None))
     }
 
     /// Has `observer` told about every batch the session's devices finish (a progress bar

@@ -452,7 +452,7 @@ fn jobs_on_one_depth_map_upload_it_once_and_match_separate_runs() {
     let d = dir("depth-reuse");
     let depth = linesweep::apps::ao::scene::builtin_scene(48, 32);
     write_raster(
-        &d.join("depth.npy"),
+        d.join("depth.npy"),
         &Raster::new(48, 32, 1, depth.depth).unwrap(),
         &WriteOptions::default(),
     )
