@@ -260,7 +260,9 @@ fn warm_up_steps(p: u32) -> u32 {
 // over the samples its memory reaches before the segment, then walk the segment, condense,
 // and store each sample's sweep data. Segment s of every ray of a part covers the ray steps
 // segment_origin + s * SEGMENT_STEPS onwards, and consecutive threads take consecutive rays of
-// one segment, so that a warp's lanes walk neighbouring parallel rays in step.
+// one segment, so that a warp's lanes walk neighbouring parallel rays in step. Each sample's
+// `condenser_fetch` is issued a step before its digest, so that its loads are in flight while
+// the previous sample is digested.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let thread = gid.x + gid.y * groups.x * WORKGROUP_SIZE;
@@ -290,13 +292,29 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         }
     }
     if (first > 0u) {
-        for (var j = first - min(first, warm_up_steps(p)); j < first; j++) {
-            condenser_warm(&state, walk_sample(&walk, j));
+        let warm_from = first - min(first, warm_up_steps(p));
+        var sample = walk_sample(&walk, warm_from);
+        var fetched = condenser_fetch(sample);
+        for (var j = warm_from; j < first; j++) {
+            let next = walk_sample(&walk, j + 1u);
+            let next_fetched = condenser_fetch(next);
+            condenser_warm(&state, sample, fetched);
+            sample = next;
+            fetched = next_fetched;
         }
     }
+    if (first >= end) {
+        return;
+    }
+    var sample = walk_sample(&walk, first);
+    var fetched = condenser_fetch(sample);
     for (var j = first; j < end; j++) {
-        let sample = walk_sample(&walk, j);
-        condenser_digest(&state, sample);
+        // The last step fetches its own sample again rather than one past the ray's end.
+        let next = walk_sample(&walk, min(j + 1u, end - 1u));
+        let next_fetched = condenser_fetch(next);
+        condenser_digest(&state, sample, fetched);
         store_sweep_data(sample, condenser_emit(&state, sample));
+        sample = next;
+        fetched = next_fetched;
     }
 }

@@ -6,7 +6,7 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 use crate::error::CodegenError;
 use crate::traits::WordSum;
 use crate::traits::{
-    Access, Accumulator, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
+    Access, Accumulator, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch, Parameter,
     ParameterValue, RayMemory, format_f32,
 };
 use crate::types::{StructDef, WgslType};
@@ -312,10 +312,13 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
     asm.add(format!("{who}: memory"), &format!("const MEMORY_CELLS: f32 = {};\n", format_f32(memory)));
     asm.add_unless_empty(format!("{who}: helpers"), &c.helpers());
     function(asm, format!("{who}: init"), "fn condenser_init(ray: RayInfo) -> CondenserState", &c.init());
+    let fetch = c.fetch().unwrap_or_else(|| Fetch { fetched: WgslType::U32, body: "return 0u;".into() });
+    asm.add(format!("{who}: fetched"), &format!("alias Fetched = {};\n", fetch.fetched));
+    function(asm, format!("{who}: fetch"), "fn condenser_fetch(sample: Sample) -> Fetched", &fetch.body);
     function(
         asm,
         format!("{who}: digest"),
-        "fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample)",
+        "fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample, fetched: Fetched)",
         &c.digest(),
     );
     function(
@@ -327,8 +330,8 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
     function(
         asm,
         format!("{who}: warm-up"),
-        "fn condenser_warm(state: ptr<function, CondenserState>, sample: Sample)",
-        &c.warm_up().unwrap_or_else(|| "condenser_digest(state, sample);".into()),
+        "fn condenser_warm(state: ptr<function, CondenserState>, sample: Sample, fetched: Fetched)",
+        &c.warm_up().unwrap_or_else(|| "condenser_digest(state, sample, fetched);".into()),
     );
     let scan = c.scan();
     asm.add(format!("{who}: scans"), &format!("const CONDENSER_SCANS: bool = {};\n", scan.is_some()));

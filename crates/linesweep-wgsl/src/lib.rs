@@ -17,7 +17,7 @@ pub use error::CodegenError;
 pub use kernel::{Kernel, KernelOptions, Mode};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
-    Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
-    ParameterValue, RayMemory, WordSum,
+    Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch,
+    Parameter, ParameterValue, RayMemory, WordSum,
 };
 pub use types::{StructDef, StructLayout, StructWriter, WgslType};

@@ -6,9 +6,10 @@
 //! | snippet | generated signature |
 //! | --- | --- |
 //! | [`Condenser::init`] | `fn condenser_init(ray: RayInfo) -> CondenserState` |
-//! | [`Condenser::digest`] | `fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample)` |
+//! | [`Condenser::fetch`] | `fn condenser_fetch(sample: Sample) -> Fetched` |
+//! | [`Condenser::digest`] | `fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample, fetched: Fetched)` |
 //! | [`Condenser::emit`] | `fn condenser_emit(state: ptr<function, CondenserState>, sample: Sample) -> SweepData` |
-//! | [`Condenser::warm_up`] | `fn condenser_warm(state: ptr<function, CondenserState>, sample: Sample)` |
+//! | [`Condenser::warm_up`] | `fn condenser_warm(state: ptr<function, CondenserState>, sample: Sample, fetched: Fetched)` |
 //! | [`Condenser::scan`] | `fn condenser_scan(state: ptr<function, CondenserState>, sample: Sample)` |
 //! | [`Accumulator::begin`] | `fn accumulator_begin(cell: u32, centre: Vec) -> AccumulatorState` |
 //! | [`Accumulator::add`] | `fn accumulator_add(state: ptr<function, AccumulatorState>, data: SweepData, direction: u32)` |
@@ -168,7 +169,7 @@ pub trait Condenser {
     fn sweep_data(&self) -> WgslType;
     /// Body of `condenser_init`.
     fn init(&self) -> String;
-    /// Body of `condenser_digest`.
+    /// Body of `condenser_digest`; `fetched` is what `condenser_fetch` loaded for the sample.
     fn digest(&self) -> String;
     /// Body of `condenser_emit`.
     fn emit(&self) -> String;
@@ -189,10 +190,19 @@ pub trait Condenser {
     fn memory(&self) -> RayMemory {
         RayMemory::Unbounded
     }
-    /// Body of `condenser_warm(state, sample)`, which digests a sample whose sweep data is not
-    /// needed (the warm-up before a ray segment). It must leave the state as `digest` would
-    /// for every later emit; the default calls `condenser_digest`.
+    /// Body of `condenser_warm(state, sample, fetched)`, which digests a sample whose sweep
+    /// data is not needed (the warm-up before a ray segment). It must leave the state as
+    /// `digest` would for every later emit; the default calls `condenser_digest`.
     fn warm_up(&self) -> Option<String> {
+        None
+    }
+    /// The memory a sample's digest reads, loaded ahead: the type `Fetched` and the body of
+    /// `condenser_fetch(sample) -> Fetched`, which must not depend on the state. The kernel
+    /// fetches each sample one step before it digests it, so that a GPU thread waits on the
+    /// next sample's loads while it digests the current one rather than in turn; `None` (the
+    /// default) fetches nothing (`Fetched` is a `u32` 0). The sample may be outside the grid
+    /// (`cell == NO_CELL`).
+    fn fetch(&self) -> Option<Fetch> {
         None
     }
     /// Body of `condenser_scan(state, sample)`, or `None` (the default) for none. With a
@@ -202,6 +212,15 @@ pub trait Condenser {
     fn scan(&self) -> Option<String> {
         None
     }
+}
+
+/// A condenser's loads ahead of its digest ([`Condenser::fetch`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fetch {
+    /// What `condenser_fetch` returns (alias `Fetched`).
+    pub fetched: WgslType,
+    /// Body of `fn condenser_fetch(sample: Sample) -> Fetched`.
+    pub body: String,
 }
 
 /// How much of a ray's past a condenser's state depends on.

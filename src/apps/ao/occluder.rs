@@ -77,31 +77,47 @@ struct Occluder {
     res: f32,
 }
 
-// The occluder `sample` makes (its cell is geometry; `lane` its index in the depth planes,
-// `lane_index`), with the sample's line offset. The cell's neighbours along the minor axis are
-// the words beside `lane`, except along y in the row-major plane (a part that reads rows
-// without COLUMN_PLANE); the cell's coordinate along that axis comes from the sample's
-// position (the cell centre), which spares an integer division by the width.
-fn occluder_at(sample: Sample, lane: u32) -> Occluder {
-    let h = -depth_at(lane);
+// The depths an occluder is made of (the condenser's `Fetched`): the sample's cell, then its
+// next and previous neighbours along the minor axis when occluders are interpolated; NaN
+// (no geometry) for each that is missing. The neighbours are the words beside the sample's
+// `lane_index`, except along y in the row-major plane (a part that reads rows without
+// COLUMN_PLANE); the cell's coordinate along that axis comes from the sample's position (the
+// cell centre), which spares an integer division by the width. All three loads are issued
+// at once, none waiting on another.
+fn occluder_depths(sample: Sample) -> vec3<f32> {
+    let none = bitcast<f32>(0x7fc00000u);
+    if (sample.cell == NO_CELL) {
+        return vec3<f32>(none);
+    }
+    let lane = lane_index(sample);
+    var depths = vec3<f32>(depth_at(lane), none, none);
+    if (INTERPOLATE && parts[sample.part].kind == KIND_SNAP) {
+        let axis = 1u - parts[sample.part].major;
+        let coord = u32(sample.position[axis]);
+        let stride = select(1u, params.dims[0], axis == 1u && !COLUMN_PLANE);
+        if (coord + 1u < params.dims[axis]) {
+            depths.y = depth_at(lane + stride);
+        }
+        if (coord > 0u) {
+            depths.z = depth_at(lane - stride);
+        }
+    }
+    return depths;
+}
+
+// The occluder `sample` makes from its `occluder_depths` (its own depth is geometry), with the
+// sample's line offset.
+fn occluder_at(sample: Sample, depths: vec3<f32>) -> Occluder {
+    let h = -depths.x;
     var o = Occluder(h, 0.0, 0.0, 0.0);
     if (!INTERPOLATE || parts[sample.part].kind != KIND_SNAP) {
         return o;
     }
-    let axis = 1u - parts[sample.part].major;
-    let coord = u32(sample.position[axis]);
-    let stride = select(1u, params.dims[0], axis == 1u && !COLUMN_PLANE);
-    if (coord + 1u < params.dims[axis]) {
-        let z = depth_at(lane + stride);
-        if (depth_valid(z)) {
-            o.fwd = -z - h;
-        }
+    if (depth_valid(depths.y)) {
+        o.fwd = -depths.y - h;
     }
-    if (coord > 0u) {
-        let z = depth_at(lane - stride);
-        if (depth_valid(z)) {
-            o.bwd = h + z;
-        }
+    if (depth_valid(depths.z)) {
+        o.bwd = h + depths.z;
     }
     o.res = line_offset_of(sample);
     return o;

@@ -34,7 +34,7 @@ use std::collections::VecDeque;
 
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
 use linesweep_wgsl::{
-    Accumulator, AtomicAddF32, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Parameter,
+    Accumulator, AtomicAddF32, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch, Parameter,
     ParameterValue, RayMemory, StructDef, WgslType, WordSum,
 };
 
@@ -241,15 +241,15 @@ fn upper_height(o: Occluder) -> f32 {
     return max(max(occluder_height(o, -0.5), occluder_height(o, 0.5)), occluder_height(o, o.res));
 }
 
-// Pushes the occluder of `sample` (geometry, at `lane` in the depth planes) onto the stack:
+// Pushes the occluder of `sample` (geometry; `depths` its `occluder_depths`) onto the stack:
 // pops every entry that is no higher for any receiver, by the tangent margin (it can never
 // occlude a later pixel), moves the live entries down to slot 0 when the last slot is taken,
 // dropping the farthest if every slot is live. Each entry also keeps `slope`, a bound on the
 // rise per ray step of `upper_height` from it to any entry below it: the larger of the rise to
 // the entry just below and that entry's bound (a rise over two spans is at most the larger of
 // their rises).
-fn stack_push(state: ptr<function, CondenserState>, sample: Sample, lane: u32) {
-    let o = occluder_at(sample, lane);
+fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>) {
+    let o = occluder_at(sample, depths);
     let drop = tangent_drop(state);
     var top = (*state).top;
     var bottom = (*state).bottom;
@@ -292,15 +292,11 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, lane: u32) {
 const SCAN: &str = r#"if (sample.cell == NO_CELL) { return; }
 (*state).drop = max((*state).drop, receiver_drop(sample));"#;
 
-const WARM_UP: &str = r#"if (sample.cell == NO_CELL) { return; }
-let lane = lane_index(sample);
-if (!depth_valid(depth_at(lane))) { return; }
-stack_push(state, sample, lane);"#;
+const WARM_UP: &str = r#"if (!depth_valid(fetched.x)) { return; }
+stack_push(state, sample, fetched);"#;
 
 const DIGEST: &str = r#"(*state).occlusion = 0.0;
-if (sample.cell == NO_CELL) { return; }
-let lane = lane_index(sample);
-let z = depth_at(lane);
+let z = fetched.x;
 if (!depth_valid(z)) { return; }
 // Drop the far end beyond every receiver's reach (the nearest receiver's, in pinhole mode)
 // for good: each entry once, so O(1) per sample over the ray.
@@ -352,7 +348,7 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     }
 }
 (*state).occlusion = occlusion;
-stack_push(state, sample, lane);"#;
+stack_push(state, sample, fetched);"#;
 
 /// The depth map's binding of the AO kernels: `pixels` f32 depths, or with `column_plane`
 /// the two planes of [`depth_planes`], in buffers of at most `max_binding_bytes`.
@@ -453,6 +449,10 @@ impl Condenser for ObscuranceCondenser<'_> {
     }
     fn warm_up(&self) -> Option<String> {
         Some(WARM_UP.into())
+    }
+    fn fetch(&self) -> Option<Fetch> {
+        // The sample's depth and its neighbours' (NaN, no geometry, outside the grid).
+        Some(Fetch { fetched: WgslType::VecF32(3), body: "return occluder_depths(sample);".into() })
     }
     fn scan(&self) -> Option<String> {
         // With a normal map the stack's margin is the largest its receivers need.
