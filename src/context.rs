@@ -40,7 +40,17 @@ pub struct AdapterSummary {
     pub float32_atomics: bool,
     /// Whether GPU timestamp queries are enabled.
     pub timestamps: bool,
+    /// Loop iterations one shader invocation may run, all its loops together, before the
+    /// driver ends every loop of it early without an error; `None` where no such limit is
+    /// known. [`LLVMPIPE_LOOP_ITERATIONS`] on llvmpipe (lavapipe).
+    pub loop_iteration_limit: Option<u64>,
 }
+
+/// The loop iterations llvmpipe lets one shader invocation run: Mesa's
+/// `LP_MAX_TGSI_LOOP_ITERATIONS`, a counter that every loop of the invocation decrements and
+/// that, once spent, breaks out of every loop (silently: a ray walked by one thread simply
+/// stops). A lavapipe kernel whose threads may loop more must split their work.
+pub const LLVMPIPE_LOOP_ITERATIONS: u64 = 65_535;
 
 /// Kernels whose compiled pipelines a context keeps for later runs.
 const CACHED_KERNELS: usize = 16;
@@ -192,6 +202,7 @@ impl GpuContext {
             max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
             float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
+            loop_iteration_limit: info.name.contains("llvmpipe").then_some(LLVMPIPE_LOOP_ITERATIONS),
         };
         Self {
             device,

@@ -17,7 +17,7 @@ pub mod pointwise;
 pub mod prepared;
 pub mod spread;
 
-pub use context::{AdapterSummary, BatchObserver, GpuContext};
+pub use context::{AdapterSummary, BatchObserver, GpuContext, LLVMPIPE_LOOP_ITERATIONS};
 pub use error::RuntimeError;
 pub use executor::{
     BindingInput, RunOutput, RunReport, SweepJob, UploadedBinding, run, run_with, upload_binding,

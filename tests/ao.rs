@@ -7,7 +7,9 @@ mod common;
 
 use ao_errors::{max_error, rmse};
 
-use linesweep::apps::ao::brute::{brute, brute_along_patterns_cpu, brute_cpu, uniform_azimuths};
+use linesweep::apps::ao::brute::{
+    azimuths_per_dispatch, brute, brute_along_patterns_cpu, brute_cpu, uniform_azimuths,
+};
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
     AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, pattern_azimuths, patterns,
@@ -125,10 +127,14 @@ fn gpu_brute_matches_cpu_brute() {
         let err = max_error(&brute(&ctx, &depth, &p, &az).unwrap().ao, &brute_cpu(&depth, &p, &az).unwrap());
         assert!(err <= 1e-5, "{estimator:?}: {err}");
     }
-    // Many azimuths: several dispatches of CPU_AZIMUTHS on CPU devices, summed on the host.
+    // Many azimuths of quarter-pixel steps: marches ~450 steps long, so lavapipe's loop limit
+    // splits them into several dispatches (`azimuths_per_dispatch`), summed on the host.
     let small = builtin_scene(64, 48);
-    let az = uniform_azimuths(100, 1.0);
+    let az = uniform_azimuths(100, 0.25);
     let p = params(Estimator::Integral, 100);
+    if ctx.summary.loop_iteration_limit.is_some() {
+        assert!(azimuths_per_dispatch(&ctx.summary, &small, &p, &az) < 50);
+    }
     let err = max_error(&brute(&ctx, &small, &p, &az).unwrap().ao, &brute_cpu(&small, &p, &az).unwrap());
     assert!(err <= 1e-5, "100 azimuths: {err}");
 }
@@ -247,15 +253,27 @@ fn direct_accumulation_equals_two_pass() {
 }
 
 #[test]
-fn stack_capacity_covers_the_falloff_reach_except_on_lavapipe() {
+fn segments_keep_within_a_loop_iteration_limit() {
+    use linesweep::LLVMPIPE_LOOP_ITERATIONS;
+    use linesweep::apps::ao::segment_within;
+    // The default reach (~199 px, 256 entries) on lavapipe; a longer reach walks more per
+    // sample and warms up longer, so it gets shorter segments; a full stack that compacts on
+    // every push still gets one sample per thread; an unlimited device whole runs.
+    let lavapipe = |reach, capacity| segment_within(LLVMPIPE_LOOP_ITERATIONS, reach, capacity);
+    assert_eq!(lavapipe(199.0, 256), 146);
+    assert!(lavapipe(44.0, 64) > lavapipe(100.0, 128) && lavapipe(100.0, 128) > lavapipe(199.0, 256));
+    assert!(lavapipe(510.0, 512) >= 1);
+    assert_eq!(segment_within(u64::MAX, 199.0, 256), u32::MAX);
+}
+
+#[test]
+fn stack_capacity_covers_the_falloff_reach() {
     let p = AoParams::default();
     let depth = builtin_scene(16, 16);
     // Reach sqrt(400 * 99) ~ 199 px: 201 samples -> 256 entries.
     assert_eq!(p.capacity(&depth), 256);
-    assert_eq!(p.capacity_on("NVIDIA H200", &depth), 256);
-    assert_eq!(p.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)", &depth), 128);
     let explicit = AoParams { stack_capacity: Some(512), ..p.clone() };
-    assert_eq!(explicit.capacity_on("llvmpipe (LLVM 15.0.6, 256 bits)", &depth), 512);
+    assert_eq!(explicit.capacity(&depth), 512);
     let no_falloff = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
     assert_eq!(no_falloff.capacity(&depth), 512);
     // Pinhole: the nearest receiver (depth 100 at focal 400: a quarter unit per pixel) sees

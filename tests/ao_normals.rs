@@ -364,3 +364,18 @@ fn ray_segments_with_normals_equal_whole_rays() {
         }
     }
 }
+
+#[test]
+fn long_rays_with_steep_normals_match_the_cpu_twin() {
+    // The scene's derived normals are steep at the rims and keep most of the ~199 px reach on
+    // the stack, so the walk visits many entries per sample over rays 768 samples long. A
+    // thread of whole rays loops more often than lavapipe allows (its loops then end early and
+    // the rays' tails lose occluders: with `segment_steps: Some(0)` the error here is 0.127 on
+    // lavapipe); the default segments keep within its limit.
+    let Some(ctx) = common::gpu() else { return };
+    let (depth, normals) = scene_with_normals(768, 64);
+    let p = AoParams { directions: 8, normals: Some(normals), ..Default::default() };
+    let gpu = sweep(&ctx, &depth, &p).unwrap().ao;
+    let err = max_error(&gpu, &sweep_cpu(&depth, &p).unwrap());
+    assert!(err <= 1e-5, "|gpu - cpu| = {err}");
+}

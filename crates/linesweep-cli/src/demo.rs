@@ -168,11 +168,6 @@ fn ambient_obscurance(ctx: Option<&GpuContext>, out: &Path, normals: bool) -> Re
     if normals {
         let n = normals_from_depth(&depth, params.camera, params.no_geometry_below());
         params.normals = Some(std::sync::Arc::new(n));
-        // The rims' steep normals keep most of the falloff reach on the stack, which lavapipe
-        // holds to fewer entries than the CPU twin would pick: both get the device's stack.
-        if let Some(ctx) = ctx {
-            params.stack_capacity = Some(params.capacity_on(&ctx.summary.name, &depth));
-        }
     }
     let t = Instant::now();
     let cpu = sweep_cpu(&depth, &params)?;

@@ -9,6 +9,7 @@ use super::estimator::{Walk, depth_valid, distance_f32, obscurance};
 use super::normals::{Tangents, receiver_normals, tangent_sin, unit_azimuth};
 use super::occluder::{Occluder, snap_minor_axis};
 use super::{AoError, AoParams, DepthMap};
+use crate::context::AdapterSummary;
 use crate::context::GpuContext;
 use crate::pointwise::run_pointwise;
 
@@ -45,8 +46,30 @@ fn check(azimuths: &[[f64; 2]]) -> Result<(), AoError> {
     Ok(())
 }
 
-/// Azimuths per dispatch of the GPU brute force on CPU devices.
-pub const CPU_AZIMUTHS: usize = 32;
+/// Loop iterations one march step of `shaders/ao_brute.wgsl` may run: the step itself and
+/// the four corners of the interpolated depth.
+const ITERATIONS_PER_STEP: f64 = 5.0;
+
+/// Azimuths one dispatch of the GPU brute force marches per pixel: all of them, or on a
+/// device that ends long-running loops ([`AdapterSummary::loop_iteration_limit`], lavapipe)
+/// as many as provably fit its limit. A march stops at the image's edge or beyond the falloff
+/// reach, whichever is nearer. Lavapipe's limit is why marches of more than 64 azimuths per
+/// pixel in one dispatch came back with too little occlusion there.
+pub fn azimuths_per_dispatch(
+    summary: &AdapterSummary,
+    depth: &DepthMap,
+    params: &AoParams,
+    azimuths: &[[f64; 2]],
+) -> usize {
+    let Some(limit) = summary.loop_iteration_limit else {
+        return azimuths.len().max(1);
+    };
+    let span = (depth.width + depth.height) as f64;
+    let reach = params.reach_pixels(depth).map_or(span, |r| r.min(span));
+    let longest = azimuths.iter().map(|s| reach / s[0].hypot(s[1]) + 1.0).fold(1.0, f64::max);
+    let per_azimuth = longest * ITERATIONS_PER_STEP + 1.0;
+    ((limit as f64 / per_azimuth) as usize).clamp(1, azimuths.len().max(1))
+}
 
 /// Brute force on the GPU over the step vectors `azimuths` (pixels per step).
 pub fn brute(
@@ -57,10 +80,7 @@ pub fn brute(
 ) -> Result<BruteOutput, AoError> {
     check(azimuths)?;
     params.validate()?;
-    // On CPU devices (lavapipe) marches of more than 64 azimuths per pixel in one dispatch came
-    // back with too little occlusion; dispatches of CPU_AZIMUTHS azimuths each matched the CPU
-    // twin.
-    let per_dispatch = if ctx.summary.device_type == "Cpu" { CPU_AZIMUTHS } else { azimuths.len() };
+    let per_dispatch = azimuths_per_dispatch(&ctx.summary, depth, params, azimuths);
     let normal_xy = normals_of(depth, params)?;
     // wgpu refuses empty bindings: one unused normal without a normal map.
     let normal_input: &[u8] = match &normal_xy {

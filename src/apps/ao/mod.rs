@@ -61,21 +61,32 @@ pub const SEGMENT_THREADS: u64 = 1 << 16;
 /// Shortest automatic ray segment in samples: shorter ones spend most of their time warming up.
 pub const MIN_SEGMENT: u32 = 64;
 
-/// Automatic ray segment on CPU devices. On lavapipe (Mesa 22.3.6, LLVM 15) two-pass sweeps
-/// of rays thousands of samples long lost the sweep data of whole runs of samples (seen at
-/// 4096x4096 with 128-entry stacks, and with 1024- and 2048-sample segments), while
-/// 512-sample segments and direct accumulation matched the CPU twin everywhere tried; the
-/// cause is not known. The warm-up costs the CPU little.
-pub const CPU_SEGMENT: u32 = 512;
+/// Lanes of one llvmpipe SIMD group, at most (16 on 512-bit vectors), which share its loop
+/// counter ([`crate::context::LLVMPIPE_LOOP_ITERATIONS`]): a loop runs as long as any lane
+/// of the group still loops.
+const LOOP_COUNTER_LANES: u64 = 16;
 
-/// Largest stack [`AoParams::capacity_on`] picks by itself on lavapipe. On lavapipe (Mesa
-/// 22.3.6, LLVM 15) stacks of 256 entries or more left the tails of whole 8-lane groups of
-/// long rays unwritten on a 3000x2000 scene, while 128 matched the CPU twin everywhere
-/// tested without normals; the NVIDIA H200 was exact with 128, 256 and 1024. With normals,
-/// whose stacks fill, 128 entries on rays of 436 samples or more differ too (mean AO 0.92683
-/// against the CPU twin's 0.92555 at 1024x96), while 8 and 32 entries and 64-sample segments
-/// match.
-pub const LAVAPIPE_STACK_LIMIT: u32 = 128;
+/// The longest ray segment whose thread, warmed up over `reach` pixels first, provably runs
+/// fewer than `limit` loop iterations with a `capacity`-entry stack (at least 1), so that a
+/// device that ends long-running loops ([`AdapterSummary::loop_iteration_limit`]) sweeps
+/// every sample. Lavapipe's limit made whole rays of thousands of samples lose the tails of
+/// their sweep data, and with normals (whose stacks fill) made rays of a few hundred differ
+/// from the CPU twin. Per digested sample the walk visits at most `live` entries (those
+/// within the reach); the pops, the far entries dropped, the final test of each such loop,
+/// the sweep step and the normals scan add one each, and the moves of the stack's compaction
+/// `live / (capacity - live)` (amortised); the amortised terms may fall on different samples
+/// in different lanes of a SIMD group, so they count once per lane. A warm-up sample has no
+/// walk and no far drops.
+pub fn segment_within(limit: u64, reach: f64, capacity: u32) -> u32 {
+    let capacity = capacity as u64;
+    let live = (reach.max(0.0).ceil() as u64 + 1).min(capacity - 1);
+    let moves = live.div_ceil(capacity - live);
+    let per_sample = live + LOOP_COUNTER_LANES * (moves + 3) + 2;
+    let per_warm_up = LOOP_COUNTER_LANES * (moves + 2) + 1;
+    let warm_up = reach.max(0.0).ceil() as u64 + 2;
+    let left = limit.saturating_sub(warm_up * per_warm_up);
+    (left / per_sample).clamp(1, u32::MAX as u64) as u32
+}
 
 /// A depth map: `width * height` depths in world units, row-major, row 0 at the top.
 #[derive(Debug, Clone, PartialEq)]
@@ -275,21 +286,22 @@ impl AoParams {
 
     /// Samples per ray segment on the adapter `summary` for a run over `depth` of `samples`
     /// samples in all: the one asked for; else whole rays (0) where the reach is unbounded or
-    /// does not fit the stack; else [`CPU_SEGMENT`] on CPU devices such as lavapipe; else
-    /// segments of at least [`MIN_SEGMENT`] samples that give the GPU about
+    /// does not fit the stack; else on a device that ends long-running loops (lavapipe) the
+    /// longest segment within its limit ([`segment_within`]); else whole rays on other CPU
+    /// devices; else segments of at least [`MIN_SEGMENT`] samples that give the GPU about
     /// [`SEGMENT_THREADS`] threads.
     pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
         }
-        let capacity = self.capacity_on(&summary.name, depth);
-        let reach_fits = self.reach_pixels(depth).is_some_and(|r| r + 2.0 <= capacity as f64);
-        match (reach_fits, summary.device_type == "Cpu") {
-            (false, _) => 0,
-            (true, true) => CPU_SEGMENT,
-            (true, false) => {
-                samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32
-            }
+        let capacity = self.capacity(depth);
+        let Some(reach) = self.reach_pixels(depth).filter(|r| r + 2.0 <= capacity as f64) else {
+            return 0;
+        };
+        match summary.loop_iteration_limit {
+            Some(limit) => segment_within(limit, reach, capacity),
+            None if summary.device_type == "Cpu" => 0,
+            None => samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32,
         }
     }
 
@@ -327,15 +339,6 @@ impl AoParams {
             MAX_STACK
         } else {
             (samples.ceil() as u32).next_power_of_two().max(2)
-        }
-    }
-
-    /// [`Self::capacity`] for the adapter named `adapter`: an automatic capacity is held to
-    /// [`LAVAPIPE_STACK_LIMIT`] on lavapipe (llvmpipe); an explicit one is kept.
-    pub fn capacity_on(&self, adapter: &str, depth: &DepthMap) -> u32 {
-        match self.stack_capacity {
-            None if adapter.contains("llvmpipe") => self.capacity(depth).min(LAVAPIPE_STACK_LIMIT),
-            _ => self.capacity(depth),
         }
     }
 
@@ -577,7 +580,7 @@ fn sweep_kernel(
         params,
         patterns,
         tangents,
-        params.capacity_on(&ctx.summary.name, depth),
+        params.capacity(depth),
         (ctx.plan_limits().max_binding_bytes, params.column_plane_on(&ctx.summary)),
     );
     // The direct output holds a plane of f32 sums per depth plane (see `ObscuranceStore`).
@@ -652,7 +655,7 @@ pub fn directional_occlusion(
         &params,
         &patterns,
         None,
-        params.capacity_on(&ctx.summary.name, depth),
+        params.capacity(depth),
         (ctx.plan_limits().max_binding_bytes, params.column_plane_on(&ctx.summary)),
     );
     let sky = SkyAccumulator {
