@@ -264,6 +264,31 @@ fn segments_keep_within_a_loop_iteration_limit() {
     assert!(lavapipe(44.0, 64) > lavapipe(100.0, 128) && lavapipe(100.0, 128) > lavapipe(199.0, 256));
     assert!(lavapipe(510.0, 512) >= 1);
     assert_eq!(segment_within(u64::MAX, 199.0, 256), u32::MAX);
+    // The automatic choice per device for the default reach.
+    let summary = |device_type: &str, loop_iteration_limit| linesweep::AdapterSummary {
+        name: "test".into(),
+        backend: "Vulkan".into(),
+        device_type: device_type.into(),
+        driver: String::new(),
+        driver_info: String::new(),
+        max_storage_buffer_binding_size: 1 << 30,
+        max_buffer_size: 1 << 30,
+        max_compute_workgroups_per_dimension: 65_535,
+        max_compute_invocations_per_workgroup: 256,
+        max_storage_buffers_per_shader_stage: 16,
+        float32_atomics: true,
+        timestamps: true,
+        loop_iteration_limit,
+    };
+    let (gpu, cpu) = (summary("DiscreteGpu", None), summary("Cpu", None));
+    let lavapipe = summary("Cpu", Some(LLVMPIPE_LOOP_ITERATIONS));
+    let (p, depth) = (AoParams::default(), builtin_scene(64, 64));
+    let frame = 1920 * 1080;
+    assert_eq!(p.segments_on(&gpu, &depth, 16 * frame), 507, "2^16 threads at 16 directions");
+    assert_eq!(p.segments_on(&gpu, &depth, 64 * frame), 512, "at most MAX_SEGMENT");
+    assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
+    assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
+    assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 146);
 }
 
 #[test]

@@ -60,6 +60,11 @@ pub const MAX_STACK: u32 = 512;
 pub const SEGMENT_THREADS: u64 = 1 << 16;
 /// Shortest automatic ray segment in samples: shorter ones spend most of their time warming up.
 pub const MIN_SEGMENT: u32 = 64;
+/// Longest automatic ray segment on GPUs. On an H100 at 1920x1080 (commit c7678e3, fresh
+/// processes), 64 directions took 28.6 ms with the 2025-sample segments that make 2^16
+/// threads, 20.4-20.5 ms with 1024 and 18.0-21.2 ms with 256; at 16 directions 256-, 507- and
+/// 1024-sample segments took 3.8, 3.8-4.0 and 4.1 ms, 2048 5.7 ms.
+pub const MAX_SEGMENT: u32 = 512;
 
 /// Lanes of one llvmpipe SIMD group, at most (16 on 512-bit vectors), which share its loop
 /// counter ([`crate::context::LLVMPIPE_LOOP_ITERATIONS`]): a loop runs as long as any lane
@@ -288,8 +293,8 @@ impl AoParams {
     /// samples in all: the one asked for; else whole rays (0) where the reach is unbounded or
     /// does not fit the stack; else on a device that ends long-running loops (lavapipe) the
     /// longest segment within its limit ([`segment_within`]); else whole rays on other CPU
-    /// devices; else segments of at least [`MIN_SEGMENT`] samples that give the GPU about
-    /// [`SEGMENT_THREADS`] threads.
+    /// devices; else segments of [`MIN_SEGMENT`] to [`MAX_SEGMENT`] samples that give the GPU
+    /// about [`SEGMENT_THREADS`] threads.
     pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
@@ -301,7 +306,7 @@ impl AoParams {
         match summary.loop_iteration_limit {
             Some(limit) => segment_within(limit, reach, capacity),
             None if summary.device_type == "Cpu" => 0,
-            None => samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, u32::MAX as u64) as u32,
+            None => samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, MAX_SEGMENT as u64) as u32,
         }
     }
 
