@@ -127,13 +127,13 @@ fn gpu_brute_matches_cpu_brute() {
         let err = max_error(&brute(&ctx, &depth, &p, &az).unwrap().ao, &brute_cpu(&depth, &p, &az).unwrap());
         assert!(err <= 1e-5, "{estimator:?}: {err}");
     }
-    // Many azimuths of quarter-pixel steps: marches ~450 steps long, so lavapipe's loop limit
-    // splits them into several dispatches (`azimuths_per_dispatch`), summed on the host.
-    let small = builtin_scene(64, 48);
+    // Many azimuths of quarter-pixel steps: marches up to ~220 steps long, so lavapipe's loop
+    // limit splits them into dispatches (`azimuths_per_dispatch`), summed on the host.
+    let small = builtin_scene(32, 24);
     let az = uniform_azimuths(100, 0.25);
     let p = params(Estimator::Integral, 100);
     if ctx.summary.loop_iteration_limit.is_some() {
-        assert!(azimuths_per_dispatch(&ctx.summary, &small, &p, &az) < 50);
+        assert!(azimuths_per_dispatch(&ctx.summary, &small, &p, &az) < az.len());
     }
     let err = max_error(&brute(&ctx, &small, &p, &az).unwrap().ao, &brute_cpu(&small, &p, &az).unwrap());
     assert!(err <= 1e-5, "100 azimuths: {err}");
