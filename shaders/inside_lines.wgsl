@@ -43,7 +43,9 @@ struct LineParams {
     directions: u32,
     // Voxels of the box.
     voxels: u32,
-    pad0: u32,
+    // Threads per (triangle, direction) of `collect_hits`, each taking its share of the rows
+    // of lines (1 unless the device limits a thread's loop iterations).
+    pieces: u32,
     pad1: u32,
     pad2: u32,
 }
@@ -186,8 +188,8 @@ fn keep_hit(kept: ptr<function, KeptHits>, entry: u32, t: f32, id: u32) {
 var<workgroup> group_hits: atomic<u32>;
 var<workgroup> group_base: u32;
 
-// One thread per (triangle, direction); the workgroup reserves the nodes of its kept hits
-// with one atomic on the node counter.
+// `params.pieces` threads per (triangle, direction), each over its share of the line rows;
+// the workgroup reserves the nodes of its kept hits with one atomic on the node counter.
 @compute @workgroup_size(64)
 fn collect_hits(
     @builtin(global_invocation_id) gid: vec3<u32>,
@@ -196,7 +198,7 @@ fn collect_hits(
 ) {
     let thread = thread_index(gid, groups);
     var kept: KeptHits;
-    if (thread < params.triangles * params.frames) {
+    if (thread < params.triangles * params.frames * params.pieces) {
         triangle_hits(thread, &kept);
     }
     let offset = atomicAdd(&group_hits, kept.count);
@@ -206,7 +208,7 @@ fn collect_hits(
     }
     workgroupBarrier();
     let first = group_base + offset;
-    let id = thread % params.triangles;
+    let id = (thread / params.pieces) % params.triangles;
     for (var i = 0u; i < kept.count; i++) {
         let node = first + i;
         if (node < params.capacity) {
@@ -217,10 +219,15 @@ fn collect_hits(
     }
 }
 
-// The hits of thread `thread`'s triangle with the lines of its direction.
+// The hits of thread `thread`'s triangle with the lines of its direction in the thread's
+// share of the line rows (b).
 fn triangle_hits(thread: u32, kept: ptr<function, KeptHits>) {
-    let f = frames[thread / params.triangles];
-    let id = thread % params.triangles;
+    let work = thread / params.pieces;
+    let f = frames[work / params.triangles];
+    let id = work % params.triangles;
+    let rows = (f.b_count + params.pieces - 1u) / params.pieces;
+    let row_lo = f.b_min + i32((thread % params.pieces) * rows);
+    let row_hi = min(row_lo + i32(rows), f.b_min + i32(f.b_count)) - 1;
     let v0 = bvh_tris[3u * id].xyz;
     let v1 = bvh_tris[3u * id + 1u].xyz;
     let v2 = bvh_tris[3u * id + 2u].xyz;
@@ -251,8 +258,8 @@ fn triangle_hits(thread: u32, kept: ptr<function, KeptHits>) {
         let hi = max(max(q[0], q[1]), q[2]) + offset;
         let a0 = max(i32(ceil(lo.x - CANDIDATE_MARGIN)), f.a_min);
         let a1 = min(i32(floor(hi.x + CANDIDATE_MARGIN)), f.a_min + i32(f.a_count) - 1);
-        let b0 = max(i32(ceil(lo.y - CANDIDATE_MARGIN)), f.b_min);
-        let b1 = min(i32(floor(hi.y + CANDIDATE_MARGIN)), f.b_min + i32(f.b_count) - 1);
+        let b0 = max(i32(ceil(lo.y - CANDIDATE_MARGIN)), row_lo);
+        let b1 = min(i32(floor(hi.y + CANDIDATE_MARGIN)), row_hi);
         for (var b = b0; b <= b1; b++) {
             for (var a = a0; a <= a1; a++) {
                 let c = vec2<f32>(f32(a), f32(b)) - offset;

@@ -102,6 +102,18 @@ fn gpu_equals_the_cpu_reference_executor() {
 }
 
 #[test]
+fn large_triangles_at_high_resolution_equal_the_cpu_reference_executor() {
+    // Each face of the box spans ~9,000 lines at 96^3: with one thread per triangle, lavapipe's
+    // loop limit ended its footprint loop early and 15,507 voxels differed (4 directions).
+    let Some(ctx) = common::gpu() else { return };
+    let (mesh, p) = (Builtin::BoxWithHole.mesh(), params(96, 4));
+    let gpu = voxelise(&ctx, &mesh, &p).unwrap();
+    let cpu = voxelise_cpu(&mesh, &p).unwrap();
+    let differ = gpu.votes.packed.iter().zip(&cpu.votes.packed).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} voxels differ");
+}
+
+#[test]
 fn crossings_and_solid_angles_give_the_same_winding_numbers() {
     for shape in [Builtin::Torus, Builtin::OverlappingShapes] {
         let mesh = shape.mesh();

@@ -47,7 +47,33 @@ struct LineParams {
     capacity: u32,
     directions: u32,
     voxels: u32,
-    pad: [u32; 3],
+    pieces: u32,
+    pad: [u32; 2],
+}
+
+/// Loop iterations of `collect_hits` per candidate line of a triangle's footprint: the line
+/// itself and its three edge tests.
+const ITERATIONS_PER_LINE: u64 = 4;
+
+/// Threads per (triangle, direction) of `collect_hits` over `frames`: 1, or on a device that
+/// ends long-running loops ([`crate::AdapterSummary::loop_iteration_limit`], lavapipe) enough
+/// that a triangle as large as the whole box leaves each thread's share of the line rows
+/// within half its limit (the other half for the thread's other loops). A box face at 128^3
+/// is ~16,000 lines; with one thread per triangle, lavapipe's loops ended early there and
+/// 1.7 million voxels of `box-with-hole` (16 directions) differed from the CPU twin.
+fn pieces_for(limit: Option<u64>, frames: &[LineFrame]) -> u32 {
+    let Some(limit) = limit else { return 1 };
+    let budget = (limit / 2).max(1);
+    frames
+        .iter()
+        .map(|f| {
+            let row = f.lines as u64 * f.a_count as u64 * ITERATIONS_PER_LINE;
+            let rows_per_thread = (budget / row.max(1)).max(1);
+            (f.b_count as u64).div_ceil(rows_per_thread).max(1)
+        })
+        .max()
+        .unwrap_or(1)
+        .min(u32::MAX as u64) as u32
 }
 
 /// GPU time of each pass of one box, ms (None without timestamps).
@@ -385,7 +411,8 @@ fn run_batches(
         capacity: 0,
         directions: sweep.frames.len() as u32,
         voxels: voxels as u32,
-        pad: [0; 3],
+        pieces: 1,
+        pad: [0; 2],
     };
     'batches: while let Some(batch) = queue.pop_front() {
         let mut frames = Vec::with_capacity(batch.len());
@@ -399,8 +426,10 @@ fn run_batches(
         }
         capacity = capacity.min(max_nodes);
         b.frames = storage_buffer(ctx, "line frames", bytemuck::cast_slice(&frames));
-        let params = LineParams { frames: frames.len() as u32, table_len: table as u32, ..base_params };
-        let collect_threads = triangles * frames.len() as u64;
+        let pieces = pieces_for(ctx.summary.loop_iteration_limit, &frames);
+        let params =
+            LineParams { frames: frames.len() as u32, table_len: table as u32, pieces, ..base_params };
+        let collect_threads = triangles * frames.len() as u64 * pieces as u64;
         let mut batch_ms = Some(0.0);
         let hits = loop {
             if capacity > node_capacity {
