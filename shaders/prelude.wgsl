@@ -262,7 +262,9 @@ fn warm_up_steps(p: u32) -> u32 {
 // segment_origin + s * SEGMENT_STEPS onwards, and consecutive threads take consecutive rays of
 // one segment, so that a warp's lanes walk neighbouring parallel rays in step. Each sample's
 // `condenser_fetch` is issued a step before its digest, so that its loads are in flight while
-// the previous sample is digested.
+// the previous sample is digested. The warm-up and the segment keep loops of their own: one
+// loop branching on the step made 1080p AO 1.4x slower on lavapipe, whose SIMD lanes then ran
+// both branches at every step.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let thread = gid.x + gid.y * groups.x * WORKGROUP_SIZE;

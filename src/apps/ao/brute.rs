@@ -9,8 +9,7 @@ use super::estimator::{Walk, depth_valid, distance_f32, obscurance};
 use super::normals::{Tangents, receiver_normals, tangent_sin, unit_azimuth};
 use super::occluder::{Occluder, snap_minor_axis};
 use super::{AoError, AoParams, DepthMap};
-use crate::context::AdapterSummary;
-use crate::context::GpuContext;
+use crate::context::{AdapterSummary, GpuContext};
 use crate::pointwise::run_pointwise;
 
 const SHADER: &str = include_str!("../../../shaders/ao_brute.wgsl");

@@ -83,12 +83,12 @@ const LOOP_COUNTER_LANES: u64 = 16;
 /// in different lanes of a SIMD group, so they count once per lane. A warm-up sample has no
 /// walk and no far drops.
 pub fn segment_within(limit: u64, reach: f64, capacity: u32) -> u32 {
-    let capacity = capacity as u64;
-    let live = (reach.max(0.0).ceil() as u64 + 1).min(capacity - 1);
+    let (capacity, reach) = (capacity as u64, reach.max(0.0).ceil() as u64);
+    let live = (reach + 1).min(capacity - 1);
     let moves = live.div_ceil(capacity - live);
     let per_sample = live + LOOP_COUNTER_LANES * (moves + 3) + 2;
     let per_warm_up = LOOP_COUNTER_LANES * (moves + 2) + 1;
-    let warm_up = reach.max(0.0).ceil() as u64 + 2;
+    let warm_up = reach + 2;
     let left = limit.saturating_sub(warm_up * per_warm_up);
     (left / per_sample).clamp(1, u32::MAX as u64) as u32
 }
