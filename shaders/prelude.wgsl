@@ -1,8 +1,8 @@
 // linesweep framework prelude: ray walking and storage lookup for every pattern.
 //
 // The generator puts in front of this file: the constants DIM, LATTICE_DIM, WORKGROUP_SIZE,
-// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, KIND_UNIFORM, KIND_SNAP; the alias `Vec`; the structs
-// Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`; and the bindings
+// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, SNAP_SHIFT, KIND_UNIFORM, KIND_SNAP; the alias `Vec`; the
+// structs Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`; and the bindings
 // `params`, `parts`, `rays` and `cell_ray` of group 0. Arrays of length DIM hold points,
 // LATTICE_DIM the (n-1) ray-lattice coordinates (at least one entry, unused in 1-D).
 
@@ -17,10 +17,10 @@ fn round_div(a: i32, b: i32) -> i32 {
     return floor_div(2 * a + b, 2 * b);
 }
 
-// SnapToGrid: rounded base-line offset R_axis(k) = floor((k p + q/2) / q).
-// `numer` is the axis's numerator p.
+// SnapToGrid: rounded base-line offset R_axis(k) = floor((k p + q/2) / q), q = 2^SNAP_SHIFT
+// (the arithmetic shift floors). `numer` is the axis's numerator p.
 fn snap_offset(numer: i32, k: i32) -> i32 {
-    return floor_div(k * numer + SNAP_Q / 2, SNAP_Q);
+    return (k * numer + SNAP_Q / 2) >> SNAP_SHIFT;
 }
 
 // Space axis of lattice axis i for SnapToGrid (the minor axes in increasing order).
@@ -105,13 +105,18 @@ fn cell_centre(c: ptr<function, array<i32, DIM>>) -> Vec {
 }
 
 // A ray being walked: its part (index and a copy of the record, so that each step reads
-// registers rather than the parts buffer), record, lattice coordinates and (Uniform) origin.
+// registers rather than the parts buffer), record, lattice coordinates, (Uniform) origin and
+// (SnapToGrid) the ray's cell at k = 0 and the numerator of every axis, the major one
+// +-SNAP_Q: the cell at pattern step k is then snap_base + snap_offset(snap_numer, k) on every
+// axis alike, so that a step indexes no array by the part's major axis.
 struct RayWalk {
     part: u32,
     rec: PartRecord,
     ray: RayRecord,
     coords: array<i32, LATTICE_DIM>,
     origin: array<f32, DIM>,
+    snap_base: array<i32, DIM>,
+    snap_numer: array<i32, DIM>,
 }
 
 // Starts walking batch ray `ray` of part p (thesis `init_framework`).
@@ -121,7 +126,22 @@ fn ray_walk(p: u32, ray: u32) -> RayWalk {
     w.rec = parts[p];
     w.ray = rays[ray];
     w.coords = lattice_coords(p, w.ray.lattice_cell);
-    if (parts[p].kind == KIND_UNIFORM) {
+    if (parts[p].kind == KIND_SNAP) {
+        let m = w.rec.major;
+        for (var a = 0u; a < DIM; a++) {
+            w.snap_base[a] = w.rec.box_lo[a];
+            w.snap_numer[a] = w.rec.numer[a];
+        }
+        if (w.rec.forward == 1u) {
+            w.snap_numer[m] = SNAP_Q;
+        } else {
+            w.snap_base[m] += w.rec.box_size[m] - 1;
+            w.snap_numer[m] = -SNAP_Q;
+        }
+        for (var i = 0u; i + 1u < DIM; i++) {
+            w.snap_base[minor_axis(m, i)] += w.rec.spacing * w.coords[i];
+        }
+    } else {
         for (var a = 0u; a < DIM; a++) {
             var o = parts[p].anchor[a];
             for (var i = 0u; i + 1u < DIM; i++) {
@@ -142,19 +162,13 @@ fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
     var cell: array<i32, DIM>;
     if (rec.kind == KIND_SNAP) {
         let k = rec.spacing * t;
-        let m = rec.major;
         for (var a = 0u; a < DIM; a++) {
-            cell[a] = rec.box_lo[a];
-        }
-        cell[m] += select(rec.box_size[m] - 1 - k, k, rec.forward == 1u);
-        for (var i = 0u; i + 1u < DIM; i++) {
-            let a = minor_axis(m, i);
-            let r = snap_offset(rec.numer[a], k);
-            cell[a] += r + rec.spacing * (*w).coords[i];
-            // The rounding residual k p / q - R(k): exact in f32 (a multiple of 1/q).
-            offset[a] = f32(k * rec.numer[a] - SNAP_Q * r) / f32(SNAP_Q);
-        }
-        for (var a = 0u; a < DIM; a++) {
+            let numer = (*w).snap_numer[a];
+            let r = snap_offset(numer, k);
+            cell[a] = (*w).snap_base[a] + r;
+            // The rounding residual k p / q - R(k): exact in f32 (a multiple of 1/q; 0 on the
+            // major axis).
+            offset[a] = f32(k * numer - SNAP_Q * r) / f32(SNAP_Q);
             pos[a] = f32(cell[a]) + 0.5;
         }
     } else {

@@ -44,7 +44,8 @@ pub struct KernelOptions {
     pub dim: usize,
     /// Threads per workgroup.
     pub workgroup_size: u32,
-    /// SnapToGrid denominator q (see `linesweep_core::pattern::SNAP_DENOMINATOR`).
+    /// SnapToGrid denominator q, a power of two (see
+    /// `linesweep_core::pattern::SNAP_DENOMINATOR`).
     pub snap_denominator: u32,
     /// Samples per ray segment, or 0 to walk every ray in one thread. With segments, one
     /// thread walks each run of `segment_steps` ray steps of a ray, first warming its state up
@@ -200,6 +201,7 @@ fn header(options: &KernelOptions) -> String {
          const NO_CELL: u32 = {NO_CELL}u;\n\
          const NO_SAMPLE: u32 = {NO_SAMPLE}u;\n\
          const SNAP_Q: i32 = {q}i;\n\
+         const SNAP_SHIFT: u32 = {shift}u;\n\
          const KIND_UNIFORM: u32 = {KIND_UNIFORM}u;\n\
          const KIND_SNAP: u32 = {KIND_SNAP}u;\n\
          alias Vec = {vec};\n\
@@ -218,6 +220,7 @@ fn header(options: &KernelOptions) -> String {
         wg = options.workgroup_size,
         seg = options.segment_steps,
         q = options.snap_denominator,
+        shift = options.snap_denominator.trailing_zeros(),
         part = part_record(options).wgsl(),
         params = sweep_params(options).wgsl(),
         to_vec = to_vec(options.dim),
@@ -453,6 +456,12 @@ fn check_parameters(parameters: &[Parameter]) -> Result<(), CodegenError> {
 fn check_options(options: &KernelOptions) -> Result<(), CodegenError> {
     if options.dim == 0 {
         return Err(CodegenError::Options("dimension must be at least 1".into()));
+    }
+    if !options.snap_denominator.is_power_of_two() {
+        return Err(CodegenError::Options(format!(
+            "snap denominator {} must be a power of two",
+            options.snap_denominator
+        )));
     }
     if options.workgroup_size == 0 || options.workgroup_size > 1024 {
         return Err(CodegenError::Options(format!(

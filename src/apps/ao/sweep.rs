@@ -223,6 +223,14 @@ fn receiver_pixel_size(z: f32) -> f32 {
     return PIXEL_SIZE;
 }
 
+// The sine of the elevation of a rise over a horizontal run whose square is `run_sq` (> 0),
+// without a division; the rise is clamped to +-1e15 so that its square stays finite (the
+// NO_SLOPE bound then gives -1).
+fn elevation_sin(rise: f32, run_sq: f32) -> f32 {
+    let r = clamp(rise, -1e15, 1e15);
+    return r * inverseSqrt(r * r + run_sq);
+}
+
 fn falloff_weight(d: f32) -> f32 {
     if (FALLOFF_R <= 0.0) {
         return 1.0;
@@ -309,6 +317,7 @@ loop {
 let hp = -z;
 let rho = line_offset_of(sample);
 let step_world = sample.step_length * receiver_pixel_size(z);
+let step_world_sq = step_world * step_world;
 let sin_t = tangent_sin(sample);
 var sin_star = sin_t;
 var occlusion = 0.0;
@@ -318,33 +327,40 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     if (d > MAX_DISTANCE) {
         break;
     }
-    let w = falloff_weight(d);
-    if (ESTIMATOR == 1u && (1.0 - sin_t) * w <= occlusion) {
-        // The largest occluder: farther entries weigh less and sin(phi) <= 1, so none beats it.
-        break;
-    }
+    let d_sq = d * d;
     let o = entry_occluder(e);
-    let dh = occluder_height(o, rho) - hp;
-    let sin_phi = dh / sqrt(dh * dh + d * d);
-    if (sin_phi > sin_t) {
-        if (ESTIMATOR == 0u) {
-            if (sin_phi > sin_star) {
-                occlusion += (sin_phi - sin_star) * w;
-                sin_star = sin_phi;
-            }
-        } else if (ESTIMATOR == 1u) {
-            occlusion = max(occlusion, (sin_phi - sin_t) * w);
-        } else {
-            occlusion = max(occlusion, sin_phi);
+    let sin_phi = elevation_sin(occluder_height(o, rho) - hp, d_sq);
+    // No farther entry rises above the larger of the elevations of the entry's highest point
+    // and of its `slope` bound (per step of step_world): stop where none can add, for the
+    // integral up to SKIP_BELOW in sine.
+    let bound = max(elevation_sin(upper_height(o) - hp, d_sq),
+                    elevation_sin((*state).slope[slot - 1u], step_world_sq));
+    if (ESTIMATOR == 0u) {
+        if (sin_phi > sin_star) {
+            occlusion += (sin_phi - sin_star) * falloff_weight(d);
+            sin_star = sin_phi;
         }
-    }
-    // No farther entry rises above elevation atan(t) (the entry's `slope` bound, per world
-    // unit here): stop where none can add, for the integral up to SKIP_BELOW in sine.
-    let t = max((upper_height(o) - hp) / d, (*state).slope[slot - 1u] / step_world);
-    let bound = t / sqrt(1.0 + min(t * t, 1e30));
-    if ((ESTIMATOR == 0u && bound <= sin_star + SKIP_BELOW)
-        || (ESTIMATOR == 1u && (bound - sin_t) * w <= occlusion) || (ESTIMATOR == 2u && bound <= occlusion)) {
-        break;
+        if (bound <= sin_star + SKIP_BELOW) {
+            break;
+        }
+    } else if (ESTIMATOR == 1u) {
+        let w = falloff_weight(d);
+        if ((1.0 - sin_t) * w <= occlusion) {
+            // The largest occluder: farther entries weigh less and sin(phi) <= 1, so none
+            // beats it.
+            break;
+        }
+        if (sin_phi > sin_t) {
+            occlusion = max(occlusion, (sin_phi - sin_t) * w);
+        }
+        if ((bound - sin_t) * w <= occlusion) {
+            break;
+        }
+    } else {
+        occlusion = max(occlusion, sin_phi);
+        if (bound <= occlusion) {
+            break;
+        }
     }
 }
 (*state).occlusion = occlusion;
