@@ -261,17 +261,23 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     let drop = tangent_drop(state);
     var top = (*state).top;
     var bottom = (*state).bottom;
+    // The entry that stays below the new one (read once, for its slope bound below).
+    var below = vec4<u32>(0u);
     loop {
         if (top == bottom) { break; }
         let e = (*state).entries[top - 1u];
         var older = entry_occluder(e);
         older.h += drop * f32(sample.step - entry_step(e.w)) * sample.step_length;
-        if (!dominated_by(older, o)) { break; }
+        if (!dominated_by(older, o)) {
+            below = e;
+            break;
+        }
         top -= 1u;
     }
     if (top == bottom) {
         top = 0u;
         bottom = 0u;
+        (*state).far_step = sample.step;
     }
     if (top == STACK_CAPACITY) {
         let first = select(bottom, 1u, bottom == 0u);
@@ -281,10 +287,10 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         }
         top -= first;
         bottom = 0u;
+        (*state).far_step = entry_step((*state).entries[0].w);
     }
     var slope = NO_SLOPE;
     if (top > bottom) {
-        let below = (*state).entries[top - 1u];
         let rise = upper_height(entry_occluder(below)) - upper_height(o);
         slope = max(rise / f32(sample.step - entry_step(below.w)), (*state).slope[top - 1u]);
     }
@@ -308,11 +314,15 @@ let z = fetched.x;
 if (!depth_valid(z)) { return; }
 // Drop the far end beyond every receiver's reach (the nearest receiver's, in pinhole mode)
 // for good: each entry once, so O(1) per sample over the ray.
+// `far_step` is the ray step of the bottom entry, so that a step that drops nothing reads no
+// entry.
 loop {
     if ((*state).bottom == (*state).top) { break; }
-    let back = sample.step - entry_step((*state).entries[(*state).bottom].w);
-    if (f32(back) * sample.step_length <= MAX_REACH_CELLS) { break; }
+    if (f32(sample.step - (*state).far_step) * sample.step_length <= MAX_REACH_CELLS) { break; }
     (*state).bottom += 1u;
+    if ((*state).bottom < (*state).top) {
+        (*state).far_step = entry_step((*state).entries[(*state).bottom].w);
+    }
 }
 let hp = -z;
 let rho = line_offset_of(sample);
@@ -401,11 +411,12 @@ impl Condenser for ObscuranceCondenser<'_> {
     }
     fn state(&self) -> StructDef {
         // Each entry: the occluder's h, fwd and bwd as f32 bits and its `pack_entry` word, and
-        // its slope bound (see `stack_push`).
+        // its slope bound (see `stack_push`); `far_step` is the ray step of the bottom entry.
         StructDef::new("State")
             .field("entries", WgslType::Array(Box::new(WgslType::VecU32(4)), self.capacity))
             .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
             .field("bottom", WgslType::U32)
+            .field("far_step", WgslType::U32)
             .field("top", WgslType::U32)
             .field("occlusion", WgslType::F32)
             .field("drop", WgslType::F32)
