@@ -137,6 +137,17 @@ fn gpu_brute_matches_cpu_brute() {
     }
     let err = max_error(&brute(&ctx, &small, &p, &az).unwrap().ao, &brute_cpu(&small, &p, &az).unwrap());
     assert!(err <= 1e-5, "100 azimuths: {err}");
+    // 256 azimuths that march their whole reach (50 pixels) from the middle of a 100x100
+    // image: the count per dispatch is then at the limit's margin. With the corner loop's exit
+    // test left uncounted, 255 of them went in one dispatch and lavapipe cut their marches.
+    let square = builtin_scene(100, 100);
+    let near = AoParams {
+        falloff: Falloff { radius_sq: Some(25.0), cutoff: 0.01 },
+        ..params(Estimator::Integral, 256)
+    };
+    let az = uniform_azimuths(256, 1.0);
+    let err = max_error(&brute(&ctx, &square, &near, &az).unwrap().ao, &brute_cpu(&square, &near, &az).unwrap());
+    assert!(err <= 1e-5, "256 azimuths over the whole reach: {err}");
 }
 
 #[test]

@@ -45,9 +45,11 @@ fn check(azimuths: &[[f64; 2]]) -> Result<(), AoError> {
     Ok(())
 }
 
-/// Loop iterations one march step of `shaders/ao_brute.wgsl` may run: the step itself and
-/// the four corners of the interpolated depth.
-const ITERATIONS_PER_STEP: f64 = 5.0;
+/// Loop iterations one march step of `shaders/ao_brute.wgsl` may count against a loop limit:
+/// the step itself, the four corners of the interpolated depth and the corner loop's exit
+/// test. With 5 (the exit not counted), 256 azimuths at 1024x436 went in dispatches of 65 and
+/// came back from lavapipe with too little occlusion (mean 0.9499 against 0.9446).
+const ITERATIONS_PER_STEP: f64 = 6.0;
 
 /// Azimuths one dispatch of the GPU brute force marches per pixel: all of them, or on a
 /// device that ends long-running loops ([`AdapterSummary::loop_iteration_limit`], lavapipe)
@@ -66,7 +68,8 @@ pub fn azimuths_per_dispatch(
     let span = (depth.width + depth.height) as f64;
     let reach = params.reach_pixels(depth).map_or(span, |r| r.min(span));
     let longest = azimuths.iter().map(|s| reach / s[0].hypot(s[1]) + 1.0).fold(1.0, f64::max);
-    let per_azimuth = longest * ITERATIONS_PER_STEP + 1.0;
+    // The azimuth loop's iteration and the step loop's exit test.
+    let per_azimuth = longest * ITERATIONS_PER_STEP + 2.0;
     ((limit as f64 / per_azimuth) as usize).clamp(1, azimuths.len().max(1))
 }
 
