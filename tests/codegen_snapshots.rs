@@ -101,6 +101,10 @@ fn bad_options_are_errors() {
         kernel::two_pass(options, &Broken(""), &MaxOverDirections),
         Err(CodegenError::Options(_))
     ));
+    // The snap pattern's steps floor by a shift.
+    options = KernelOptions { snap_denominator: 3000, ..KernelOptions::new(2) };
+    let err = kernel::two_pass(options, &Broken(""), &MaxOverDirections).unwrap_err();
+    assert!(matches!(&err, CodegenError::Options(m) if m.contains("power of two")), "{err}");
     // A running maximum remembers the whole ray: it cannot be split into segments.
     let segmented = KernelOptions::new(2).with_segments(64);
     let err = kernel::direct(segmented, &Broken(""), &AtomicAddU32).unwrap_err();
