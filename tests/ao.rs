@@ -146,7 +146,8 @@ fn gpu_brute_matches_cpu_brute() {
         ..params(Estimator::Integral, 256)
     };
     let az = uniform_azimuths(256, 1.0);
-    let err = max_error(&brute(&ctx, &square, &near, &az).unwrap().ao, &brute_cpu(&square, &near, &az).unwrap());
+    let err =
+        max_error(&brute(&ctx, &square, &near, &az).unwrap().ao, &brute_cpu(&square, &near, &az).unwrap());
     assert!(err <= 1e-5, "256 azimuths over the whole reach: {err}");
 }
 
