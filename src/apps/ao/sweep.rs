@@ -337,6 +337,16 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     if (d > MAX_DISTANCE) {
         break;
     }
+    // The falloff weight, which `largest` tests before anything else.
+    var w = 1.0;
+    if (ESTIMATOR == 1u) {
+        w = falloff_weight(d);
+        if ((1.0 - sin_t) * w <= occlusion) {
+            // The largest occluder: farther entries weigh less and sin(phi) <= 1, so none
+            // beats it.
+            break;
+        }
+    }
     let d_sq = d * d;
     let o = entry_occluder(e);
     let sin_phi = elevation_sin(occluder_height(o, rho) - hp, d_sq);
@@ -354,12 +364,6 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
             break;
         }
     } else if (ESTIMATOR == 1u) {
-        let w = falloff_weight(d);
-        if ((1.0 - sin_t) * w <= occlusion) {
-            // The largest occluder: farther entries weigh less and sin(phi) <= 1, so none
-            // beats it.
-            break;
-        }
         if (sin_phi > sin_t) {
             occlusion = max(occlusion, (sin_phi - sin_t) * w);
         }
