@@ -51,9 +51,10 @@ struct LineParams {
     pad: [u32; 2],
 }
 
-/// Loop iterations of `collect_hits` per candidate line of a triangle's footprint: the line
-/// itself and its three edge tests.
-const ITERATIONS_PER_LINE: u64 = 4;
+/// Loop iterations of `collect_hits` per candidate line of a triangle's footprint, each loop's
+/// exit test counted as an iteration (as lavapipe counts them; see `ao::brute`): the line
+/// itself, its three edge tests and their exit, and the three axes of its span and their exit.
+const ITERATIONS_PER_LINE: u64 = 9;
 
 /// Threads per (triangle, direction) of `collect_hits` over `frames`: 1, or on a device that
 /// ends long-running loops ([`crate::AdapterSummary::loop_iteration_limit`], lavapipe) enough
@@ -67,7 +68,8 @@ fn pieces_for(limit: Option<u64>, frames: &[LineFrame]) -> u32 {
     frames
         .iter()
         .map(|f| {
-            let row = f.lines as u64 * f.a_count as u64 * ITERATIONS_PER_LINE;
+            // Each layer of a row also runs the row's own iteration and its line loop's exit.
+            let row = f.lines as u64 * (f.a_count as u64 * ITERATIONS_PER_LINE + 2);
             let rows_per_thread = (budget / row.max(1)).max(1);
             (f.b_count as u64).div_ceil(rows_per_thread).max(1)
         })
