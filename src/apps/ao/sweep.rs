@@ -22,7 +22,10 @@
 //! So a ray touches only as many slots as its stack ever held at once (one on flat ground),
 //! where a ring buffer drifts through all of its slots: on an H100, whole rays at 1920x1080
 //! with 16 directions and 256-entry stacks took 11.4 ms this way against 18.3 ms with a ring
-//! of four separate arrays.
+//! of four separate arrays. The top entry lives in the state itself (`head`), not in its slot,
+//! and the slot below it is read once per sample, ahead of the walk: on flat ground a push pops
+//! the head and makes the new one without touching the array, and the walk's first two visits
+//! wait on no load of their own.
 //!
 //! With a normal map each pixel starts at its tangent elevation (the WGSL hook `tangent_sin`),
 //! and an older sample is popped only when it is lower than the newer one by a margin per
@@ -238,6 +241,19 @@ fn falloff_weight(d: f32) -> f32 {
     return FALLOFF_R / (FALLOFF_R + d * d);
 }
 
+// A stack entry read ahead of its use: the slot below the head.
+struct StackSecond {
+    entry: vec4<u32>,
+    slope: f32,
+}
+
+// The slot below the head (stale where the stack holds fewer than two entries, where it is not
+// used).
+fn stack_second(state: ptr<function, CondenserState>) -> StackSecond {
+    let slot = max((*state).top, 2u) - 2u;
+    return StackSecond((*state).entries[slot], (*state).slope[slot]);
+}
+
 // The occluder of a stack entry.
 fn entry_occluder(e: vec4<u32>) -> Occluder {
     return Occluder(bitcast<f32>(e.x), bitcast<f32>(e.y), bitcast<f32>(e.z), entry_offset(e.w));
@@ -255,29 +271,40 @@ fn upper_height(o: Occluder) -> f32 {
 // dropping the farthest if every slot is live. Each entry also keeps `slope`, a bound on the
 // rise per ray step of `upper_height` from it to any entry below it: the larger of the rise to
 // the entry just below and that entry's bound (a rise over two spans is at most the larger of
-// their rises).
-fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>) {
+// their rises). The top entry is `head` (and `head_slope`), not its slot: it is written to the
+// slot only when a newer entry covers it, so that a push that pops the top (flat ground) and
+// the walk's first visit touch no stack memory.
+fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>, second: StackSecond) {
     let o = occluder_at(sample, depths);
     let drop = tangent_drop(state);
-    var top = (*state).top;
+    let old_top = (*state).top;
+    var top = old_top;
     var bottom = (*state).bottom;
-    // The entry that stays below the new one (read once, for its slope bound below).
-    var below = vec4<u32>(0u);
+    // The entry at slot top - 1 (the head, then the slots below it), which stays below the
+    // new one once the loop ends with top > bottom.
+    var below = (*state).head;
+    var below_slope = (*state).head_slope;
     loop {
         if (top == bottom) { break; }
-        let e = (*state).entries[top - 1u];
-        var older = entry_occluder(e);
-        older.h += drop * f32(sample.step - entry_step(e.w)) * sample.step_length;
-        if (!dominated_by(older, o)) {
-            below = e;
-            break;
+        if (top + 1u == old_top) {
+            below = second.entry;
+            below_slope = second.slope;
+        } else if (top != old_top) {
+            below = (*state).entries[top - 1u];
+            below_slope = (*state).slope[top - 1u];
         }
+        var older = entry_occluder(below);
+        older.h += drop * f32(sample.step - entry_step(below.w)) * sample.step_length;
+        if (!dominated_by(older, o)) { break; }
         top -= 1u;
     }
     if (top == bottom) {
         top = 0u;
         bottom = 0u;
         (*state).far_step = sample.step;
+    } else if (top == old_top) {
+        (*state).entries[top - 1u] = below;
+        (*state).slope[top - 1u] = below_slope;
     }
     if (top == STACK_CAPACITY) {
         let first = select(bottom, 1u, bottom == 0u);
@@ -292,11 +319,11 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     var slope = NO_SLOPE;
     if (top > bottom) {
         let rise = upper_height(entry_occluder(below)) - upper_height(o);
-        slope = max(rise / f32(sample.step - entry_step(below.w)), (*state).slope[top - 1u]);
+        slope = max(rise / f32(sample.step - entry_step(below.w)), below_slope);
     }
-    (*state).entries[top] = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd),
-                                      pack_entry(sample.step, o.res));
-    (*state).slope[top] = slope;
+    (*state).head = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd),
+                              pack_entry(sample.step, o.res));
+    (*state).head_slope = slope;
     (*state).top = top + 1u;
     (*state).bottom = bottom;
 }
@@ -307,11 +334,14 @@ const SCAN: &str = r#"if (sample.cell == NO_CELL) { return; }
 (*state).drop = max((*state).drop, receiver_drop(sample));"#;
 
 const WARM_UP: &str = r#"if (!depth_valid(fetched.x)) { return; }
-stack_push(state, sample, fetched);"#;
+stack_push(state, sample, fetched, stack_second(state));"#;
 
 const DIGEST: &str = r#"(*state).occlusion = 0.0;
 let z = fetched.x;
 if (!depth_valid(z)) { return; }
+// The entry below the head, read once for the walk's and the push's second visit; its load is
+// in flight while the head is visited.
+let second = stack_second(state);
 // Drop the far end beyond every receiver's reach (the nearest receiver's, in pinhole mode)
 // for good: each entry once, so O(1) per sample over the ray.
 // `far_step` is the ray step of the bottom entry, so that a step that drops nothing reads no
@@ -320,7 +350,9 @@ loop {
     if ((*state).bottom == (*state).top) { break; }
     if (f32(sample.step - (*state).far_step) * sample.step_length <= MAX_REACH_CELLS) { break; }
     (*state).bottom += 1u;
-    if ((*state).bottom < (*state).top) {
+    if ((*state).bottom + 1u == (*state).top) {
+        (*state).far_step = entry_step((*state).head.w);
+    } else if ((*state).bottom < (*state).top) {
         (*state).far_step = entry_step((*state).entries[(*state).bottom].w);
     }
 }
@@ -331,8 +363,17 @@ let step_world_sq = step_world * step_world;
 let sin_t = tangent_sin(sample);
 var sin_star = sin_t;
 var occlusion = 0.0;
+// The top entry is the head; the slots below it hold the rest.
+var e = (*state).head;
+var e_slope = (*state).head_slope;
 for (var slot = (*state).top; slot > (*state).bottom; slot--) {
-    let e = (*state).entries[slot - 1u];
+    if (slot + 1u == (*state).top) {
+        e = second.entry;
+        e_slope = second.slope;
+    } else if (slot != (*state).top) {
+        e = (*state).entries[slot - 1u];
+        e_slope = (*state).slope[slot - 1u];
+    }
     let d = f32(sample.step - entry_step(e.w)) * step_world;
     if (d > MAX_DISTANCE) {
         break;
@@ -354,7 +395,7 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     // and of its `slope` bound (per step of step_world): stop where none can add, for the
     // integral up to SKIP_BELOW in sine.
     let bound = max(elevation_sin(upper_height(o) - hp, d_sq),
-                    elevation_sin((*state).slope[slot - 1u], step_world_sq));
+                    elevation_sin(e_slope, step_world_sq));
     if (ESTIMATOR == 0u) {
         if (sin_phi > sin_star) {
             occlusion += (sin_phi - sin_star) * falloff_weight(d);
@@ -378,7 +419,7 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     }
 }
 (*state).occlusion = occlusion;
-stack_push(state, sample, fetched);"#;
+stack_push(state, sample, fetched, second);"#;
 
 /// The depth map's binding of the AO kernels: `pixels` f32 depths, or with `column_plane`
 /// the two planes of [`depth_planes`], in buffers of at most `max_binding_bytes`.
@@ -415,10 +456,13 @@ impl Condenser for ObscuranceCondenser<'_> {
     }
     fn state(&self) -> StructDef {
         // Each entry: the occluder's h, fwd and bwd as f32 bits and its `pack_entry` word, and
-        // its slope bound (see `stack_push`); `far_step` is the ray step of the bottom entry.
+        // its slope bound (see `stack_push`); the top one is `head` and `head_slope`, not its
+        // slot. `far_step` is the ray step of the bottom entry.
         StructDef::new("State")
             .field("entries", WgslType::Array(Box::new(WgslType::VecU32(4)), self.capacity))
             .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
+            .field("head", WgslType::VecU32(4))
+            .field("head_slope", WgslType::F32)
             .field("bottom", WgslType::U32)
             .field("far_step", WgslType::U32)
             .field("top", WgslType::U32)
