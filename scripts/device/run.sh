@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Device-side driver: phases given as arguments. Results go to $W/res.tsv and logs; all of
+# $W is tarred into $W/all.tgz at the end (the device returns at most 8 files).
+cd "$(dirname "$0")/.."
+W=/tmp/w; mkdir -p $W
+[ -n "$SMOKE" ] || { for f in .gl/*.deb; do dpkg -x $f /; done; ldconfig; }
+export LINESWEEP_ADAPTER=${LINESWEEP_ADAPTER:-nvidia}
+mkdir -p /tmp/b $W/r
+for f in .device/*.gz; do n=$(basename $f .gz); gunzip -c $f > /tmp/b/$n; chmod +x /tmp/b/$n; done
+[ -n "$SMOKE" ] || nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm,utilization.gpu --format=csv | tee $W/smi0.txt
+[ -n "$SMOKE" ] || nvidia-smi --query-gpu=timestamp,clocks.sm,utilization.gpu,temperature.gpu,power.draw --format=csv -lms 500 > $W/smi.log 2>&1 &
+L=${L:-/tmp/b/lscli}
+S=${S:-"--scene 1920x1080 -q --json --out /tmp/o.npy"}
+summ() { python3 -c '
+import json,sys
+name=sys.argv[1]; r=json.load(open(sys.argv[2]))
+b=r["run"]["batches"]
+print("\t".join([name, "%.3f"%r["gpu_ms"], "%.3f"%sum(x["sweep_ms"] for x in b), str(r["run"]["finish_ms"]), "%.6f"%r["mean_obscurance"], str(r["run"]["segment_steps"]), str(sum(x["threads"] for x in b))]))' "$@"; }
+one() { # name env... -- args...
+  local name=$1; shift; local envs=(); while [ "$1" != "--" ]; do envs+=("$1"); shift; done; shift
+  if env "${envs[@]}" $L ao $S "$@" > $W/r/$name.json 2> $W/r/$name.err; then summ $name $W/r/$name.json | tee -a $W/res.tsv
+  else echo "$name FAILED $(tail -c 300 $W/r/$name.err)" | tee -a $W/res.tsv; fi
+}
+for phase in "$@"; do case $phase in
+quick)
+  one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one base2 X=1 -- ; one base3 X=1 --
+  one largest1 X=1 -- --estimator largest; one largest2 X=1 -- --estimator largest
+  mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
+  (timeout 60 /tmp/b/pipeline-stats /tmp/var/*.wgsl; NO_LOOP_BOUND=1 timeout 20 /tmp/b/pipeline-stats /tmp/var/base.wgsl) > $W/pstats.txt 2>&1; cut -c1-400 $W/pstats.txt | head -40
+  for v in base nopush nopush_nostore nopush_nostore_nofetch nowalk nostore nofetch noslope; do
+    one ov_${v}_1 LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; one ov_${v}_2 LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
+  for c in 2 8 32; do one cap$c LS_WGSL_OVERRIDE=/tmp/var/cap$c.wgsl -- ; done
+  one count LS_WGSL_OVERRIDE=/tmp/var/count.wgsl --
+  one ov_ahead2_1 LS_WGSL_OVERRIDE=/tmp/var/ahead2.wgsl -- ; one ov_ahead2_2 LS_WGSL_OVERRIDE=/tmp/var/ahead2.wgsl --
+  for g in 32 128 256; do one wg${g}_1 LS_WG=$g LS_WGSL_OVERRIDE=/tmp/var/wg$g.wgsl -- ; one wg${g}_2 LS_WG=$g LS_WGSL_OVERRIDE=/tmp/var/wg$g.wgsl -- ; done
+  for t in loops all; do one trusted_${t}_1 LS_TRUSTED=$t -- ; one trusted_${t}_2 LS_TRUSTED=$t -- ; done
+  for s in 128 256 1024; do one seg$s X=1 -- --segment $s; done
+  for d in 4 8 32; do one dirs$d X=1 -- --directions $d; done
+  one base4 X=1 -- ;;
+smoke)
+  one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null; one ov_nopush LS_WGSL_OVERRIDE=/tmp/var/nopush.wgsl -- ; one trusted LS_TRUSTED=all -- ;;
+core)
+  one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
+  (timeout 40 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/nopush.wgsl /tmp/var/cap8.wgsl; NO_LOOP_BOUND=1 timeout 20 /tmp/b/pipeline-stats /tmp/var/base.wgsl) > $W/pstats.txt 2>&1; cut -c1-600 $W/pstats.txt | grep sweep
+  for v in nopush nowalk ahead2 noslope; do one ov_$v LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
+  one wg128 LS_WG=128 LS_WGSL_OVERRIDE=/tmp/var/wg128.wgsl -- ; one wg32 LS_WG=32 LS_WGSL_OVERRIDE=/tmp/var/wg32.wgsl --
+  one trusted_all LS_TRUSTED=all -- ; one count LS_WGSL_OVERRIDE=/tmp/var/count.wgsl -- ; one seg256 X=1 -- --segment 256 ;;
+mini)
+  one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
+  (timeout 30 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/nopush.wgsl) > $W/pstats.txt 2>&1; cut -c1-600 $W/pstats.txt | grep sweep
+  one ov_nopush LS_WGSL_OVERRIDE=/tmp/var/nopush.wgsl -- ; one trusted_all LS_TRUSTED=all -- ;;
+alt) # other binaries named lscli_*.gz, default and largest, alternating
+  for i in 1 2; do for b in /tmp/b/lscli_*; do n=$(basename $b); L=$b one ${n}_int_$i X=1 -- ; L=$b one ${n}_lar_$i X=1 -- --estimator largest; done; done ;;
+bench)
+  timeout 330 $L bench ao --out $W/bench > $W/bench.log 2>&1; echo "bench rc $?" | tee -a $W/res.tsv ;;
+tests)
+  [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
+  for t in /tmp/b/t_*; do echo "== $t"; CI=true timeout 200 $t --test-threads 3 2>&1 | tail -4; done > $W/tests.log 2>&1; grep -E "==|test result" $W/tests.log ;;
+esac; done
+kill %1 2>/dev/null
+cp $W/res.tsv $OUT/; cd $W && tar czf $OUT/all.tgz . && ls -la $OUT

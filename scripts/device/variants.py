@@ -1,0 +1,112 @@
+"""WGSL variants of the dumped AO kernel, for timing only (string replacements; each must match)."""
+import sys
+
+src = open(sys.argv[1]).read()
+out_dir = sys.argv[2]
+
+PUSH_DIGEST = "(*state).occlusion = occlusion;\nstack_push(state, sample, fetched, second);"
+WARM = "if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetched, stack_second(state));"
+WALK_HEAD = "for (var slot = (*state).top; slot > (*state).bottom; slot--) {"
+STORE_NATIVE = "atomicAdd(&output[lane_index(sample)], data);"
+FETCH = "return occluder_depths(sample);"
+SLOPE = "elevation_sin(e_slope, step_world_sq)"
+
+
+def rep(s, pairs):
+    for old, new in pairs:
+        n = s.count(old)
+        if n != 1:
+            raise SystemExit(f"{n} x {old[:50]!r}")
+        s = s.replace(old, new)
+    return s
+
+
+nopush = [(PUSH_DIGEST, "(*state).occlusion = occlusion;"), (WARM, "if (!depth_valid(fetched.x)) { return; }")]
+nostore = [(STORE_NATIVE, "if (data == 123.25) { atomicAdd(&output[lane_index(sample)], data); }")]
+nofetch = [(FETCH, "let v = -f32(sample.cell & 1023u) * 0.01 - 100.0;\nreturn vec3<f32>(v, v - 0.01, v + 0.01);")]
+nowalk = [(WALK_HEAD, "for (var slot = (*state).top; slot > (*state).top; slot--) {")]
+noslope = [(SLOPE, "elevation_sin(bitcast<f32>(e.z), step_world_sq)")]
+# Counts the entries each sample visits (data = 0.001 per visit): mean visits = (1 - mean AO) * 1000.
+count = [(WALK_HEAD, WALK_HEAD + "\n    visits += 1u;"),
+         ("var occlusion = 0.0;\n", "var occlusion = 0.0;\nvar visits = 0u;\n"),
+         (PUSH_DIGEST, "(*state).occlusion = f32(visits) * 0.001;\nstack_push(state, sample, fetched, second);")]
+
+SEG_LOOP = """var sample = walk_sample(&walk, first);
+    var fetched = condenser_fetch(sample);
+    for (var j = first; j < end; j++) {
+        // The last step fetches its own sample again rather than one past the ray's end.
+        let next = walk_sample(&walk, min(j + 1u, end - 1u));
+        let next_fetched = condenser_fetch(next);
+        condenser_digest(&state, sample, fetched);
+        store_sweep_data(sample, condenser_emit(&state, sample));
+        sample = next;
+        fetched = next_fetched;
+    }"""
+SEG_AHEAD2 = """var sample = walk_sample(&walk, first);
+    var fetched = condenser_fetch(sample);
+    var sample1 = walk_sample(&walk, min(first + 1u, end - 1u));
+    var fetched1 = condenser_fetch(sample1);
+    for (var j = first; j < end; j++) {
+        let next = walk_sample(&walk, min(j + 2u, end - 1u));
+        let next_fetched = condenser_fetch(next);
+        condenser_digest(&state, sample, fetched);
+        store_sweep_data(sample, condenser_emit(&state, sample));
+        sample = sample1;
+        fetched = fetched1;
+        sample1 = next;
+        fetched1 = next_fetched;
+    }"""
+WARM_LOOP = """var sample = walk_sample(&walk, warm_from);
+        var fetched = condenser_fetch(sample);
+        for (var j = warm_from; j < first; j++) {
+            let next = walk_sample(&walk, j + 1u);
+            let next_fetched = condenser_fetch(next);
+            condenser_warm(&state, sample, fetched);
+            sample = next;
+            fetched = next_fetched;
+        }"""
+WARM_AHEAD2 = """var sample = walk_sample(&walk, warm_from);
+        var fetched = condenser_fetch(sample);
+        var sample1 = walk_sample(&walk, warm_from + 1u);
+        var fetched1 = condenser_fetch(sample1);
+        for (var j = warm_from; j < first; j++) {
+            let next = walk_sample(&walk, j + 2u);
+            let next_fetched = condenser_fetch(next);
+            condenser_warm(&state, sample, fetched);
+            sample = sample1;
+            fetched = fetched1;
+            sample1 = next;
+            fetched1 = next_fetched;
+        }"""
+ahead2 = [(SEG_LOOP, SEG_AHEAD2), (WARM_LOOP, WARM_AHEAD2)]
+cap = lambda n: [("array<vec4<u32>, 256>", f"array<vec4<u32>, {n}>"), ("slope: array<f32, 256>", f"slope: array<f32, {n}>"),
+                 ("const STACK_CAPACITY: u32 = 256u;", f"const STACK_CAPACITY: u32 = {n}u;")]
+wg = lambda n: [("const WORKGROUP_SIZE: u32 = 64u;", f"const WORKGROUP_SIZE: u32 = {n}u;")]
+
+variants = {
+    "base": [],
+    "nopush": nopush,
+    "nopush_nostore": nopush + nostore,
+    "nopush_nostore_nofetch": nopush + nostore + nofetch,
+    "nowalk": nowalk,
+    "nostore": nostore,
+    "nofetch": nofetch,
+    "noslope": noslope,
+    "count": count,
+    "ahead2": ahead2,
+    "wg32": wg(32),
+    "wg128": wg(128),
+    "wg256": wg(256),
+    "cap2": cap(2),
+    "cap8": cap(8),
+    "cap32": cap(32),
+}
+names = sys.argv[3:] or list(variants)
+for name in names:
+    try:
+        text = rep(src, variants[name])
+    except SystemExit as e:
+        print(f"variant {name}: {e}", file=sys.stderr)
+        continue
+    open(f"{out_dir}/{name}.wgsl", "w").write(text)
+    print(name)
