@@ -5,14 +5,21 @@ use std::ffi::CStr;
 
 fn spirv(path: &str) -> (Vec<u32>, naga::Module) {
     let src = std::fs::read_to_string(path).unwrap();
-    let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{path}: {}", e.emit_to_string(&src)));
-    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
-        .validate(&module)
-        .unwrap();
+    let module =
+        naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{path}: {}", e.emit_to_string(&src)));
+    let info =
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .unwrap();
     let mut opts = naga::back::spv::Options::default();
     opts.lang_version = (1, 3);
     let policy = naga::proc::BoundsCheckPolicy::Restrict;
-    opts.bounds_check_policies = naga::proc::BoundsCheckPolicies { index: policy, buffer: policy, image_load: policy, binding_array: policy };
+    opts.bounds_check_policies = naga::proc::BoundsCheckPolicies {
+        index: policy,
+        buffer: policy,
+        image_load: policy,
+        binding_array: policy,
+    };
     opts.flags.remove(naga::back::spv::WriterFlags::DEBUG);
     if std::env::var("NO_LOOP_BOUND").is_ok() {
         opts.force_loop_bounding = false;
@@ -25,7 +32,8 @@ fn main() {
     unsafe {
         let entry = ash::Entry::load().expect("vulkan loader");
         let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
-        let instance = entry.create_instance(&vk::InstanceCreateInfo::default().application_info(&app), None).unwrap();
+        let instance =
+            entry.create_instance(&vk::InstanceCreateInfo::default().application_info(&app), None).unwrap();
         let pdevs = instance.enumerate_physical_devices().unwrap();
         let want = std::env::var("PSTATS_DEVICE").unwrap_or_default().to_lowercase();
         let pdev = *pdevs
@@ -45,7 +53,8 @@ fn main() {
         let prio = [1.0];
         let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(qf).queue_priorities(&prio)];
         let exts = [ash::khr::pipeline_executable_properties::NAME.as_ptr()];
-        let mut pep = vk::PhysicalDevicePipelineExecutablePropertiesFeaturesKHR::default().pipeline_executable_info(true);
+        let mut pep = vk::PhysicalDevicePipelineExecutablePropertiesFeaturesKHR::default()
+            .pipeline_executable_info(true);
         let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
         let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
         let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f12).push_next(&mut f13);
@@ -66,14 +75,17 @@ fn main() {
             Ok(d) => (d, true),
             Err(e) => {
                 println!("no pipeline executable properties ({e}); compiling only");
-                let info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).enabled_features(&base);
+                let info =
+                    vk::DeviceCreateInfo::default().queue_create_infos(&queues).enabled_features(&base);
                 (instance.create_device(pdev, &info, None).unwrap(), false)
             }
         };
         let pe = ash::khr::pipeline_executable_properties::Device::new(&instance, &device);
         for path in std::env::args().skip(1) {
             let (words, module) = spirv(&path);
-            let shader = device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None).unwrap();
+            let shader = device
+                .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
+                .unwrap();
             let mut groups: Vec<Vec<u32>> = vec![];
             for (_, g) in module.global_variables.iter() {
                 if let Some(b) = &g.binding {
@@ -97,19 +109,35 @@ fn main() {
                                 .stage_flags(vk::ShaderStageFlags::COMPUTE)
                         })
                         .collect();
-                    device.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&entries), None).unwrap()
+                    device
+                        .create_descriptor_set_layout(
+                            &vk::DescriptorSetLayoutCreateInfo::default().bindings(&entries),
+                            None,
+                        )
+                        .unwrap()
                 })
                 .collect();
-            let layout = device.create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts), None).unwrap();
+            let layout = device
+                .create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts), None)
+                .unwrap();
             for ep in module.entry_points.iter().filter(|e| e.stage == naga::ShaderStage::Compute) {
                 let name = std::ffi::CString::new(ep.name.clone()).unwrap();
-                let stage = vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::COMPUTE).module(shader).name(&name);
-                let ci = vk::ComputePipelineCreateInfo::default()
-                    .stage(stage)
-                    .layout(layout)
-                    .flags(if has_stats { vk::PipelineCreateFlags::CAPTURE_STATISTICS_KHR } else { vk::PipelineCreateFlags::empty() });
+                let stage = vk::PipelineShaderStageCreateInfo::default()
+                    .stage(vk::ShaderStageFlags::COMPUTE)
+                    .module(shader)
+                    .name(&name);
+                let ci = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout).flags(
+                    if has_stats {
+                        vk::PipelineCreateFlags::CAPTURE_STATISTICS_KHR
+                    } else {
+                        vk::PipelineCreateFlags::empty()
+                    },
+                );
                 let t = std::time::Instant::now();
-                let pipe = device.create_compute_pipelines(vk::PipelineCache::null(), &[ci], None).map_err(|e| e.1).unwrap()[0];
+                let pipe = device
+                    .create_compute_pipelines(vk::PipelineCache::null(), &[ci], None)
+                    .map_err(|e| e.1)
+                    .unwrap()[0];
                 let ms = t.elapsed().as_secs_f64() * 1e3;
                 if !has_stats {
                     println!("{path}\t{}\tcompile_ms={ms:.0}", ep.name);
@@ -118,7 +146,8 @@ fn main() {
                 let pinfo = vk::PipelineInfoKHR::default().pipeline(pipe);
                 let execs = pe.get_pipeline_executable_properties(&pinfo).unwrap();
                 for (i, _) in execs.iter().enumerate() {
-                    let einfo = vk::PipelineExecutableInfoKHR::default().pipeline(pipe).executable_index(i as u32);
+                    let einfo =
+                        vk::PipelineExecutableInfoKHR::default().pipeline(pipe).executable_index(i as u32);
                     let stats = pe.get_pipeline_executable_statistics(&einfo).unwrap();
                     let mut line = format!("{path}\t{}\tcompile_ms={ms:.0}", ep.name);
                     for s in stats {
