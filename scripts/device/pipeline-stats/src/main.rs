@@ -11,14 +11,16 @@ fn spirv(path: &str) -> (Vec<u32>, naga::Module) {
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
             .validate(&module)
             .unwrap();
-    let mut opts = naga::back::spv::Options::default();
-    opts.lang_version = (1, 3);
     let policy = naga::proc::BoundsCheckPolicy::Restrict;
-    opts.bounds_check_policies = naga::proc::BoundsCheckPolicies {
-        index: policy,
-        buffer: policy,
-        image_load: policy,
-        binding_array: policy,
+    let mut opts = naga::back::spv::Options {
+        lang_version: (1, 3),
+        bounds_check_policies: naga::proc::BoundsCheckPolicies {
+            index: policy,
+            buffer: policy,
+            image_load: policy,
+            binding_array: policy,
+        },
+        ..Default::default()
     };
     opts.flags.remove(naga::back::spv::WriterFlags::DEBUG);
     if std::env::var("NO_LOOP_BOUND").is_ok() {
