@@ -9,7 +9,7 @@ WARM = "if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetc
 WALK_HEAD = "for (var slot = (*state).top; slot > (*state).bottom; slot--) {"
 STORE_NATIVE = "atomicAdd(&output[lane_index(sample)], data);"
 FETCH = "return occluder_depths(sample);"
-SLOPE = "elevation_sin(e_slope, step_world_sq)"
+SLOPE = "elevation_sin(live.slope, step_world_sq)"
 
 
 def rep(s, pairs):

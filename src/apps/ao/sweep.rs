@@ -241,17 +241,29 @@ fn falloff_weight(d: f32) -> f32 {
     return FALLOFF_R / (FALLOFF_R + d * d);
 }
 
-// A stack entry read ahead of its use: the slot below the head.
-struct StackSecond {
+// A stack entry and its slope bound.
+struct StackEntry {
     entry: vec4<u32>,
     slope: f32,
 }
 
-// The slot below the head (stale where the stack holds fewer than two entries, where it is not
-// used).
-fn stack_second(state: ptr<function, CondenserState>) -> StackSecond {
+// The slot below the head, read ahead of its use (stale where the stack holds fewer than two
+// entries, where it is not used).
+fn stack_second(state: ptr<function, CondenserState>) -> StackEntry {
     let slot = max((*state).top, 2u) - 2u;
-    return StackSecond((*state).entries[slot], (*state).slope[slot]);
+    return StackEntry((*state).entries[slot], (*state).slope[slot]);
+}
+
+// The live entry in slot `slot` (below `top`): the head for the top one, `second` (from
+// `stack_second`) for the one below it, else the slot itself.
+fn stack_entry(state: ptr<function, CondenserState>, slot: u32, second: StackEntry) -> StackEntry {
+    if (slot + 1u == (*state).top) {
+        return StackEntry((*state).head, (*state).head_slope);
+    }
+    if (slot + 2u == (*state).top) {
+        return second;
+    }
+    return StackEntry((*state).entries[slot], (*state).slope[slot]);
 }
 
 // The occluder of a stack entry.
@@ -274,27 +286,20 @@ fn upper_height(o: Occluder) -> f32 {
 // their rises). The top entry is `head` (and `head_slope`), not its slot: it is written to the
 // slot only when a newer entry covers it, so that a push that pops the top (flat ground) and
 // the walk's first visit touch no stack memory.
-fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>, second: StackSecond) {
+fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>, second: StackEntry) {
     let o = occluder_at(sample, depths);
     let drop = tangent_drop(state);
     let old_top = (*state).top;
     var top = old_top;
     var bottom = (*state).bottom;
-    // The entry at slot top - 1 (the head, then the slots below it), which stays below the
-    // new one once the loop ends with top > bottom.
-    var below = (*state).head;
-    var below_slope = (*state).head_slope;
+    // The entry at slot top - 1, which stays below the new one once the loop ends with
+    // top > bottom.
+    var below = StackEntry(vec4<u32>(0u), NO_SLOPE);
     loop {
         if (top == bottom) { break; }
-        if (top + 1u == old_top) {
-            below = second.entry;
-            below_slope = second.slope;
-        } else if (top != old_top) {
-            below = (*state).entries[top - 1u];
-            below_slope = (*state).slope[top - 1u];
-        }
-        var older = entry_occluder(below);
-        older.h += drop * f32(sample.step - entry_step(below.w)) * sample.step_length;
+        below = stack_entry(state, top - 1u, second);
+        var older = entry_occluder(below.entry);
+        older.h += drop * f32(sample.step - entry_step(below.entry.w)) * sample.step_length;
         if (!dominated_by(older, o)) { break; }
         top -= 1u;
     }
@@ -303,8 +308,8 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         bottom = 0u;
         (*state).far_step = sample.step;
     } else if (top == old_top) {
-        (*state).entries[top - 1u] = below;
-        (*state).slope[top - 1u] = below_slope;
+        (*state).entries[top - 1u] = below.entry;
+        (*state).slope[top - 1u] = below.slope;
     }
     if (top == STACK_CAPACITY) {
         let first = select(bottom, 1u, bottom == 0u);
@@ -318,8 +323,8 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     }
     var slope = NO_SLOPE;
     if (top > bottom) {
-        let rise = upper_height(entry_occluder(below)) - upper_height(o);
-        slope = max(rise / f32(sample.step - entry_step(below.w)), below_slope);
+        let rise = upper_height(entry_occluder(below.entry)) - upper_height(o);
+        slope = max(rise / f32(sample.step - entry_step(below.entry.w)), below.slope);
     }
     (*state).head = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd),
                               pack_entry(sample.step, o.res));
@@ -350,10 +355,8 @@ loop {
     if ((*state).bottom == (*state).top) { break; }
     if (f32(sample.step - (*state).far_step) * sample.step_length <= MAX_REACH_CELLS) { break; }
     (*state).bottom += 1u;
-    if ((*state).bottom + 1u == (*state).top) {
-        (*state).far_step = entry_step((*state).head.w);
-    } else if ((*state).bottom < (*state).top) {
-        (*state).far_step = entry_step((*state).entries[(*state).bottom].w);
+    if ((*state).bottom < (*state).top) {
+        (*state).far_step = entry_step(stack_entry(state, (*state).bottom, second).entry.w);
     }
 }
 let hp = -z;
@@ -363,17 +366,9 @@ let step_world_sq = step_world * step_world;
 let sin_t = tangent_sin(sample);
 var sin_star = sin_t;
 var occlusion = 0.0;
-// The top entry is the head; the slots below it hold the rest.
-var e = (*state).head;
-var e_slope = (*state).head_slope;
 for (var slot = (*state).top; slot > (*state).bottom; slot--) {
-    if (slot + 1u == (*state).top) {
-        e = second.entry;
-        e_slope = second.slope;
-    } else if (slot != (*state).top) {
-        e = (*state).entries[slot - 1u];
-        e_slope = (*state).slope[slot - 1u];
-    }
+    let live = stack_entry(state, slot - 1u, second);
+    let e = live.entry;
     let d = f32(sample.step - entry_step(e.w)) * step_world;
     if (d > MAX_DISTANCE) {
         break;
@@ -395,7 +390,7 @@ for (var slot = (*state).top; slot > (*state).bottom; slot--) {
     // and of its `slope` bound (per step of step_world): stop where none can add, for the
     // integral up to SKIP_BELOW in sine.
     let bound = max(elevation_sin(upper_height(o) - hp, d_sq),
-                    elevation_sin(e_slope, step_world_sq));
+                    elevation_sin(live.slope, step_world_sq));
     if (ESTIMATOR == 0u) {
         if (sin_phi > sin_star) {
             occlusion += (sin_phi - sin_star) * falloff_weight(d);
