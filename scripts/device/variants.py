@@ -10,6 +10,7 @@ WALK_HEAD = "for (var slot = (*state).top; slot > (*state).bottom; slot--) {"
 STORE_NATIVE = "atomicAdd(&output[lane_index(sample)], data);"
 FETCH = "return occluder_depths(sample);"
 SLOPE = "elevation_sin(live.slope, step_world_sq)"
+DIGEST_HEAD = "fn condenser_digest(state: ptr<function, CondenserState>, sample: Sample, fetched: Fetched) {\n"
 
 
 def rep(s, pairs):
@@ -24,6 +25,8 @@ def rep(s, pairs):
 nopush = [(PUSH_DIGEST, "(*state).occlusion = occlusion;"), (WARM, "if (!depth_valid(fetched.x)) { return; }")]
 nostore = [(STORE_NATIVE, "if (data == 123.25) { atomicAdd(&output[lane_index(sample)], data); }")]
 nofetch = [(FETCH, "let v = -f32(sample.cell & 1023u) * 0.01 - 100.0;\nreturn vec3<f32>(v, v - 0.01, v + 0.01);")]
+# The digest only passes its fetched depth on: the framework's walk, fetch and store alone.
+nodigest = [(DIGEST_HEAD, DIGEST_HEAD + "(*state).occlusion = fetched.x * 1e-9;\nif (fetched.y != 12.5) { return; }\n")] + nopush
 nowalk = [(WALK_HEAD, "for (var slot = (*state).top; slot > (*state).top; slot--) {")]
 noslope = [(SLOPE, "elevation_sin(bitcast<f32>(e.z), step_world_sq)")]
 # Counts the entries each sample visits (data = 0.001 per visit): mean visits = (1 - mean AO) * 1000.
@@ -79,6 +82,28 @@ WARM_AHEAD2 = """var sample = walk_sample(&walk, warm_from);
             fetched1 = next_fetched;
         }"""
 ahead2 = [(SEG_LOOP, SEG_AHEAD2), (WARM_LOOP, WARM_AHEAD2)]
+# The SnapToGrid step in vector operations (2-D kernels), no loop or array indexed by axis.
+WALK_SNAP = """    var pos: array<f32, DIM>;
+    var offset: array<f32, DIM>;
+    var cell: array<i32, DIM>;
+    if (rec.kind == KIND_SNAP) {"""
+WALK_SNAP_VEC = """    var pos: array<f32, DIM>;
+    var offset: array<f32, DIM>;
+    var cell: array<i32, DIM>;
+    if (rec.kind == KIND_SNAP) {
+        let kk = rec.spacing * t;
+        let kn = kk * IVec((*w).snap_numer[0], (*w).snap_numer[1]);
+        let rr = (kn + IVec(SNAP_Q / 2)) >> vec2<u32>(SNAP_SHIFT);
+        let cv = IVec((*w).snap_base[0], (*w).snap_base[1]) + rr;
+        var index = NO_CELL;
+        if (all(cv >= IVec(0)) && all(cv < IVec(i32(params.dims[0]), i32(params.dims[1])))) {
+            index = u32(cv.y) * params.dims[0] + u32(cv.x);
+        }
+        return Sample(Vec(cv) + 0.5, Vec(kn - SNAP_Q * rr) / f32(SNAP_Q), index, j, rec.direction, rec.step_length,
+                      (*w).ray.offset + j * rec.stride, (*w).part);
+    }
+    if (false) {"""
+vecwalk = [(WALK_SNAP, WALK_SNAP_VEC)]
 cap = lambda n: [("array<vec4<u32>, 256>", f"array<vec4<u32>, {n}>"), ("slope: array<f32, 256>", f"slope: array<f32, {n}>"),
                  ("const STACK_CAPACITY: u32 = 256u;", f"const STACK_CAPACITY: u32 = {n}u;")]
 wg = lambda n: [("const WORKGROUP_SIZE: u32 = 64u;", f"const WORKGROUP_SIZE: u32 = {n}u;")]
@@ -88,7 +113,10 @@ variants = {
     "nopush": nopush,
     "nopush_nostore": nopush + nostore,
     "nopush_nostore_nofetch": nopush + nostore + nofetch,
+    "nodigest": nodigest,
+    "nodigest_nofetch": nodigest + nofetch,
     "nowalk": nowalk,
+    "vecwalk": vecwalk,
     "nostore": nostore,
     "nofetch": nofetch,
     "noslope": noslope,
