@@ -104,6 +104,13 @@ WALK_SNAP_VEC = """    var pos: array<f32, DIM>;
     }
     if (false) {"""
 vecwalk = [(WALK_SNAP, WALK_SNAP_VEC)]
+# The stack's arrays as module-scope private variables, apart from the state's scalars (which
+# a driver may then keep in registers however it places the arrays).
+def private_stack(src):
+    out = src.replace("    entries: array<vec4<u32>, 256>,\n", "").replace("    slope: array<f32, 256>,\n", "")
+    out = out.replace("(*state).entries[", "stack_entries[").replace("(*state).slope[", "stack_slope[")
+    decl = "var<private> stack_entries: array<vec4<u32>, 256>;\nvar<private> stack_slope: array<f32, 256>;\n"
+    return out.replace("struct CondenserState {", decl + "struct CondenserState {", 1)
 cap = lambda n: [("array<vec4<u32>, 256>", f"array<vec4<u32>, {n}>"), ("slope: array<f32, 256>", f"slope: array<f32, {n}>"),
                  ("const STACK_CAPACITY: u32 = 256u;", f"const STACK_CAPACITY: u32 = {n}u;")]
 wg = lambda n: [("const WORKGROUP_SIZE: u32 = 64u;", f"const WORKGROUP_SIZE: u32 = {n}u;")]
@@ -129,10 +136,11 @@ variants = {
     "cap8": cap(8),
     "cap32": cap(32),
 }
-names = sys.argv[3:] or list(variants)
+functions = {"private_stack": private_stack}
+names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
     try:
-        text = rep(src, variants[name])
+        text = functions[name](src) if name in functions else rep(src, variants[name])
     except SystemExit as e:
         print(f"variant {name}: {e}", file=sys.stderr)
         continue
