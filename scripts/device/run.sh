@@ -53,7 +53,9 @@ mini)
 alt) # other binaries named lscli_*.gz, default and largest, alternating
   for i in 1 2; do for b in /tmp/b/lscli_*; do n=$(basename $b); L=$b one ${n}_int_$i X=1 -- ; L=$b one ${n}_lar_$i X=1 -- --estimator largest; done; done ;;
 bench)
-  timeout 330 $L bench ao --out $W/bench > $W/bench.log 2>&1; echo "bench rc $?" | tee -a $W/res.tsv ;;
+  # The README's H100 table (override with BENCH_ARGS).
+  B=${BENCH_ARGS:-"--runs 5 --ao-sizes 1024x436,1920x1080 --ao-directions 8,16,32,64 --ao-brute 16,32,64 --ao-reference 256"}
+  timeout ${BENCH_S:-330} $L bench ao -q $B --out $W/bench > $W/bench.log 2>&1; echo "bench rc $?" | tee -a $W/res.tsv ;;
 tests)
   [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
   for t in /tmp/b/t_*; do echo "== $t"; CI=true timeout 200 $t --test-threads 3 2>&1 | tail -4; done > $W/tests.log 2>&1; grep -E "==|test result" $W/tests.log ;;
