@@ -111,6 +111,34 @@ def private_stack(src):
     out = out.replace("(*state).entries[", "stack_entries[").replace("(*state).slope[", "stack_slope[")
     decl = "var<private> stack_entries: array<vec4<u32>, 256>;\nvar<private> stack_slope: array<f32, 256>;\n"
     return out.replace("struct CondenserState {", decl + "struct CondenserState {", 1)
+# vecwalk, and the ray's start (snap_base, snap_numer) set without indexing by the runtime
+# major axis, so that no array of the walk is indexed by a runtime value (2-D kernels).
+RAY_START = """        let m = w.rec.major;
+        for (var a = 0u; a < DIM; a++) {
+            w.snap_base[a] = w.rec.box_lo[a];
+            w.snap_numer[a] = w.rec.numer[a];
+        }
+        if (w.rec.forward == 1u) {
+            w.snap_numer[m] = SNAP_Q;
+        } else {
+            w.snap_base[m] += w.rec.box_size[m] - 1;
+            w.snap_numer[m] = -SNAP_Q;
+        }
+        for (var i = 0u; i + 1u < DIM; i++) {
+            w.snap_base[minor_axis(m, i)] += w.rec.spacing * w.coords[i];
+        }"""
+RAY_START_VEC = """        let is_major = vec2<bool>(w.rec.major == 0u, w.rec.major == 1u);
+        let fwd = w.rec.forward == 1u;
+        let numer = select(IVec(w.rec.numer[0], w.rec.numer[1]), IVec(select(-SNAP_Q, SNAP_Q, fwd)), is_major);
+        let size = IVec(w.rec.box_size[0], w.rec.box_size[1]);
+        let base = IVec(w.rec.box_lo[0], w.rec.box_lo[1])
+            + select(IVec(0), size - 1, is_major & vec2<bool>(!fwd))
+            + select(IVec(w.rec.spacing * w.coords[0]), IVec(0), is_major);
+        w.snap_base[0] = base.x;
+        w.snap_base[1] = base.y;
+        w.snap_numer[0] = numer.x;
+        w.snap_numer[1] = numer.y;"""
+vecwalk2 = vecwalk + [(RAY_START, RAY_START_VEC)]
 cap = lambda n: [("array<vec4<u32>, 256>", f"array<vec4<u32>, {n}>"), ("slope: array<f32, 256>", f"slope: array<f32, {n}>"),
                  ("const STACK_CAPACITY: u32 = 256u;", f"const STACK_CAPACITY: u32 = {n}u;")]
 wg = lambda n: [("const WORKGROUP_SIZE: u32 = 64u;", f"const WORKGROUP_SIZE: u32 = {n}u;")]
@@ -124,6 +152,7 @@ variants = {
     "nodigest_nofetch": nodigest + nofetch,
     "nowalk": nowalk,
     "vecwalk": vecwalk,
+    "vecwalk2": vecwalk2,
     "nostore": nostore,
     "nofetch": nofetch,
     "noslope": noslope,
@@ -136,7 +165,7 @@ variants = {
     "cap8": cap(8),
     "cap32": cap(32),
 }
-functions = {"private_stack": private_stack}
+functions = {"private_stack": private_stack, "vecwalk2_private": lambda src: private_stack(rep(src, vecwalk2))}
 names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
     try:
