@@ -43,7 +43,7 @@ core)
   (which ncu nsys nvdisasm cuobjdump; ls -d /usr/local/cuda* /opt/nvidia* 2>/dev/null) > $W/tools.txt 2>&1; cat $W/tools.txt
   one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
   (timeout 60 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/nopush.wgsl /tmp/var/cap8.wgsl /tmp/var/vecwalk2.wgsl /tmp/var/private_stack.wgsl /tmp/var/vecwalk2_private.wgsl; NO_LOOP_BOUND=1 timeout 20 /tmp/b/pipeline-stats /tmp/var/base.wgsl) > $W/pstats.txt 2>&1; cut -c1-600 $W/pstats.txt | grep sweep
-  for v in nopush nodigest nodigest_nofetch nopush_nostore_nofetch nowalk ahead2 noslope vecwalk vecwalk2 private_stack vecwalk2_private; do one ov_$v LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
+  for v in nopush nodigest nodigest_nofetch nopush_nostore_nofetch nowalk ahead2 noslope vecwalk vecwalk2 raystart private_stack vecwalk2_private; do one ov_$v LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
   one wg128 LS_WG=128 LS_WGSL_OVERRIDE=/tmp/var/wg128.wgsl -- ; one wg32 LS_WG=32 LS_WGSL_OVERRIDE=/tmp/var/wg32.wgsl --
   one trusted_all LS_TRUSTED=all -- ; one trusted_loops LS_TRUSTED=loops -- ; one vecwalk_trusted LS_TRUSTED=all LS_WGSL_OVERRIDE=/tmp/var/vecwalk.wgsl -- ; one count LS_WGSL_OVERRIDE=/tmp/var/count.wgsl -- ; one seg256 X=1 -- --segment 256 ;;
 mini)

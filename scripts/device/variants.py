@@ -153,6 +153,7 @@ variants = {
     "nowalk": nowalk,
     "vecwalk": vecwalk,
     "vecwalk2": vecwalk2,
+    "raystart": [(RAY_START, RAY_START_VEC)],
     "nostore": nostore,
     "nofetch": nofetch,
     "noslope": noslope,
