@@ -125,21 +125,25 @@ fn ray_walk(p: u32, ray: u32) -> RayWalk {
     w.part = p;
     w.rec = parts[p];
     w.ray = rays[ray];
-    w.coords = lattice_coords(p, w.ray.lattice_cell);
+    var coords = lattice_coords(p, w.ray.lattice_cell);
+    w.coords = coords;
     if (parts[p].kind == KIND_SNAP) {
+        // The walk's arrays are indexed by the loop's axis only, never by the runtime major
+        // axis, so that a driver can keep them in registers (the lattice coordinates, read
+        // here once, are indexed through their own copy).
         let m = w.rec.major;
+        let forward = w.rec.forward == 1u;
         for (var a = 0u; a < DIM; a++) {
-            w.snap_base[a] = w.rec.box_lo[a];
-            w.snap_numer[a] = w.rec.numer[a];
-        }
-        if (w.rec.forward == 1u) {
-            w.snap_numer[m] = SNAP_Q;
-        } else {
-            w.snap_base[m] += w.rec.box_size[m] - 1;
-            w.snap_numer[m] = -SNAP_Q;
-        }
-        for (var i = 0u; i + 1u < DIM; i++) {
-            w.snap_base[minor_axis(m, i)] += w.rec.spacing * w.coords[i];
+            var base = parts[p].box_lo[a];
+            var numer = parts[p].numer[a];
+            if (a == m) {
+                numer = select(-SNAP_Q, SNAP_Q, forward);
+                base += select(parts[p].box_size[a] - 1, 0, forward);
+            } else {
+                base += parts[p].spacing * coords[select(a, a - 1u, a > m)];
+            }
+            w.snap_base[a] = base;
+            w.snap_numer[a] = numer;
         }
     } else {
         for (var a = 0u; a < DIM; a++) {
