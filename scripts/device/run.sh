@@ -46,6 +46,11 @@ core)
   for v in nopush nodigest nodigest_nofetch nopush_nostore_nofetch nowalk ahead2 noslope vecwalk vecwalk2 raystart private_stack vecwalk2_private; do one ov_$v LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
   one wg128 LS_WG=128 LS_WGSL_OVERRIDE=/tmp/var/wg128.wgsl -- ; one wg32 LS_WG=32 LS_WGSL_OVERRIDE=/tmp/var/wg32.wgsl --
   one trusted_all LS_TRUSTED=all -- ; one trusted_loops LS_TRUSTED=loops -- ; one vecwalk_trusted LS_TRUSTED=all LS_WGSL_OVERRIDE=/tmp/var/vecwalk.wgsl -- ; one count LS_WGSL_OVERRIDE=/tmp/var/count.wgsl -- ; one seg256 X=1 -- --segment 256 ;;
+last) # the shortest informative call: the driver's statistics and the leading candidates
+  one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
+  (timeout 30 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/private_stack.wgsl /tmp/var/vecwalk2.wgsl /tmp/var/raystart.wgsl) > $W/pstats.txt 2>&1; cut -c1-600 $W/pstats.txt | grep sweep
+  for v in raystart private_stack vecwalk2 nodigest; do one ov_$v LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
+  one trusted_all LS_TRUSTED=all -- ; one base2 X=1 -- ; L=/tmp/b/lscli_raystart one raystart_bin X=1 -- ; one ov_raystart2 LS_WGSL_OVERRIDE=/tmp/var/raystart.wgsl -- ; one base3 X=1 -- ;;
 mini)
   one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
   (timeout 30 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/nopush.wgsl) > $W/pstats.txt 2>&1; cut -c1-600 $W/pstats.txt | grep sweep
