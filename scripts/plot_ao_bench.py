@@ -26,7 +26,12 @@ def main() -> None:
         rows = [r for r in report["rows"] if r["size"] == size]
         series = {}
         for r in rows:
-            key = r["method"] if r["method"] == "brute" else f'{r["method"]}, {r["accumulation"]}, spacing {r["spacing"]}'
+            if r["method"] == "brute":
+                key = "brute-force march"
+            elif r.get("samples"):
+                key = f'fixed-step (HBAO-style), {r["samples"]} samples'
+            else:
+                key = f'{r["method"]}, {r["accumulation"]}, spacing {r["spacing"]}'
             if r.get("segment_steps", 0) > 0:
                 key += ", ray segments"
             if not r.get("interpolate", True):

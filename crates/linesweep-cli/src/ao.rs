@@ -5,7 +5,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use linesweep::apps::ao::brute::{brute, brute_cpu, uniform_azimuths};
+use linesweep::apps::ao::brute::{
+    FixedStepSampler, brute, brute_cpu, fixed_step, fixed_step_cpu, uniform_azimuths,
+};
 use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
@@ -94,12 +96,24 @@ pub(crate) struct AoArgs {
     /// Use normals of the depth map itself (central differences) as the --normals map.
     #[arg(long)]
     derive_normals: bool,
-    /// Method: the line sweep, or the brute-force march (with --brute-azimuths azimuths).
+    /// Method: the line sweep, the brute-force march (with --brute-azimuths azimuths), or the
+    /// HBAO-style fixed-step sampler (--fixed-azimuths azimuths of --fixed-samples samples
+    /// each over the falloff reach, jittered per pixel).
     #[arg(long, value_enum, default_value_t = MethodArg::Sweep)]
     method: MethodArg,
     /// Azimuths of `--method brute`.
     #[arg(long, default_value_t = 256)]
     brute_azimuths: usize,
+    /// Azimuths per pixel of `--method fixed-step`.
+    #[arg(long, default_value_t = 8)]
+    fixed_azimuths: usize,
+    /// Samples per azimuth of `--method fixed-step`.
+    #[arg(long, default_value_t = 8)]
+    fixed_samples: u32,
+    /// `--method fixed-step` without the per-pixel rotation and sample offset (banding
+    /// instead of noise).
+    #[arg(long)]
+    no_jitter: bool,
     /// Also run the brute-force `integral` with N azimuths and report RMSE and max error.
     #[arg(long)]
     compare_brute: Option<usize>,
@@ -154,6 +168,7 @@ enum AccumulationArg {
 enum MethodArg {
     Sweep,
     Brute,
+    FixedStep,
 }
 
 fn usage(message: impl Into<String>) -> Failure {
@@ -173,6 +188,8 @@ impl From<AoError> for Failure {
 fn params(args: &AoArgs) -> Result<AoParams, Failure> {
     check_count("--directions", args.directions)?;
     check_count("--brute-azimuths", args.brute_azimuths)?;
+    check_count("--fixed-azimuths", args.fixed_azimuths)?;
+    check_count("--fixed-samples", args.fixed_samples as usize)?;
     check_count("--compare-brute", args.compare_brute.unwrap_or(0))?;
     let number = |kind: &str, v: &str| {
         v.parse::<f64>().map_err(|_| usage(format!("--camera {kind}:X needs a number, got {v:?}")))
@@ -405,6 +422,11 @@ impl AoArgs {
     }
 }
 
+/// The fixed-step sampler of `--method fixed-step`.
+fn fixed_sampler(args: &AoArgs) -> FixedStepSampler {
+    FixedStepSampler { azimuths: args.fixed_azimuths, samples: args.fixed_samples, jitter: !args.no_jitter }
+}
+
 /// Runs one `ao` job and returns its report.
 pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Failure> {
     let start = Instant::now();
@@ -423,7 +445,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
     let depth = load_depth(args, &mut session.inputs)?;
     let p = with_normals(args, p, &depth, &mut session.inputs)?;
     if args.adapters.is_some() && (args.cpu || args.method != MethodArg::Sweep) {
-        return Err(usage("--adapters spreads the GPU sweep; it does not go with --cpu or --method brute"));
+        return Err(usage("--adapters spreads the GPU sweep; it does not go with --cpu or another --method"));
     }
     let spread = match &args.adapters {
         Some(spec) => Some(sweep_spread(session.devices(spec)?, &depth, &p)?),
@@ -462,6 +484,11 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         (MethodArg::Brute, None) => {
             (brute_cpu(&depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?, None, None)
         }
+        (MethodArg::FixedStep, Some(ctx)) => {
+            let out = fixed_step(ctx, &depth, &p, &fixed_sampler(args))?;
+            (out.ao, None, out.gpu_ms)
+        }
+        (MethodArg::FixedStep, None) => (fixed_step_cpu(&depth, &p, &fixed_sampler(args))?, None, None),
     };
     let comparison = match args.compare_brute {
         Some(n) => {
@@ -496,7 +523,8 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "normals": normals_source,
         "falloff": p.falloff.radius_sq,
         "cutoff": p.falloff.cutoff,
-        "method": format!("{:?}", args.method).to_lowercase(),
+        "method": args.method,
+        "fixed_step": (args.method == MethodArg::FixedStep).then(|| fixed_sampler(args)),
         "device": ctx.map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU reference".into()),
         "gpu_ms": method_ms,
         "run": run_report,

@@ -57,6 +57,9 @@ pub(crate) struct BenchArgs {
     /// AO: azimuth counts of the brute-force march rows, comma-separated.
     #[arg(long, alias = "brute", default_value = "16,32")]
     ao_brute: String,
+    /// AO: fixed-step (HBAO-style) sampler rows, comma-separated AZIMUTHSxSAMPLES.
+    #[arg(long, default_value = "4x8,8x8,16x16")]
+    ao_fixed: String,
     /// AO: azimuths of the brute-force reference the RMSE is measured against.
     #[arg(long, alias = "reference", default_value_t = 128)]
     ao_reference: usize,
@@ -102,16 +105,25 @@ fn counts(flag: &str, s: &str) -> Result<Vec<usize>, Failure> {
     list(flag, s, |&n: &usize| n > 0)
 }
 
-fn sizes(flag: &str, s: &str) -> Result<Vec<(u32, u32)>, Failure> {
+/// Comma-separated `AxB` pairs of positive numbers; `form` names them in the error.
+fn pairs(flag: &str, s: &str, form: &str) -> Result<Vec<(u32, u32)>, Failure> {
     s.split(',')
         .map(|v| {
             let parsed = v.trim().split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
             match parsed {
                 Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
-                _ => Err(usage(format!("--{flag} must list WIDTHxHEIGHT sizes, got {v:?}"))),
+                _ => Err(usage(format!("--{flag} must list {form}, got {v:?}"))),
             }
         })
         .collect()
+}
+
+fn sizes(flag: &str, s: &str) -> Result<Vec<(u32, u32)>, Failure> {
+    pairs(flag, s, "WIDTHxHEIGHT sizes")
+}
+
+fn fixed_step_rows(s: &str) -> Result<Vec<(usize, u32)>, Failure> {
+    Ok(pairs("ao-fixed", s, "AZIMUTHSxSAMPLES pairs")?.into_iter().map(|(a, n)| (a as usize, n)).collect())
 }
 
 fn inside_cases(args: &BenchArgs) -> Result<Vec<InsideBenchCase>, Failure> {
@@ -171,19 +183,31 @@ fn ao(ctx: &GpuContext, args: &BenchArgs, progress: &Progress) -> Result<AoBench
         sizes: sizes("ao-sizes", &args.ao_sizes)?,
         directions: counts("ao-directions", &args.ao_directions)?,
         brute_azimuths: counts("ao-brute", &args.ao_brute)?,
+        fixed_step: fixed_step_rows(&args.ao_fixed)?,
         reference_azimuths: args.ao_reference,
         runs: args.runs,
     };
     progress.line(format!(
-        "{:<10} {:<9} {:>5} {:>7} {:<9} {:>8} {:>6} {:>10} {:>8} {:>8}",
-        "size", "method", "dirs", "spacing", "accum", "segment", "interp", "GPU ms", "RMSE", "max err"
+        "{:<10} {:<10} {:>5} {:>7} {:>7} {:<9} {:>8} {:>6} {:>10} {:>8} {:>8}",
+        "size",
+        "method",
+        "dirs",
+        "samples",
+        "spacing",
+        "accum",
+        "segment",
+        "interp",
+        "GPU ms",
+        "RMSE",
+        "max err"
     ));
     Ok(run_ao_bench(ctx, &config, |r| {
         progress.row(format!(
-            "{:<10} {:<9} {:>5} {:>7} {:<9} {:>8} {:>6} {:>10.3} {:>8.5} {:>8.4}",
+            "{:<10} {:<10} {:>5} {:>7} {:>7} {:<9} {:>8} {:>6} {:>10.3} {:>8.5} {:>8.4}",
             r.size,
             r.method,
             r.directions,
+            r.samples.map_or_else(|| "-".into(), |n| n.to_string()),
             r.spacing,
             r.accumulation,
             r.segment_steps,
@@ -200,6 +224,8 @@ fn ao_chart(r: &AoBenchReport) -> Chart {
     for row in &r.rows {
         let label = if row.method == "brute" {
             format!("{} brute-force march", row.size)
+        } else if let Some(samples) = row.samples {
+            format!("{} fixed-step (HBAO-style), {samples} samples", row.size)
         } else {
             let lines = if row.interpolate { "exact lines" } else { "pixel centres" };
             let rays = if row.segment_steps == 0 { ", whole rays" } else { "" };
@@ -348,6 +374,7 @@ pub(crate) fn run(args: &BenchArgs, verbosity: Verbosity) -> Result<(), Failure>
     sizes("ao-sizes", &args.ao_sizes)?;
     counts("ao-directions", &args.ao_directions)?;
     counts("ao-brute", &args.ao_brute)?;
+    fixed_step_rows(&args.ao_fixed)?;
     sizes("inpaint-sizes", &args.inpaint_sizes)?;
     counts("inpaint-directions", &args.inpaint_directions)?;
     inside_cases(args)?;

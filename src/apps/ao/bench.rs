@@ -1,13 +1,14 @@
 //! The AO speed-vs-accuracy benchmark that `cargo bench --bench ao` and `lscli bench ao` run:
 //! the line sweep (both estimators; spacing 1 and 2; two-pass and direct accumulation; with and
-//! without interpolation onto exact lines; on GPUs also whole rays against ray segments) and the brute-force march (a fixed 1-pixel-step
-//! per-pixel sampler, the usual screen-space method) on the built-in scene, each timed by GPU
+//! without interpolation onto exact lines; on GPUs also whole rays against ray segments), the
+//! brute-force march (every 1-pixel step out to the reach) and the HBAO-style fixed-step
+//! sampler (the usual screen-space method) on the built-in scene, each timed by GPU
 //! timestamps (fastest and median of [`AoBenchConfig::runs`] after one untimed run) and compared by RMSE with the brute-force
 //! `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on the same device.
 
 use serde::Serialize;
 
-use super::brute::{brute, uniform_azimuths};
+use super::brute::{BruteOutput, FixedStepSampler, brute, fixed_step, uniform_azimuths};
 use super::scene::builtin_scene;
 use super::{AoAccumulation, AoError, AoParams, AoPattern, Estimator, sweep};
 use crate::context::GpuContext;
@@ -21,6 +22,8 @@ pub struct AoBenchConfig {
     pub directions: Vec<usize>,
     /// Azimuth counts of the brute-force march rows.
     pub brute_azimuths: Vec<usize>,
+    /// Azimuths and samples per azimuth of the fixed-step sampler rows (jittered).
+    pub fixed_step: Vec<(usize, u32)>,
     /// Azimuths of the brute-force reference.
     pub reference_azimuths: usize,
     /// Timed runs per row (the fastest and the median are kept).
@@ -33,6 +36,7 @@ impl Default for AoBenchConfig {
             sizes: vec![(1024, 436), (1920, 1080)],
             directions: vec![8, 16, 32, 64],
             brute_azimuths: vec![16, 32, 64],
+            fixed_step: vec![(4, 8), (8, 8), (16, 8), (16, 16), (32, 16)],
             reference_azimuths: 256,
             runs: 3,
         }
@@ -44,18 +48,20 @@ impl Default for AoBenchConfig {
 pub struct AoBenchRow {
     /// Image size, `WIDTHxHEIGHT`.
     pub size: String,
-    /// `integral`, `largest` or `brute`.
+    /// `integral`, `largest`, `brute` or `fixed-step`.
     pub method: String,
-    /// Sweep directions or brute-force azimuths.
+    /// Sweep directions, or azimuths of the brute force and the fixed-step sampler.
     pub directions: usize,
+    /// Samples per azimuth of the fixed-step sampler (None for the other methods).
+    pub samples: Option<u32>,
     /// Ray spacing in pixels (1 for brute force).
     pub spacing: u32,
-    /// `two-pass`, `direct` or `-` (brute force).
+    /// `two-pass`, `direct` or `-` (the marches).
     pub accumulation: String,
-    /// Samples per ray segment (0: whole rays; brute force: 0).
+    /// Samples per ray segment (0: whole rays; the marches: 0).
     pub segment_steps: u32,
     /// Whether occluders were interpolated onto exact lines (the sweep) or the depth sampled
-    /// bilinearly (brute force); false: pixel-centre depths.
+    /// bilinearly (the marches); false: pixel-centre depths.
     pub interpolate: bool,
     /// Fastest GPU time of the runs (sweep + gather + finish, or the march), ms; wall time
     /// without timestamps. The fastest, since an H100 between short runs read up to 3x slower
@@ -168,6 +174,7 @@ pub fn run_ao_bench(
                         size: size.clone(),
                         method: estimator.name().into(),
                         directions,
+                        samples: None,
                         spacing,
                         accumulation: if accumulation == AoAccumulation::Direct {
                             "direct"
@@ -185,12 +192,15 @@ pub fn run_ao_bench(
                 }
             }
         }
-        for &azimuths in &config.brute_azimuths {
+        let mut march_row = |method: &str,
+                             directions: usize,
+                             samples: Option<u32>,
+                             run: &dyn Fn() -> Result<BruteOutput, AoError>| {
             let mut times = Vec::new();
             let mut ao = Vec::new();
-            brute(ctx, &depth, &reference_params, &uniform_azimuths(azimuths, 1.0))?;
+            run()?;
             for _ in 0..config.runs {
-                let out = brute(ctx, &depth, &reference_params, &uniform_azimuths(azimuths, 1.0))?;
+                let out = run()?;
                 times.push(out.gpu_ms.unwrap_or(out.wall_ms));
                 ao = out.ao;
             }
@@ -198,8 +208,9 @@ pub fn run_ao_bench(
             let (gpu_ms, gpu_ms_median) = fastest_and_median(times);
             record(AoBenchRow {
                 size: size.clone(),
-                method: "brute".into(),
-                directions: azimuths,
+                method: method.into(),
+                directions,
+                samples,
                 spacing: 1,
                 accumulation: "-".into(),
                 segment_steps: 0,
@@ -209,6 +220,17 @@ pub fn run_ao_bench(
                 rmse,
                 max_error,
             });
+            Ok::<(), AoError>(())
+        };
+        for &azimuths in &config.brute_azimuths {
+            let steps = uniform_azimuths(azimuths, 1.0);
+            march_row("brute", azimuths, None, &|| brute(ctx, &depth, &reference_params, &steps))?;
+        }
+        for &(azimuths, samples) in &config.fixed_step {
+            let sampler = FixedStepSampler { azimuths, samples, jitter: true };
+            march_row("fixed-step", azimuths, Some(samples), &|| {
+                fixed_step(ctx, &depth, &reference_params, &sampler)
+            })?;
         }
     }
     Ok(AoBenchReport {

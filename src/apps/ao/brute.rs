@@ -1,6 +1,8 @@
-//! The brute-force reference: every pixel marches outward along every azimuth with a fixed
-//! step, sampling the depth bilinearly (`shaders/ao_brute.wgsl` on the GPU, [`brute_cpu`]
-//! here), starting at the pixel's tangent elevation with a normal map.
+//! Per-pixel marches: every pixel marches outward along every azimuth, sampling the depth
+//! bilinearly and starting at its tangent elevation with a normal map (`shaders/ao_brute.wgsl`
+//! on the GPU, CPU twins here). [`brute`] steps a fixed step vector out to the falloff reach
+//! (the reference); [`fixed_step`] takes a fixed number of samples per azimuth over the reach,
+//! jittered per pixel ([`FixedStepSampler`], HBAO-style: the usual screen-space method).
 
 use linesweep_core::pattern::SweepPattern;
 use rayon::prelude::*;
@@ -35,6 +37,53 @@ pub struct BruteOutput {
     pub wall_ms: f64,
 }
 
+/// An HBAO-style fixed-step sampler (after Bavoil, Sainz and Dimitrov 2008): per pixel
+/// `azimuths` evenly spaced azimuths, each with `samples` samples spread evenly over the
+/// pixel's falloff reach (the image's diagonal without a cutoff), the depth read bilinearly and
+/// the estimator evaluated as in the sweep. Its cost per pixel is fixed; the reach between two
+/// samples is not seen. With `jitter`, each pixel's azimuths are turned by its own fraction
+/// of their spacing and its samples moved inwards by its own fraction of a step (a hash of the
+/// pixel index), which trades banding for noise; no blur follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct FixedStepSampler {
+    /// Azimuths per pixel.
+    pub azimuths: usize,
+    /// Samples per azimuth.
+    pub samples: u32,
+    /// Per-pixel rotation and sample offset.
+    pub jitter: bool,
+}
+
+impl FixedStepSampler {
+    fn check(&self) -> Result<(), AoError> {
+        if self.azimuths == 0 || self.samples == 0 {
+            return Err(AoError::Input(
+                "the fixed-step sampler needs at least one azimuth and one sample".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The jitter of pixel `index`: the rotation of its azimuths in units of their spacing
+    /// and the offset of its samples in steps, each in [0, 1) (0 without jitter); the twin of
+    /// the shader's `pixel_jitter`.
+    pub fn pixel_jitter(&self, index: u32) -> [f32; 2] {
+        if !self.jitter {
+            return [0.0; 2];
+        }
+        let a = pcg_hash(index);
+        let b = pcg_hash(a);
+        [(a >> 8) as f32 / 16_777_216.0, (b >> 8) as f32 / 16_777_216.0]
+    }
+}
+
+/// The PCG hash of one word (Jarzynski and Olano, "Hash Functions for GPU Rendering", 2020).
+pub fn pcg_hash(v: u32) -> u32 {
+    let state = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+    let word = ((state >> ((state >> 28) + 4)) ^ state).wrapping_mul(277_803_737);
+    (word >> 22) ^ word
+}
+
 fn check(azimuths: &[[f64; 2]]) -> Result<(), AoError> {
     if azimuths.is_empty() {
         return Err(AoError::Input("brute force needs at least one azimuth".into()));
@@ -62,15 +111,21 @@ pub fn azimuths_per_dispatch(
     params: &AoParams,
     azimuths: &[[f64; 2]],
 ) -> usize {
-    let Some(limit) = summary.loop_iteration_limit else {
-        return azimuths.len().max(1);
-    };
     let span = (depth.width + depth.height) as f64;
     let reach = params.reach_pixels(depth).map_or(span, |r| r.min(span));
     let longest = azimuths.iter().map(|s| reach / s[0].hypot(s[1]) + 1.0).fold(1.0, f64::max);
+    fitting_dispatch(summary, longest, azimuths.len())
+}
+
+/// Of `azimuths` marches of at most `steps` steps each, as many as one dispatch may take
+/// within the device's loop limit (all of them without one).
+fn fitting_dispatch(summary: &AdapterSummary, steps: f64, azimuths: usize) -> usize {
+    let Some(limit) = summary.loop_iteration_limit else {
+        return azimuths.max(1);
+    };
     // The azimuth loop's iteration and the step loop's exit test.
-    let per_azimuth = longest * ITERATIONS_PER_STEP + 2.0;
-    ((limit as f64 / per_azimuth) as usize).clamp(1, azimuths.len().max(1))
+    let per_azimuth = steps * ITERATIONS_PER_STEP + 2.0;
+    ((limit as f64 / per_azimuth) as usize).clamp(1, azimuths.max(1))
 }
 
 /// Brute force on the GPU over the step vectors `azimuths` (pixels per step).
@@ -81,8 +136,47 @@ pub fn brute(
     azimuths: &[[f64; 2]],
 ) -> Result<BruteOutput, AoError> {
     check(azimuths)?;
-    params.validate()?;
     let per_dispatch = azimuths_per_dispatch(&ctx.summary, depth, params, azimuths);
+    let steps: Vec<[f32; 4]> = azimuths
+        .iter()
+        .map(|&s| {
+            let u = unit_azimuth(s);
+            [s[0] as f32, s[1] as f32, u[0], u[1]]
+        })
+        .collect();
+    march_gpu(ctx, depth, params, &steps, per_dispatch, [0, 0])
+}
+
+/// The fixed-step sampler on the GPU.
+pub fn fixed_step(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    params: &AoParams,
+    sampler: &FixedStepSampler,
+) -> Result<BruteOutput, AoError> {
+    sampler.check()?;
+    let per_dispatch = fitting_dispatch(&ctx.summary, sampler.samples as f64 + 1.0, sampler.azimuths);
+    let steps: Vec<[f32; 4]> = uniform_azimuths(sampler.azimuths, 1.0)
+        .into_iter()
+        .map(|s| {
+            let u = unit_azimuth(s);
+            [u[0], u[1], u[0], u[1]]
+        })
+        .collect();
+    march_gpu(ctx, depth, params, &steps, per_dispatch, [sampler.samples, sampler.jitter as u32])
+}
+
+/// `shaders/ao_brute.wgsl` over the azimuths `steps` (step vector and unit azimuth each), in
+/// dispatches of `per_dispatch`; `sampler` is the shader's `samples` and `jitter`.
+fn march_gpu(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    params: &AoParams,
+    steps: &[[f32; 4]],
+    per_dispatch: usize,
+    sampler: [u32; 2],
+) -> Result<BruteOutput, AoError> {
+    params.validate()?;
     let normal_xy = normals_of(depth, params)?;
     // wgpu refuses empty bindings: one unused normal without a normal map.
     let normal_input: &[u8] = match &normal_xy {
@@ -98,23 +192,17 @@ pub fn brute(
     ];
     let mut total = vec![0.0f32; depth.depth.len()];
     let (mut gpu_ms, mut wall_ms) = (Some(0.0), 0.0);
-    for chunk in azimuths.chunks(per_dispatch) {
+    for chunk in steps.chunks(per_dispatch) {
         let mut p: Vec<u32> = vec![depth.width, depth.height, chunk.len() as u32, params.estimator.tag()];
         p.extend(scalars.map(f32::to_bits));
         p.push(normal_xy.is_some() as u32);
-        let steps: Vec<f32> = chunk
-            .iter()
-            .flat_map(|&s| {
-                let u = unit_azimuth(s);
-                [s[0] as f32, s[1] as f32, u[0], u[1]]
-            })
-            .collect();
+        p.extend(sampler);
         let out = run_pointwise(
             ctx,
             "shaders/ao_brute.wgsl",
             SHADER,
             bytemuck::cast_slice(&p),
-            &[bytemuck::cast_slice(&steps), bytemuck::cast_slice(&depth.depth), normal_input],
+            &[bytemuck::cast_slice(chunk), bytemuck::cast_slice(&depth.depth), normal_input],
             depth.depth.len() as u64 * 4,
             depth.depth.len() as u64,
         )?;
@@ -123,7 +211,7 @@ pub fn brute(
         gpu_ms = gpu_ms.zip(out.gpu_ms).map(|(a, b)| a + b);
         wall_ms += out.wall_ms;
     }
-    let k = azimuths.len();
+    let k = steps.len();
     let ao =
         total.iter().map(|&t| if t.is_nan() { f32::NAN } else { obscurance(t as f64, k) as f32 }).collect();
     Ok(BruteOutput { ao, gpu_ms, wall_ms })
@@ -167,32 +255,63 @@ fn normals_of(depth: &DepthMap, params: &AoParams) -> Result<Option<Vec<[f32; 2]
     params.normals.as_ref().map(|n| receiver_normals(n, depth, params.no_geometry_below())).transpose()
 }
 
-/// The obscurance of one pixel along one azimuth, marching with step vector `s` from the
+/// The obscurance of one pixel of depth `zp` over its samples `points` (position in pixels
+/// and distance in world units, nearest first, up to the first outside the image), from the
 /// tangent elevation of sine `sin_t`.
-fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], sin_t: f32) -> f64 {
-    let zp = depth.at(x, y);
+fn walk_points(
+    depth: &DepthMap,
+    params: &AoParams,
+    zp: f32,
+    sin_t: f32,
+    points: impl Iterator<Item = ([f64; 2], f32)>,
+) -> f64 {
     let hp = -(zp as f64);
-    let pixel = params.camera.pixel_size_at(zp) as f64;
     let invalid_below = params.no_geometry_below();
-    let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-    let step_length = s[0].hypot(s[1]);
     let mut walk = Walk::from_tangent(params.estimator, sin_t as f64);
-    for j in 1u32.. {
-        let (qx, qy) = (px + j as f64 * s[0], py + j as f64 * s[1]);
-        if qx < 0.0 || qy < 0.0 || qx >= depth.width as f64 || qy >= depth.height as f64 {
-            break;
-        }
-        let d = distance_f32(j, step_length, pixel);
-        if params.falloff.beyond(d) {
+    for (q, d) in points {
+        if q[0] < 0.0 || q[1] < 0.0 || q[0] >= depth.width as f64 || q[1] >= depth.height as f64 {
             break;
         }
         let d = d as f64;
-        let zq = interpolated_depth(depth, [qx as f32, qy as f32], invalid_below);
+        let zq = interpolated_depth(depth, [q[0] as f32, q[1] as f32], invalid_below);
         if depth_valid(zq, invalid_below) {
             walk.visit(-(zq as f64) - hp, d, params.falloff.weight(d));
         }
     }
     walk.occlusion()
+}
+
+/// The obscurance of one pixel along one azimuth, marching with step vector `s` from the
+/// tangent elevation of sine `sin_t`.
+fn march(depth: &DepthMap, params: &AoParams, x: u32, y: u32, s: [f64; 2], sin_t: f32) -> f64 {
+    let zp = depth.at(x, y);
+    let pixel = params.camera.pixel_size_at(zp) as f64;
+    let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+    let step_length = s[0].hypot(s[1]);
+    let points = (1u32..)
+        .map(|j| ([px + j as f64 * s[0], py + j as f64 * s[1]], distance_f32(j, step_length, pixel)))
+        .take_while(|&(_, d)| !params.falloff.beyond(d));
+    walk_points(depth, params, zp, sin_t, points)
+}
+
+/// Runs `azimuth(i, x, y)` (the obscurance of pixel `i` at `(x, y)` along every azimuth,
+/// summed) at every pixel that is geometry, on all cores, and forms `1 - sum / k`.
+fn per_pixel(
+    depth: &DepthMap,
+    params: &AoParams,
+    k: usize,
+    azimuths: impl Fn(usize, u32, u32) -> f64 + Sync,
+) -> Vec<f32> {
+    (0..depth.depth.len())
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = ((i % depth.width as usize) as u32, (i / depth.width as usize) as u32);
+            if !depth_valid(depth.at(x, y), params.no_geometry_below()) {
+                return f32::NAN;
+            }
+            obscurance(azimuths(i, x, y), k) as f32
+        })
+        .collect()
 }
 
 /// Brute force on the CPU (all cores), the twin of the GPU shader.
@@ -201,19 +320,49 @@ pub fn brute_cpu(depth: &DepthMap, params: &AoParams, azimuths: &[[f64; 2]]) -> 
     params.validate()?;
     let normal_xy = normals_of(depth, params)?;
     let units: Vec<[f32; 2]> = azimuths.iter().map(|&s| unit_azimuth(s)).collect();
-    Ok((0..depth.depth.len())
-        .into_par_iter()
-        .map(|i| {
-            let (x, y) = ((i % depth.width as usize) as u32, (i / depth.width as usize) as u32);
-            if !depth_valid(depth.at(x, y), params.no_geometry_below()) {
-                return f32::NAN;
-            }
-            let sin_t = |u: [f32; 2]| normal_xy.as_ref().map_or(0.0, |n| tangent_sin(n[i], u));
-            let total: f64 =
-                azimuths.iter().zip(&units).map(|(&s, &u)| march(depth, params, x, y, s, sin_t(u))).sum();
-            obscurance(total, azimuths.len()) as f32
-        })
-        .collect())
+    Ok(per_pixel(depth, params, azimuths.len(), |i, x, y| {
+        let sin_t = |u: [f32; 2]| normal_xy.as_ref().map_or(0.0, |n| tangent_sin(n[i], u));
+        azimuths.iter().zip(&units).map(|(&s, &u)| march(depth, params, x, y, s, sin_t(u))).sum()
+    }))
+}
+
+/// The fixed-step sampler on the CPU (all cores), the twin of the GPU shader (its f32
+/// arithmetic; the GPU's sine and cosine of the rotation may differ in the last bits).
+pub fn fixed_step_cpu(
+    depth: &DepthMap,
+    params: &AoParams,
+    sampler: &FixedStepSampler,
+) -> Result<Vec<f32>, AoError> {
+    sampler.check()?;
+    params.validate()?;
+    let normal_xy = normals_of(depth, params)?;
+    let units: Vec<[f32; 2]> =
+        uniform_azimuths(sampler.azimuths, 1.0).into_iter().map(unit_azimuth).collect();
+    let diagonal = (depth.width as f32).hypot(depth.height as f32);
+    let max_distance = params.falloff.max_distance_f32();
+    Ok(per_pixel(depth, params, sampler.azimuths, |i, x, y| {
+        let zp = depth.at(x, y);
+        let pixel = params.camera.pixel_size_at(zp);
+        let [turn, offset] = sampler.pixel_jitter(i as u32);
+        let (sin, cos) = (std::f32::consts::TAU * turn / sampler.azimuths as f32).sin_cos();
+        let reach = (max_distance / pixel).min(diagonal);
+        let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+        units
+            .iter()
+            .map(|&[ux, uy]| {
+                let u = [cos * ux - sin * uy, sin * ux + cos * uy];
+                let step = reach / sampler.samples as f32;
+                let s = [u[0] * step, u[1] * step];
+                let step_world = s[0].hypot(s[1]) * pixel;
+                let sin_t = normal_xy.as_ref().map_or(0.0, |n| tangent_sin(n[i], u));
+                let points = (1..=sampler.samples).map(|j| {
+                    let t = j as f32 - offset;
+                    ([(px + t * s[0]) as f64, (py + t * s[1]) as f64], t * step_world)
+                });
+                walk_points(depth, params, zp, sin_t, points)
+            })
+            .sum()
+    }))
 }
 
 /// Brute force over exactly the samples the sweep uses: for every pixel and pattern, walk
