@@ -65,9 +65,8 @@ fn a_flat_plane_is_unoccluded() {
     }
 }
 
-/// Against the 128-azimuth brute force the error falls as samples and azimuths grow, and the
-/// sampler stays well above the sweep's error at equal azimuths (it misses what lies between
-/// its samples).
+/// Against the 128-azimuth brute force the error falls as samples and azimuths grow, down to
+/// under 0.02 at 32 azimuths of 64 samples.
 #[test]
 fn error_falls_as_samples_grow() {
     let depth = builtin_scene(128, 96);

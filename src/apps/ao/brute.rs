@@ -345,13 +345,12 @@ pub fn fixed_step_cpu(
         let pixel = params.camera.pixel_size_at(zp);
         let [turn, offset] = sampler.pixel_jitter(i as u32);
         let (sin, cos) = (std::f32::consts::TAU * turn / sampler.azimuths as f32).sin_cos();
-        let reach = (max_distance / pixel).min(diagonal);
+        let step = (max_distance / pixel).min(diagonal) / sampler.samples as f32;
         let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
         units
             .iter()
             .map(|&[ux, uy]| {
                 let u = [cos * ux - sin * uy, sin * ux + cos * uy];
-                let step = reach / sampler.samples as f32;
                 let s = [u[0] * step, u[1] * step];
                 let step_world = s[0].hypot(s[1]) * pixel;
                 let sin_t = normal_xy.as_ref().map_or(0.0, |n| tangent_sin(n[i], u));
