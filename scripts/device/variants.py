@@ -5,8 +5,12 @@ import sys
 src = open(sys.argv[1]).read()
 out_dir = sys.argv[2]
 
-PUSH_DIGEST = "(*state).occlusion = occlusion;\nstack_push(state, sample, fetched, second);"
-WARM = "if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetched, stack_second(state));"
+# The push's call in the digest and the warm-up: before a11dbd0 it passed the entry below the
+# head, since then the state keeps it.
+SECOND_ARG = ", second" if "stack_push(state, sample, fetched, second);" in src else ""
+PUSH_DIGEST = f"(*state).occlusion = occlusion;\nstack_push(state, sample, fetched{SECOND_ARG});"
+WARM = ("if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetched"
+        + (", stack_second(state));" if SECOND_ARG else ");"))
 WALK_HEAD = "for (var slot = (*state).top; slot > (*state).bottom; slot--) {"
 STORE_NATIVE = "atomicAdd(&output[lane_index(sample)], data);"
 FETCH = "return occluder_depths(sample);"
@@ -35,12 +39,12 @@ noslope = [(SLOPE, "elevation_sin(bitcast<f32>(e.z), step_world_sq)")]
 # Counts the entries each sample visits (data = 0.001 per visit): mean visits = (1 - mean AO) * 1000.
 count = [(WALK_HEAD, WALK_HEAD + "\n    visits += 1u;"),
          ("var occlusion = 0.0;\n", "var occlusion = 0.0;\nvar visits = 0u;\n"),
-         (PUSH_DIGEST, "(*state).occlusion = f32(visits) * 0.001;\nstack_push(state, sample, fetched, second);")]
+         (PUSH_DIGEST, f"(*state).occlusion = f32(visits) * 0.001;\nstack_push(state, sample, fetched{SECOND_ARG});")]
 
 # `count` for direction d only (the others emit 0): the visits of each pixel's sample of that
 # direction, for scripts/device/warp_divergence.py.
 count_direction = lambda d: count[:2] + [(PUSH_DIGEST, "(*state).occlusion = select(0.0, f32(visits) * 0.001, "
-                                          f"sample.direction == {d}u);\nstack_push(state, sample, fetched, second);")]
+                                          f"sample.direction == {d}u);\nstack_push(state, sample, fetched{SECOND_ARG});")]
 
 SEG_LOOP = """var sample = walk_sample(&walk, first);
     var fetched = condenser_fetch(sample);
@@ -365,7 +369,7 @@ names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
     try:
         text = functions[name](src) if name in functions else rep(src, variants[name])
-    except SystemExit as e:
+    except (SystemExit, ValueError) as e:
         print(f"variant {name}: {e}", file=sys.stderr)
         continue
     open(f"{out_dir}/{name}.wgsl", "w").write(text)
