@@ -289,7 +289,8 @@ fn warm_up_steps(p: u32) -> u32 {
 // loop branching on the step made 1080p AO 1.4x slower on lavapipe, whose SIMD lanes then ran
 // both branches at every step.
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
+         @builtin(local_invocation_index) lane: u32) {
     let thread = gid.x + gid.y * groups.x * WORKGROUP_SIZE;
     if (thread >= params.thread_count) {
         return;
@@ -311,7 +312,7 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         end = min(end, u32(stop));
     }
     var state: CondenserState;
-    condenser_init(&state, RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[p].direction));
+    condenser_init(&state, RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[p].direction, lane));
     if (CONDENSER_SCANS) {
         for (var j = first; j < end; j++) {
             condenser_scan(&state, walk_sample(&walk, j));

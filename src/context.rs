@@ -34,6 +34,8 @@ pub struct AdapterSummary {
     pub max_compute_workgroups_per_dimension: u32,
     /// Most invocations per workgroup.
     pub max_compute_invocations_per_workgroup: u32,
+    /// Most workgroup memory one workgroup may use, in bytes.
+    pub max_compute_workgroup_storage_size: u32,
     /// Most storage buffers per shader stage.
     pub max_storage_buffers_per_shader_stage: u32,
     /// Whether `SHADER_FLOAT32_ATOMIC` (float `atomicAdd` on storage buffers) is enabled.
@@ -199,6 +201,7 @@ impl GpuContext {
             max_buffer_size: limits.max_buffer_size,
             max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
             max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
+            max_compute_workgroup_storage_size: limits.max_compute_workgroup_storage_size,
             max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
             float32_atomics: features.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),

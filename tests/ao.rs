@@ -287,6 +287,7 @@ fn segments_keep_within_a_loop_iteration_limit() {
         max_buffer_size: 1 << 30,
         max_compute_workgroups_per_dimension: 65_535,
         max_compute_invocations_per_workgroup: 256,
+        max_compute_workgroup_storage_size: 32768,
         max_storage_buffers_per_shader_stage: 16,
         float32_atomics: true,
         timestamps: true,

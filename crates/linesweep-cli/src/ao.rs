@@ -12,8 +12,8 @@ use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
     AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
-    directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu, sweep_spread,
-    sweep_uploaded, upload_depth,
+    StackMemory, directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu,
+    sweep_spread, sweep_uploaded, upload_depth,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -81,6 +81,11 @@ pub(crate) struct AoArgs {
     /// falloff reach.
     #[arg(long)]
     stack: Option<u32>,
+    /// Where the GPU kernel keeps each ray's stack: the thread's own memory (GPUs), workgroup
+    /// memory (CPU devices such as lavapipe, which compile it in a second rather than minutes),
+    /// or by device.
+    #[arg(long, value_enum, default_value_t = StackMemoryArg::Auto)]
+    stack_memory: StackMemoryArg,
     /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
     /// 0..2pi, rows = elevation from the zenith down to the horizon); the output is RGB.
     #[arg(long)]
@@ -163,6 +168,14 @@ enum AccumulationArg {
     Auto,
 }
 
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+enum StackMemoryArg {
+    Private,
+    Workgroup,
+    Auto,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, ValueEnum, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 enum MethodArg {
@@ -238,6 +251,11 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
         segment_steps: args.segment,
         interpolate: !args.nearest,
         stack_capacity: args.stack,
+        stack_memory: match args.stack_memory {
+            StackMemoryArg::Private => Some(StackMemory::Private),
+            StackMemoryArg::Workgroup => Some(StackMemory::Workgroup),
+            StackMemoryArg::Auto => None,
+        },
         ..Default::default()
     };
     p.validate()?;

@@ -162,6 +162,7 @@ fn info(json: bool, v: Verbosity) -> Result<(), Failure> {
             "workgroups:     {} per dimension, {} invocations each",
             s.max_compute_workgroups_per_dimension, s.max_compute_invocations_per_workgroup
         );
+        println!("workgroup mem:  {} bytes", s.max_compute_workgroup_storage_size);
         println!("f32 atomics:    {}", if s.float32_atomics { "yes" } else { "no (CAS loop)" });
         println!("timestamps:     {}", if s.timestamps { "yes" } else { "no (wall time only)" });
     }

@@ -73,6 +73,11 @@ impl KernelOptions {
         Self { segment_steps: steps, ..self }
     }
 
+    /// These options with `threads` threads per workgroup (1..=1024).
+    pub fn with_workgroup_size(self, threads: u32) -> Self {
+        Self { workgroup_size: threads, ..self }
+    }
+
     fn lattice_dim(&self) -> usize {
         self.dim.saturating_sub(1).max(1)
     }
@@ -208,7 +213,7 @@ fn header(options: &KernelOptions) -> String {
          alias Vec = {vec};\n\
          alias IVec = {ivec};\n\
          struct Sample {{\n    position: Vec,\n    line_offset: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n}}\n\
-         struct RayInfo {{\n    lattice_cell: u32,\n    steps: u32,\n    direction: u32,\n}}\n\
+         struct RayInfo {{\n    lattice_cell: u32,\n    steps: u32,\n    direction: u32,\n    lane: u32,\n}}\n\
          struct RayRecord {{\n    lattice_cell: u32,\n    first_step: i32,\n    steps: u32,\n    offset: u32,\n}}\n\
          {part}{params}\
          @group(0) @binding(0) var<storage, read> params: SweepParams;\n\

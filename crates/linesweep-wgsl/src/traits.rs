@@ -20,6 +20,9 @@
 //!
 //! `Sample` has `position: Vec` (cell units), `cell: u32` (linear cell index, or `NO_CELL`),
 //! `step: u32`, `direction: u32`, `step_length: f32` (cell units) and `storage: u32`.
+//! `RayInfo` has `lattice_cell: u32`, `steps: u32` (the ray's samples), `direction: u32` and
+//! `lane: u32`, the thread's index in its workgroup (`0..WORKGROUP_SIZE`), for a condenser that
+//! keeps part of its state in workgroup memory.
 //! `Vec` is `vecN<f32>` for n in 2..=4, `f32` for n = 1 and `array<f32, n>` above 4.
 
 use crate::types::{StructDef, WgslType};

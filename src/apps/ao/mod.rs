@@ -42,6 +42,7 @@ use directional::{EnvMap, SkyAccumulator, pattern_azimuths_radians};
 pub use estimator::{Camera, Estimator, Falloff};
 pub use normals::{NormalMap, Tangents, normals_from_depth};
 use sweep::{ObscuranceAccumulator, ObscuranceCondenser, ObscuranceFinish, ObscuranceStore};
+pub use sweep::{StackMemory, WORKGROUP_STACK_LANES};
 
 use crate::context::{AdapterSummary, GpuContext};
 use crate::error::RuntimeError;
@@ -214,6 +215,9 @@ pub struct AoParams {
     /// loads and atomics at one step are contiguous (see [`sweep::depth_planes`]). `None`:
     /// on GPUs, not on CPU devices such as lavapipe, where it only costs.
     pub column_plane: Option<bool>,
+    /// Where the GPU kernels keep each thread's occluder stack. `None` picks by device (see
+    /// [`AoParams::stack_memory_on`]).
+    pub stack_memory: Option<StackMemory>,
 }
 
 /// Writes a normal map as its `[width, height]` (or null): reports name the map, not its data.
@@ -240,6 +244,7 @@ impl Default for AoParams {
             segment_steps: None,
             normals: None,
             column_plane: None,
+            stack_memory: None,
         }
     }
 }
@@ -314,6 +319,26 @@ impl AoParams {
     /// for, else on every device but CPU ones.
     pub fn column_plane_on(&self, summary: &AdapterSummary) -> bool {
         self.column_plane.unwrap_or(summary.device_type != "Cpu")
+    }
+
+    /// Where the kernels on the adapter `summary` keep stacks of `capacity` entries: the memory
+    /// asked for; else workgroup memory on CPU devices (lavapipe, which compiles it in seconds
+    /// rather than minutes) whose workgroup storage holds [`WORKGROUP_STACK_LANES`] of them;
+    /// else the thread's own memory. A workgroup stack asked for that does not fit is an error.
+    pub fn stack_memory_on(&self, summary: &AdapterSummary, capacity: u32) -> Result<StackMemory, AoError> {
+        let (bytes, storage) =
+            (StackMemory::workgroup_bytes(capacity), summary.max_compute_workgroup_storage_size);
+        let fits = bytes <= storage as u64;
+        match self.stack_memory {
+            Some(StackMemory::Workgroup) if !fits => Err(AoError::Input(format!(
+                "stacks of {capacity} entries in workgroup memory need {bytes} bytes per workgroup, \
+                 more than the {storage} of {}",
+                summary.name
+            ))),
+            Some(memory) => Ok(memory),
+            None if summary.device_type == "Cpu" && fits => Ok(StackMemory::Workgroup),
+            None => Ok(StackMemory::Private),
+        }
     }
 
     /// Depth below this is "no geometry": `invalid_below`, and under the pinhole camera every
@@ -408,7 +433,7 @@ fn parts<'a>(
     patterns: &[SweepPattern],
     tangents: Option<&'a Tangents>,
     capacity: u32,
-    (max_binding_bytes, column_plane): (u64, bool),
+    layout: DeviceLayout,
 ) -> (ObscuranceCondenser<'a>, ObscuranceAccumulator<'a>) {
     let snap_minor_axis = patterns.iter().map(|p| occluder::snap_minor_axis(p, params.interpolate)).collect();
     (
@@ -423,9 +448,10 @@ fn parts<'a>(
             dims: [depth.width, depth.height],
             interpolate: params.interpolate,
             snap_minor_axis,
-            max_binding_bytes,
-            column_plane,
+            max_binding_bytes: layout.max_binding_bytes,
+            column_plane: layout.column_plane,
             tangents,
+            stack_memory: layout.stack_memory,
         },
         ObscuranceAccumulator {
             depth: &depth.depth,
@@ -435,15 +461,47 @@ fn parts<'a>(
     )
 }
 
-/// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks.
+/// How an AO kernel lays its data out on a device.
+#[derive(Debug, Clone, Copy)]
+struct DeviceLayout {
+    /// Largest buffer binding: the depth map is split into buffers of this size.
+    max_binding_bytes: u64,
+    /// Whether the depth binding has the column-major plane ([`AoParams::column_plane_on`]).
+    column_plane: bool,
+    /// Where the stacks live ([`AoParams::stack_memory_on`]).
+    stack_memory: StackMemory,
+}
+
+impl DeviceLayout {
+    /// The CPU twin's (which reads none of it).
+    const CPU: Self =
+        Self { max_binding_bytes: u64::MAX, column_plane: false, stack_memory: StackMemory::Private };
+
+    /// The layout of `params`' kernel over `depth` on `ctx`.
+    fn on(ctx: &GpuContext, params: &AoParams, depth: &DepthMap) -> Result<Self, AoError> {
+        Ok(Self {
+            max_binding_bytes: ctx.plan_limits().max_binding_bytes,
+            column_plane: params.column_plane_on(&ctx.summary),
+            stack_memory: params.stack_memory_on(&ctx.summary, params.capacity(depth))?,
+        })
+    }
+}
+
+/// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks,
+/// in workgroups of [`WORKGROUP_STACK_LANES`] threads for stacks in workgroup memory.
 fn kernel_options(
     ctx: &GpuContext,
     params: &AoParams,
     depth: &DepthMap,
     patterns: &[SweepPattern],
+    stack_memory: StackMemory,
 ) -> KernelOptions {
     let samples = patterns.iter().map(|p| p.samples()).sum();
-    KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, depth, samples))
+    let options = KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, depth, samples));
+    match stack_memory {
+        StackMemory::Private => options,
+        StackMemory::Workgroup => options.with_workgroup_size(WORKGROUP_STACK_LANES),
+    }
 }
 
 /// The depth binding's contents for `depth`: the map, and with `column_plane` its
@@ -558,6 +616,13 @@ pub fn sweep_spread(
             "the devices differ in float atomics; spread AO over alike devices".into(),
         ));
     }
+    // One kernel runs on every device: its stacks stay in the threads' own memory unless every
+    // device picks workgroup memory.
+    let capacity = params.capacity(depth);
+    let memories: Vec<StackMemory> =
+        contexts.iter().map(|c| params.stack_memory_on(&c.summary, capacity)).collect::<Result<_, _>>()?;
+    let shared = if memories.iter().all(|&m| m == memories[0]) { memories[0] } else { StackMemory::Private };
+    let params = &AoParams { stack_memory: Some(shared), ..params.clone() };
     let (grid, patterns) = patterns(depth, params)?;
     let tangents = Tangents::for_patterns(depth, params, &patterns)?;
     let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
@@ -580,14 +645,8 @@ fn sweep_kernel(
     patterns: &[SweepPattern],
     tangents: Option<&Tangents>,
 ) -> Result<linesweep_wgsl::Kernel, AoError> {
-    let (condenser, accumulator) = parts(
-        depth,
-        params,
-        patterns,
-        tangents,
-        params.capacity(depth),
-        (ctx.plan_limits().max_binding_bytes, params.column_plane_on(&ctx.summary)),
-    );
+    let layout = DeviceLayout::on(ctx, params, depth)?;
+    let (condenser, accumulator) = parts(depth, params, patterns, tangents, params.capacity(depth), layout);
     // The direct output holds a plane of f32 sums per depth plane (see `ObscuranceStore`).
     let planes = if condenser.column_plane { 2 } else { 1 };
     let fits_one_binding = depth.depth.len() as u64 * 4 * planes <= ctx.plan_limits().max_binding_bytes;
@@ -596,7 +655,7 @@ fn sweep_kernel(
         AoAccumulation::TwoPass => false,
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
-    let options = kernel_options(ctx, params, depth, patterns);
+    let options = kernel_options(ctx, params, depth, patterns, layout.stack_memory);
     Ok(match direct {
         false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
@@ -655,21 +714,16 @@ pub fn directional_occlusion(
 ) -> Result<(Vec<f32>, RunReport), AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(
-        depth,
-        &params,
-        &patterns,
-        None,
-        params.capacity(depth),
-        (ctx.plan_limits().max_binding_bytes, params.column_plane_on(&ctx.summary)),
-    );
+    let layout = DeviceLayout::on(ctx, &params, depth)?;
+    let (condenser, _) = parts(depth, &params, &patterns, None, params.capacity(depth), layout);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
         azimuths: &azimuths,
         invalid_below: params.no_geometry_below(),
     };
-    let k = kernel::two_pass(kernel_options(ctx, &params, depth, &patterns), &condenser, &sky)?;
+    let options = kernel_options(ctx, &params, depth, &patterns, layout.stack_memory);
+    let k = kernel::two_pass(options, &condenser, &sky)?;
     let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     let planes = planes_of(depth, condenser.column_plane);
     let inputs: [&[u8]; 3] =
@@ -688,7 +742,7 @@ pub fn directional_occlusion_cpu(
 ) -> Result<Vec<f32>, AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let (condenser, _) = parts(depth, &params, &patterns, None, params.capacity(depth), (u64::MAX, false));
+    let (condenser, _) = parts(depth, &params, &patterns, None, params.capacity(depth), DeviceLayout::CPU);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
@@ -722,7 +776,7 @@ pub fn sweep_cpu_progressive(
     let swept = &patterns[..(step + 1) * patterns.len() / steps];
     let tangents = Tangents::for_patterns(depth, params, &patterns)?;
     let (condenser, mut accumulator) =
-        parts(depth, params, &patterns, tangents.as_ref(), params.capacity(depth), (u64::MAX, false));
+        parts(depth, params, &patterns, tangents.as_ref(), params.capacity(depth), DeviceLayout::CPU);
     accumulator.azimuths = swept.len();
     let plan = SweepPlan::new(swept, 4, PlanLimits::binding(u64::MAX))?;
     Ok(linesweep_core::cpu::run_two_pass(&grid, swept, &plan, &condenser, &accumulator))

@@ -84,6 +84,68 @@ pub struct ObscuranceCondenser<'a> {
     /// The normal map's tangents (bindings `normal` and `normal_azimuth`); `None` starts every
     /// pixel at the horizontal.
     pub tangents: Option<&'a Tangents>,
+    /// Where the kernel keeps each thread's stack entries.
+    pub stack_memory: StackMemory,
+}
+
+/// Where the AO kernel keeps each thread's occluder stack array (the head and the entry below
+/// it are always in the thread's state).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StackMemory {
+    /// In the thread's state, function-scope arrays: registers and the driver's local memory,
+    /// as GPUs want it.
+    Private,
+    /// The entries in workgroup memory, for workgroups of [`WORKGROUP_STACK_LANES`] threads,
+    /// slot-major (slot s of lane l at `s * WORKGROUP_SIZE + l`); their slope bounds stay in
+    /// the state. llvmpipe compiles this kernel in seconds where the function-scope entries of
+    /// a 256-entry stack take it over a minute, and runs it as fast; a GPU's workgroup memory
+    /// holds too few such stacks.
+    Workgroup,
+}
+
+/// Threads per workgroup of a kernel with [`StackMemory::Workgroup`]: llvmpipe's SIMD width
+/// (8 f32 lanes of AVX2), so that a workgroup is one SIMD group (smaller workgroups come out
+/// wrong on lavapipe 22.3, with either stack memory).
+pub const WORKGROUP_STACK_LANES: u32 = 8;
+
+impl StackMemory {
+    /// Bytes of workgroup memory that [`StackMemory::Workgroup`] takes for stacks of
+    /// `capacity` entries (16 per entry and lane).
+    pub fn workgroup_bytes(capacity: u32) -> u64 {
+        16 * capacity as u64 * WORKGROUP_STACK_LANES as u64
+    }
+
+    /// The WGSL of the workgroup's entries and the accessors `stack_slot(state, slot) ->
+    /// StackEntry` and `stack_set(state, slot, entry)`, for stacks of `capacity` entries.
+    fn wgsl(self, capacity: u32) -> String {
+        let (decl, index, entries, slope) = match self {
+            StackMemory::Private => (String::new(), "slot", "(*state).entries", "(*state).slope"),
+            StackMemory::Workgroup => (
+                format!(
+                    "// The stack entries of the workgroup's threads, slot-major: slot s of lane l at s * WORKGROUP_SIZE + l.\n\
+                     var<workgroup> stack_entries: array<vec4<u32>, {n}>;\n\
+                     \n",
+                    n = capacity * WORKGROUP_STACK_LANES
+                ),
+                "slot * WORKGROUP_SIZE + (*state).lane",
+                "stack_entries",
+                "(*state).slope",
+            ),
+        };
+        format!(
+            "{decl}// Slot `slot` of the thread's stack array.\n\
+             fn stack_slot(state: ptr<function, CondenserState>, slot: u32) -> StackEntry {{\n    \
+                 let i = {index};\n    \
+                 return StackEntry({entries}[i], {slope}[slot]);\n\
+             }}\n\n\
+             fn stack_set(state: ptr<function, CondenserState>, slot: u32, e: StackEntry) {{\n    \
+                 let i = {index};\n    \
+                 {entries}[i] = e.entry;\n    \
+                 {slope}[slot] = e.slope;\n\
+             }}\n"
+        )
+    }
 }
 
 impl ObscuranceCondenser<'_> {
@@ -266,7 +328,7 @@ fn stack_entry(state: ptr<function, CondenserState>, slot: u32) -> StackEntry {
     if (slot + 2u == (*state).top) {
         return stack_second(state);
     }
-    return StackEntry((*state).entries[slot], (*state).slope[slot]);
+    return stack_slot(state, slot);
 }
 
 // The occluder of a stack entry.
@@ -381,7 +443,7 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     if (popping) {
         loop {
             if (top == bottom) { break; }
-            below = StackEntry((*state).entries[top - 1u], (*state).slope[top - 1u]);
+            below = stack_slot(state, top - 1u);
             if (!entry_covered(below, o, drop, sample)) { break; }
             top -= 1u;
         }
@@ -391,18 +453,16 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         bottom = 0u;
         (*state).far_step = sample.step;
     } else if (top == old_top) {
-        (*state).entries[top - 1u] = below.entry;
-        (*state).slope[top - 1u] = below.slope;
+        stack_set(state, top - 1u, below);
     }
     if (top == STACK_CAPACITY) {
         let first = select(bottom, 1u, bottom == 0u);
         for (var k = first; k < top; k++) {
-            (*state).entries[k - first] = (*state).entries[k];
-            (*state).slope[k - first] = (*state).slope[k];
+            stack_set(state, k - first, stack_slot(state, k));
         }
         top -= first;
         bottom = 0u;
-        (*state).far_step = entry_step((*state).entries[0].w);
+        (*state).far_step = entry_step(stack_slot(state, 0u).entry.w);
     }
     var slope = NO_SLOPE;
     if (top > bottom) {
@@ -471,7 +531,7 @@ if (walking && live >= 2u) {
 }
 if (walking) {
     for (var slot = top - 2u; slot > (*state).bottom; slot--) {
-        let entry = StackEntry((*state).entries[slot - 1u], (*state).slope[slot - 1u]);
+        let entry = stack_slot(state, slot - 1u);
         if (visit_stops(walk_visit(entry, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
                         &occlusion)) {
             break;
@@ -519,9 +579,16 @@ impl Condenser for ObscuranceCondenser<'_> {
         // its slope bound (see `stack_push`); the top one is `head` and `head_slope`, not its
         // slot, and the one below it is also copied in `second` and `second_slope`. `far_step`
         // is the ray step of the bottom entry.
-        StructDef::new("State")
-            .field("entries", WgslType::Array(Box::new(WgslType::VecU32(4)), self.capacity))
-            .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
+        let state = match self.stack_memory {
+            StackMemory::Private => StructDef::new("State")
+                .field("entries", WgslType::Array(Box::new(WgslType::VecU32(4)), self.capacity))
+                .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity)),
+            // The thread's index in its workgroup, its lane of the workgroup's stack entries.
+            StackMemory::Workgroup => StructDef::new("State")
+                .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
+                .field("lane", WgslType::U32),
+        };
+        state
             .field("head", WgslType::VecU32(4))
             .field("head_slope", WgslType::F32)
             .field("second", WgslType::VecU32(4))
@@ -536,7 +603,10 @@ impl Condenser for ObscuranceCondenser<'_> {
         WgslType::F32
     }
     fn init(&self) -> String {
-        String::new()
+        match self.stack_memory {
+            StackMemory::Private => String::new(),
+            StackMemory::Workgroup => "(*state).lane = ray.lane;".into(),
+        }
     }
     fn digest(&self) -> String {
         DIGEST.into()
@@ -574,7 +644,11 @@ impl Condenser for ObscuranceCondenser<'_> {
         bindings
     }
     fn helpers(&self) -> String {
-        format!("{HELPERS}\n{OCCLUDER_WGSL}\n{}", tangent_wgsl(self.tangents.is_some()))
+        format!(
+            "{HELPERS}\n{}\n{OCCLUDER_WGSL}\n{}",
+            self.stack_memory.wgsl(self.capacity),
+            tangent_wgsl(self.tangents.is_some())
+        )
     }
     fn memory(&self) -> RayMemory {
         // Entries beyond the falloff cutoff are dropped by the next digest's walk, so a pixel's
