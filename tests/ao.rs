@@ -12,8 +12,8 @@ use linesweep::apps::ao::brute::{
 };
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, pattern_azimuths, patterns,
-    sweep, sweep_cpu,
+    AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, StackMemory, pattern_azimuths,
+    patterns, sweep, sweep_cpu,
 };
 
 /// A copyable buffer holding `depth`'s values, as an application hands the renderer its depth.
@@ -24,6 +24,26 @@ fn depth_buffer(ctx: &linesweep::GpuContext, depth: &DepthMap) -> linesweep::wgp
         contents: bytemuck::cast_slice(&depth.depth),
         usage: linesweep::wgpu::BufferUsages::COPY_SRC,
     })
+}
+
+/// An adapter of `device_type` with lavapipe's 32 KiB of workgroup memory.
+fn adapter(device_type: &str, loop_iteration_limit: Option<u64>) -> linesweep::AdapterSummary {
+    linesweep::AdapterSummary {
+        name: "test".into(),
+        backend: "Vulkan".into(),
+        device_type: device_type.into(),
+        driver: String::new(),
+        driver_info: String::new(),
+        max_storage_buffer_binding_size: 1 << 30,
+        max_buffer_size: 1 << 30,
+        max_compute_workgroups_per_dimension: 65_535,
+        max_compute_invocations_per_workgroup: 256,
+        max_compute_workgroup_storage_size: 32768,
+        max_storage_buffers_per_shader_stage: 16,
+        float32_atomics: true,
+        timestamps: true,
+        loop_iteration_limit,
+    }
 }
 
 fn params(estimator: Estimator, directions: usize) -> AoParams {
@@ -69,11 +89,8 @@ fn gpu_sweep_matches_cpu_twin() {
 }
 
 /// A bowl (depth falling off quadratically from the centre) with a box on it: rays climbing
-/// out of the bowl keep every sample on the stack, so a small stack fills, moves its live
-/// entries down and drops its farthest ones, all of which the GPU must do as the CPU twin.
-#[test]
-fn full_stacks_match_the_cpu_twin() {
-    let Some(ctx) = common::gpu() else { return };
+/// out of the bowl keep every sample on the stack.
+fn bowl_with_a_box() -> DepthMap {
     let (w, h) = (72u32, 56u32);
     let depth = (0..w * h)
         .map(|i| {
@@ -82,7 +99,15 @@ fn full_stacks_match_the_cpu_twin() {
             100.0 - 0.01 * (x * x + y * y) - if boxed { 8.0 } else { 0.0 }
         })
         .collect();
-    let depth = DepthMap::new(w, h, depth).unwrap();
+    DepthMap::new(w, h, depth).unwrap()
+}
+
+/// On [`bowl_with_a_box`] a small stack fills, moves its live entries down and drops its
+/// farthest ones, all of which the GPU must do as the CPU twin.
+#[test]
+fn full_stacks_match_the_cpu_twin() {
+    let Some(ctx) = common::gpu() else { return };
+    let depth = bowl_with_a_box();
     let with_capacity = |c| AoParams { stack_capacity: Some(c), ..params(Estimator::Integral, 8) };
     let small = sweep_cpu(&depth, &with_capacity(4)).unwrap();
     let large = sweep_cpu(&depth, &with_capacity(256)).unwrap();
@@ -277,24 +302,8 @@ fn segments_keep_within_a_loop_iteration_limit() {
     assert!(lavapipe(510.0, 512) >= 1);
     assert_eq!(segment_within(u64::MAX, 199.0, 256), u32::MAX);
     // The automatic choice per device for the default reach.
-    let summary = |device_type: &str, loop_iteration_limit| linesweep::AdapterSummary {
-        name: "test".into(),
-        backend: "Vulkan".into(),
-        device_type: device_type.into(),
-        driver: String::new(),
-        driver_info: String::new(),
-        max_storage_buffer_binding_size: 1 << 30,
-        max_buffer_size: 1 << 30,
-        max_compute_workgroups_per_dimension: 65_535,
-        max_compute_invocations_per_workgroup: 256,
-        max_compute_workgroup_storage_size: 32768,
-        max_storage_buffers_per_shader_stage: 16,
-        float32_atomics: true,
-        timestamps: true,
-        loop_iteration_limit,
-    };
-    let (gpu, cpu) = (summary("DiscreteGpu", None), summary("Cpu", None));
-    let lavapipe = summary("Cpu", Some(LLVMPIPE_LOOP_ITERATIONS));
+    let (gpu, cpu) = (adapter("DiscreteGpu", None), adapter("Cpu", None));
+    let lavapipe = adapter("Cpu", Some(LLVMPIPE_LOOP_ITERATIONS));
     let (p, depth) = (AoParams::default(), builtin_scene(64, 64));
     let frame = 1920 * 1080;
     assert_eq!(p.segments_on(&gpu, &depth, 16 * frame), 507, "2^16 threads at 16 directions");
@@ -302,6 +311,52 @@ fn segments_keep_within_a_loop_iteration_limit() {
     assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
     assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
     assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 146);
+}
+
+/// CPU devices keep the stack entries in workgroup memory where 8 lanes' stacks fit (a
+/// 256-entry stack just fits lavapipe's 32 KiB), GPUs in the threads' own memory; a workgroup
+/// stack asked for that does not fit is an error, not a failed pipeline.
+#[test]
+fn stack_memory_follows_the_device() {
+    let (gpu, cpu) = (adapter("DiscreteGpu", None), adapter("Cpu", None));
+    let auto = AoParams::default();
+    assert_eq!(auto.stack_memory_on(&cpu, 256).unwrap(), StackMemory::Workgroup);
+    assert_eq!(auto.stack_memory_on(&cpu, 512).unwrap(), StackMemory::Private);
+    assert_eq!(auto.stack_memory_on(&gpu, 256).unwrap(), StackMemory::Private);
+    let private = AoParams { stack_memory: Some(StackMemory::Private), ..AoParams::default() };
+    assert_eq!(private.stack_memory_on(&cpu, 256).unwrap(), StackMemory::Private);
+    let workgroup = AoParams { stack_memory: Some(StackMemory::Workgroup), ..AoParams::default() };
+    assert_eq!(workgroup.stack_memory_on(&gpu, 64).unwrap(), StackMemory::Workgroup);
+    let err = workgroup.stack_memory_on(&cpu, 512).unwrap_err().to_string();
+    assert!(err.contains("65536 bytes") && err.contains("32768"), "{err}");
+}
+
+/// Where the stack entries live changes no result: with either memory the GPU equals the CPU
+/// twin with the default 256-entry stack (both estimators, both accumulations, NaN holes) and
+/// with an 8-entry stack that fills and compacts. The private stack is the GPUs' kernel,
+/// which lavapipe runs only here (and compiles for over a minute per kernel).
+#[test]
+fn the_stack_memory_changes_no_result() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut scene = builtin_scene(90, 70);
+    scene.depth[20 * 90 + 33] = f32::NAN;
+    let bowl = bowl_with_a_box();
+    for memory in [StackMemory::Private, StackMemory::Workgroup] {
+        for (depth, estimator, accumulation, capacity) in [
+            (&scene, Estimator::Integral, AoAccumulation::Direct, None),
+            (&scene, Estimator::Largest, AoAccumulation::TwoPass, None),
+            (&bowl, Estimator::Integral, AoAccumulation::Auto, Some(8)),
+        ] {
+            let p = AoParams {
+                accumulation,
+                stack_capacity: capacity,
+                stack_memory: Some(memory),
+                ..params(estimator, 8)
+            };
+            let err = max_error(&sweep(&ctx, depth, &p).unwrap().ao, &sweep_cpu(depth, &p).unwrap());
+            assert!(err <= 1e-5, "{memory:?} {estimator:?} {accumulation:?} {capacity:?}: {err}");
+        }
+    }
 }
 
 #[test]
