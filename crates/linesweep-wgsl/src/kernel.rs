@@ -73,7 +73,9 @@ impl KernelOptions {
         Self { segment_steps: steps, ..self }
     }
 
-    /// These options with `threads` threads per workgroup (1..=1024).
+    /// These options with `threads` threads per workgroup (1..=1024). On lavapipe (Mesa
+    /// 22.3.6, 8-lane SIMD) kernels with fewer than 8 threads per workgroup came out wrong: the
+    /// running-max demo and the AO sweep both differed from their CPU twins at 4 and 2 threads.
     pub fn with_workgroup_size(self, threads: u32) -> Self {
         Self { workgroup_size: threads, ..self }
     }
