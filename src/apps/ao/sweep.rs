@@ -821,7 +821,15 @@ impl CpuAccumulator for ObscuranceAccumulator<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::depth_planes;
+    use super::{StackMemory, depth_planes};
+
+    /// The stack's accessors in both memories (the rest of the AO kernel is validated by naga
+    /// whenever a test builds it, in either memory).
+    #[test]
+    fn stack_accessor_snapshots() {
+        insta::assert_snapshot!("private_stack_accessors", StackMemory::Private.wgsl(256));
+        insta::assert_snapshot!("workgroup_stack_accessors", StackMemory::Workgroup.wgsl(256));
+    }
 
     #[test]
     fn the_second_plane_is_the_transpose() {
