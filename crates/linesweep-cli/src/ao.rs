@@ -82,7 +82,7 @@ pub(crate) struct AoArgs {
     #[arg(long)]
     stack: Option<u32>,
     /// Where the GPU kernel keeps each ray's stack: the thread's own memory (GPUs), workgroup
-    /// memory (CPU devices such as lavapipe, which compile it in a second rather than minutes),
+    /// memory (CPU devices such as lavapipe, which compile it in seconds rather than minutes),
     /// or by device.
     #[arg(long, value_enum, default_value_t = StackMemoryArg::Auto)]
     stack_memory: StackMemoryArg,

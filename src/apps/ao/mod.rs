@@ -477,12 +477,12 @@ impl DeviceLayout {
     const CPU: Self =
         Self { max_binding_bytes: u64::MAX, column_plane: false, stack_memory: StackMemory::Private };
 
-    /// The layout of `params`' kernel over `depth` on `ctx`.
-    fn on(ctx: &GpuContext, params: &AoParams, depth: &DepthMap) -> Result<Self, AoError> {
+    /// The layout on `ctx` of `params`' kernel with stacks of `capacity` entries.
+    fn on(ctx: &GpuContext, params: &AoParams, capacity: u32) -> Result<Self, AoError> {
         Ok(Self {
             max_binding_bytes: ctx.plan_limits().max_binding_bytes,
             column_plane: params.column_plane_on(&ctx.summary),
-            stack_memory: params.stack_memory_on(&ctx.summary, params.capacity(depth))?,
+            stack_memory: params.stack_memory_on(&ctx.summary, capacity)?,
         })
     }
 }
@@ -645,8 +645,9 @@ fn sweep_kernel(
     patterns: &[SweepPattern],
     tangents: Option<&Tangents>,
 ) -> Result<linesweep_wgsl::Kernel, AoError> {
-    let layout = DeviceLayout::on(ctx, params, depth)?;
-    let (condenser, accumulator) = parts(depth, params, patterns, tangents, params.capacity(depth), layout);
+    let capacity = params.capacity(depth);
+    let layout = DeviceLayout::on(ctx, params, capacity)?;
+    let (condenser, accumulator) = parts(depth, params, patterns, tangents, capacity, layout);
     // The direct output holds a plane of f32 sums per depth plane (see `ObscuranceStore`).
     let planes = if condenser.column_plane { 2 } else { 1 };
     let fits_one_binding = depth.depth.len() as u64 * 4 * planes <= ctx.plan_limits().max_binding_bytes;
@@ -714,8 +715,9 @@ pub fn directional_occlusion(
 ) -> Result<(Vec<f32>, RunReport), AoError> {
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
-    let layout = DeviceLayout::on(ctx, &params, depth)?;
-    let (condenser, _) = parts(depth, &params, &patterns, None, params.capacity(depth), layout);
+    let capacity = params.capacity(depth);
+    let layout = DeviceLayout::on(ctx, &params, capacity)?;
+    let (condenser, _) = parts(depth, &params, &patterns, None, capacity, layout);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,

@@ -119,8 +119,8 @@ impl StackMemory {
     /// The WGSL of the workgroup's entries and the accessors `stack_slot(state, slot) ->
     /// StackEntry` and `stack_set(state, slot, entry)`, for stacks of `capacity` entries.
     fn wgsl(self, capacity: u32) -> String {
-        let (decl, index, entries, slope) = match self {
-            StackMemory::Private => (String::new(), "slot", "(*state).entries", "(*state).slope"),
+        let (decl, entry) = match self {
+            StackMemory::Private => (String::new(), "(*state).entries[slot]"),
             StackMemory::Workgroup => (
                 format!(
                     "// The stack entries of the workgroup's threads, slot-major: slot s of lane l at s * WORKGROUP_SIZE + l.\n\
@@ -128,21 +128,17 @@ impl StackMemory {
                      \n",
                     n = capacity * WORKGROUP_STACK_LANES
                 ),
-                "slot * WORKGROUP_SIZE + (*state).lane",
-                "stack_entries",
-                "(*state).slope",
+                "stack_entries[slot * WORKGROUP_SIZE + (*state).lane]",
             ),
         };
         format!(
             "{decl}// Slot `slot` of the thread's stack array.\n\
              fn stack_slot(state: ptr<function, CondenserState>, slot: u32) -> StackEntry {{\n    \
-                 let i = {index};\n    \
-                 return StackEntry({entries}[i], {slope}[slot]);\n\
+                 return StackEntry({entry}, (*state).slope[slot]);\n\
              }}\n\n\
              fn stack_set(state: ptr<function, CondenserState>, slot: u32, e: StackEntry) {{\n    \
-                 let i = {index};\n    \
-                 {entries}[i] = e.entry;\n    \
-                 {slope}[slot] = e.slope;\n\
+                 {entry} = e.entry;\n    \
+                 (*state).slope[slot] = e.slope;\n\
              }}\n"
         )
     }
