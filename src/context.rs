@@ -230,7 +230,7 @@ impl GpuContext {
     }
 
     /// The compiled pipelines of `kernel`: from this context's cache of the last
-    /// [`CACHED_KERNELS`] kernel sources, else compiled now and cached, so that runs (e.g. the
+    /// `CACHED_KERNELS` (16) kernel sources, else compiled now and cached, so that runs (e.g. the
     /// jobs of a batch) with the same kernel compile it once.
     pub fn pipelines_for(&self, kernel: &Kernel) -> Arc<SweepPipelines> {
         let mut cache = self.pipelines.lock().unwrap_or_else(|poisoned| poisoned.into_inner());

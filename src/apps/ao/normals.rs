@@ -182,7 +182,7 @@ fn tangent_slope(normal_xy: [f32; 2], u: [f32; 2]) -> f32 {
     (a / nz.max(1.0 / MAX_DROP)).clamp(-MAX_DROP, MAX_DROP)
 }
 
-/// Bound of [`Tangents::drop`] (world height per pixel of ray distance), so that the kernels'
+/// Bound of [`Tangents::drop_at`] (world height per pixel of ray distance), so that the kernels'
 /// `drop * steps * step_length` stays finite for every ray length (2^20 steps of at most 2
 /// pixels).
 pub const MAX_DROP: f32 = 1e30;
