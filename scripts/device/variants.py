@@ -12,6 +12,7 @@ PUSH_DIGEST = f"(*state).occlusion = occlusion;\nstack_push(state, sample, fetch
 WARM = ("if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetched"
         + (", stack_second(state));" if SECOND_ARG else ");"))
 WALK_HEAD = "for (var slot = (*state).top; slot > (*state).bottom; slot--) {"
+VISIT_STOPS = "fn visit_stops(v: WalkVisit, sin_t: f32, sin_star: ptr<function, f32>, occlusion: ptr<function, f32>) -> bool {\n"
 STORE_NATIVE = "atomicAdd(&output[lane_index(sample)], data);"
 FETCH = "return occluder_depths(sample);"
 SLOPE = "elevation_sin(live.slope, step_world_sq)"
@@ -37,8 +38,9 @@ nowalk = [(WALK_HEAD, "for (var slot = (*state).top; slot > (*state).top; slot--
 nowarm = [("    if (first > 0u) {\n        let warm_from", "    if (false) {\n        let warm_from")]
 noslope = [(SLOPE, "elevation_sin(bitcast<f32>(e.z), step_world_sq)")]
 # Counts the entries each sample visits (data = 0.001 per visit): mean visits = (1 - mean AO) * 1000.
-count = [(WALK_HEAD, WALK_HEAD + "\n    visits += 1u;"),
-         ("var occlusion = 0.0;\n", "var occlusion = 0.0;\nvar visits = 0u;\n"),
+# Every visit of the walk, the head's and the second's included, goes through `visit_stops`.
+count = [(VISIT_STOPS, "var<private> visits: u32;\n" + VISIT_STOPS + "    visits += 1u;\n"),
+         ("var occlusion = 0.0;\n", "var occlusion = 0.0;\nvisits = 0u;\n"),
          (PUSH_DIGEST, f"(*state).occlusion = f32(visits) * 0.001;\nstack_push(state, sample, fetched{SECOND_ARG});")]
 
 # `count` for direction d only (the others emit 0): the visits of each pixel's sample of that
