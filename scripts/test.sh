@@ -14,3 +14,5 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
     fi
 fi
 cargo test --workspace --all-targets
+# The API docs build without a warning (a broken intra-doc link fails here).
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
