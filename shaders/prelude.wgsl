@@ -279,15 +279,50 @@ fn warm_up_steps(p: u32) -> u32 {
     return u32(ceil(MEMORY_CELLS / parts[p].step_length));
 }
 
-// One thread per ray segment (the whole ray when SEGMENT_STEPS is 0): warm the condenser up
-// over the samples its memory reaches before the segment, then walk the segment, condense,
-// and store each sample's sweep data. Segment s of every ray of a part covers the ray steps
-// segment_origin + s * SEGMENT_STEPS onwards, and consecutive threads take consecutive rays of
-// one segment, so that a warp's lanes walk neighbouring parallel rays in step. Each sample's
-// `condenser_fetch` is issued a step before its digest, so that its loads are in flight while
-// the previous sample is digested. The warm-up and the segment keep loops of their own: one
-// loop branching on the step made 1080p AO 1.4x slower on lavapipe, whose SIMD lanes then ran
-// both branches at every step.
+// Sweeps steps [first, end) of the walked ray of part p: warms the condenser up over the
+// samples its memory reaches before `first`, then walks the steps, condenses, and stores the
+// sweep data of each sample the condenser keeps (every sample, without a second sweep). Each
+// sample's `condenser_fetch` is issued a step before its digest, so that its loads are in
+// flight while the previous sample is digested. The warm-up and the steps keep loops of their
+// own: one loop branching on the step made 1080p AO 1.4x slower on lavapipe, whose SIMD lanes
+// then ran both branches at every step.
+fn sweep_steps(walk: ptr<function, RayWalk>, state: ptr<function, CondenserState>, p: u32, first: u32,
+               end: u32) {
+    if (first >= end) {
+        return;
+    }
+    if (first > 0u) {
+        let warm_from = first - min(first, warm_up_steps(p));
+        var sample = walk_sample(walk, warm_from);
+        var fetched = condenser_fetch(sample);
+        for (var j = warm_from; j < first; j++) {
+            let next = walk_sample(walk, j + 1u);
+            let next_fetched = condenser_fetch(next);
+            condenser_warm(state, sample, fetched);
+            sample = next;
+            fetched = next_fetched;
+        }
+    }
+    var sample = walk_sample(walk, first);
+    var fetched = condenser_fetch(sample);
+    for (var j = first; j < end; j++) {
+        // The last step fetches its own sample again rather than one past the ray's end.
+        let next = walk_sample(walk, min(j + 1u, end - 1u));
+        let next_fetched = condenser_fetch(next);
+        condenser_digest(state, sample, fetched);
+        if (!CONDENSER_SECOND_SWEEP || condenser_keeps(state, sample)) {
+            store_sweep_data(sample, condenser_emit(state, sample));
+        }
+        sample = next;
+        fetched = next_fetched;
+    }
+}
+
+// One thread per ray segment (the whole ray when SEGMENT_STEPS is 0): scan the segment if the
+// condenser scans, sweep it, and sweep again the part the condenser asks for if it has a
+// second sweep. Segment s of every ray of a part covers the ray steps segment_origin + s *
+// SEGMENT_STEPS onwards, and consecutive threads take consecutive rays of one segment, so
+// that a warp's lanes walk neighbouring parallel rays in step.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
          @builtin(local_invocation_index) lane: u32) {
@@ -318,30 +353,9 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
             condenser_scan(&state, walk_sample(&walk, j));
         }
     }
-    if (first > 0u) {
-        let warm_from = first - min(first, warm_up_steps(p));
-        var sample = walk_sample(&walk, warm_from);
-        var fetched = condenser_fetch(sample);
-        for (var j = warm_from; j < first; j++) {
-            let next = walk_sample(&walk, j + 1u);
-            let next_fetched = condenser_fetch(next);
-            condenser_warm(&state, sample, fetched);
-            sample = next;
-            fetched = next_fetched;
-        }
-    }
-    if (first >= end) {
-        return;
-    }
-    var sample = walk_sample(&walk, first);
-    var fetched = condenser_fetch(sample);
-    for (var j = first; j < end; j++) {
-        // The last step fetches its own sample again rather than one past the ray's end.
-        let next = walk_sample(&walk, min(j + 1u, end - 1u));
-        let next_fetched = condenser_fetch(next);
-        condenser_digest(&state, sample, fetched);
-        store_sweep_data(sample, condenser_emit(&state, sample));
-        sample = next;
-        fetched = next_fetched;
+    sweep_steps(&walk, &state, p, first, end);
+    if (CONDENSER_SECOND_SWEEP) {
+        let again = condenser_second_range(&state, first, end);
+        sweep_steps(&walk, &state, p, max(again.x, first), min(again.y, end));
     }
 }

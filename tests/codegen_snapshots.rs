@@ -32,7 +32,7 @@ fn two_pass_5d_kernel() {
 fn direct_kernels_validate_in_every_dimension() {
     for dim in 1..=6 {
         let grid = CellGrid::new(vec![3; dim]).unwrap();
-        let condenser = SampleCount { grid: &grid, patterns: &[] };
+        let condenser = SampleCount::new(&grid, &[]);
         kernel::direct(KernelOptions::new(dim), &condenser, &AtomicAddU32).unwrap();
         kernel::direct(KernelOptions::new(dim), &Broken(""), &AtomicAddF32 { native: false }).unwrap();
         kernel::direct(KernelOptions::new(dim), &Broken(""), &AtomicAddF32 { native: true }).unwrap();
@@ -42,7 +42,7 @@ fn direct_kernels_validate_in_every_dimension() {
 #[test]
 fn direct_3d_kernel() {
     let grid = CellGrid::new(vec![4, 4, 4]).unwrap();
-    let condenser = SampleCount { grid: &grid, patterns: &[] };
+    let condenser = SampleCount::new(&grid, &[]);
     insta::assert_snapshot!(kernel::direct(KernelOptions::new(3), &condenser, &AtomicAddU32).unwrap().source);
 }
 

@@ -164,7 +164,10 @@ fn running_max_5d_uniform() {
     );
 }
 
-fn check_sample_count(dims: Vec<u32>, count: usize, budget: Option<u64>) {
+/// Every cell of `dims` gets one counted sample per direction from `count` SnapToGrid
+/// directions, on the GPU as on the CPU; `split` counts the odd ray steps in the second sweep,
+/// in ray segments of `segment_steps` (0: whole rays).
+fn check_sample_count(dims: Vec<u32>, count: usize, budget: Option<u64>, split: bool, segment_steps: u32) {
     let Some(ctx) = common::gpu() else { return };
     let grid = CellGrid::new(dims).unwrap();
     let pats = patterns(&grid, count, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
@@ -173,8 +176,9 @@ fn check_sample_count(dims: Vec<u32>, count: usize, budget: Option<u64>) {
     if budget.is_some() {
         assert!(plan.batches.len() > 1, "budget must force several batches");
     }
-    let condenser = SampleCount { grid: &grid, patterns: &pats };
-    let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).unwrap();
+    let condenser = SampleCount { split, ..SampleCount::new(&grid, &pats) };
+    let options = KernelOptions::new(grid.dim()).with_segments(segment_steps);
+    let k = kernel::direct(options, &condenser, &AtomicAddU32).unwrap();
     let gpu = run(&ctx, &k, &SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[] })
         .unwrap()
         .words_u32();
@@ -187,17 +191,27 @@ fn check_sample_count(dims: Vec<u32>, count: usize, budget: Option<u64>) {
 
 #[test]
 fn sample_count_2d_snap_is_exact() {
-    check_sample_count(vec![73, 41], 24, None);
+    check_sample_count(vec![73, 41], 24, None, false, 0);
+}
+
+#[test]
+fn sample_count_split_into_two_sweeps_is_exact() {
+    check_sample_count(vec![73, 41], 24, None, true, 0);
+}
+
+#[test]
+fn sample_count_split_into_two_sweeps_is_exact_in_ray_segments() {
+    check_sample_count(vec![20, 16, 11], 16, Some(4096), true, 5);
 }
 
 #[test]
 fn sample_count_3d_snap_is_exact_in_many_batches() {
-    check_sample_count(vec![20, 16, 11], 16, Some(4096));
+    check_sample_count(vec![20, 16, 11], 16, Some(4096), false, 0);
 }
 
 #[test]
 fn sample_count_5d_snap_is_exact() {
-    check_sample_count(vec![4, 3, 5, 3, 4], 12, None);
+    check_sample_count(vec![4, 3, 5, 3, 4], 12, None, false, 0);
 }
 
 /// Devices for the multi-device tests: two on whatever adapter there is (two devices of one
@@ -215,7 +229,7 @@ fn votes_spread_over_two_devices_equal_one_device_exactly() {
     let pats = patterns(&grid, 7, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
     let plan = SweepPlan::new(&pats, 0, PlanLimits::binding(4096)).unwrap();
     assert!(plan.batches.len() >= 4, "{} batches", plan.batches.len());
-    let condenser = SampleCount { grid: &grid, patterns: &pats };
+    let condenser = SampleCount::new(&grid, &pats);
     let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).unwrap();
     let job = SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[] };
     let one = run(&devices[0], &k, &job).unwrap();
@@ -273,7 +287,7 @@ fn the_batch_observer_hears_every_batch_and_pipelines_are_reused() {
     let grid = CellGrid::new(vec![20, 14, 9]).unwrap();
     let pats = patterns(&grid, 5, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
     let plan = SweepPlan::new(&pats, 0, PlanLimits::binding(4096)).unwrap();
-    let condenser = SampleCount { grid: &grid, patterns: &pats };
+    let condenser = SampleCount::new(&grid, &pats);
     let k = kernel::direct(KernelOptions::new(grid.dim()), &condenser, &AtomicAddU32).unwrap();
     let heard = Arc::new(Mutex::new(Vec::new()));
     let log = Arc::clone(&heard);

@@ -131,7 +131,7 @@ fn running_max(ctx: Option<&GpuContext>, dims: Vec<u32>, directions: usize) -> R
 fn sample_count(ctx: Option<&GpuContext>, dims: Vec<u32>, directions: usize) -> Result<DemoEntry, Failure> {
     let (grid, patterns) = setup(dims, directions)?;
     let plan = SweepPlan::new(&patterns, 0, limits(ctx)).map_err(bad)?;
-    let condenser = SampleCount { grid: &grid, patterns: &patterns };
+    let condenser = SampleCount::new(&grid, &patterns);
     let t = Instant::now();
     let mut cpu = vec![0u32; grid.len()];
     run_direct(&grid, &patterns, &plan, &condenser, &AddU32, &mut cpu);

@@ -1,6 +1,8 @@
 //! The CPU reference executor: runs a [`SweepPlan`] with Rust twins of condensers and
 //! accumulators. It is the oracle for GPU tests and the fallback where no adapter exists.
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 use crate::pattern::{PatternGeometry, SweepPattern};
@@ -48,6 +50,20 @@ pub trait CpuCondenser: Sync {
     /// when [`CpuCondenser::scans`] (the twin of the WGSL `condenser_scan`; the default does
     /// nothing).
     fn scan(&self, _state: &mut Self::State, _sample: &Sample) {}
+    /// After the first sweep of a ray of `steps` samples, sets the state up for a second sweep
+    /// and returns the steps whose sweep data that sweep makes, or `None` (the default) for
+    /// no second sweep (the twin of the WGSL `condenser_second_range`). The executor then
+    /// digests the ray again from its first sample up to the range's end (a whole ray needs no
+    /// warm-up) and hands on the samples of the range that [`CpuCondenser::keeps`] accepts.
+    fn second_range(&self, _state: &mut Self::State, _steps: u32) -> Option<Range<u32>> {
+        None
+    }
+    /// Whether the current sweep hands on the sweep data of `sample` (the twin of the WGSL
+    /// `condenser_keeps`; default: every sample). With a second sweep each sample must be
+    /// kept by exactly one of the two.
+    fn keeps(&self, _state: &Self::State, _sample: &Sample) -> bool {
+        true
+    }
 }
 
 /// A condenser's state for ray `ray` of `pattern` (direction `direction`) before its first
@@ -67,6 +83,35 @@ fn ray_state<C: CpuCondenser>(
         condenser.scan(&mut state, &sample_of(grid, pattern, direction, ray, step));
     }
     state
+}
+
+/// Sweeps ray `ray` of `pattern` (direction `direction`) through `condenser`, handing each kept
+/// sample and its sweep data to `f`: the first sweep over the whole ray, then the second
+/// sweep where the condenser has one.
+fn sweep_ray<C: CpuCondenser>(
+    condenser: &C,
+    grid: &CellGrid,
+    pattern: &SweepPattern,
+    direction: usize,
+    ray: usize,
+    mut f: impl FnMut(&Sample, C::Data),
+) {
+    let mut state = ray_state(condenser, grid, pattern, direction, ray);
+    let steps = pattern.rays()[ray].steps;
+    let mut sweep = |state: &mut C::State, digested: Range<u32>, kept: Range<u32>| {
+        for step in digested {
+            let sample = sample_of(grid, pattern, direction, ray, step);
+            condenser.digest(state, &sample);
+            if kept.contains(&step) && condenser.keeps(state, &sample) {
+                f(&sample, condenser.emit(state, &sample));
+            }
+        }
+    };
+    sweep(&mut state, 0..steps, 0..steps);
+    if let Some(again) = condenser.second_range(&mut state, steps) {
+        let end = again.end.min(steps);
+        sweep(&mut state, 0..end, again.start..end);
+    }
 }
 
 /// Rust twin of a WGSL two-pass accumulator: how sweep data becomes output.
@@ -131,13 +176,7 @@ fn sweep_batch<C: CpuCondenser>(
     for part in parts {
         let pattern = &patterns[part.direction];
         for ray in part.rays.clone() {
-            let mut state = ray_state(condenser, grid, pattern, part.direction, ray);
-            for step in 0..pattern.rays()[ray].steps {
-                let sample = sample_of(grid, pattern, part.direction, ray, step);
-                condenser.digest(&mut state, &sample);
-                let data = condenser.emit(&state, &sample);
-                f(&sample, data);
-            }
+            sweep_ray(condenser, grid, pattern, part.direction, ray, &mut f);
         }
     }
 }
@@ -167,14 +206,11 @@ where
                 .clone()
                 .into_par_iter()
                 .map(|ray| {
-                    let mut state = ray_state(condenser, grid, pattern, part.direction, ray);
-                    (0..pattern.rays()[ray].steps)
-                        .map(|step| {
-                            let sample = sample_of(grid, pattern, part.direction, ray, step);
-                            condenser.digest(&mut state, &sample);
-                            (sample.storage, condenser.emit(&state, &sample))
-                        })
-                        .collect()
+                    let mut swept = Vec::new();
+                    sweep_ray(condenser, grid, pattern, part.direction, ray, |sample, data| {
+                        swept.push((sample.storage, data))
+                    });
+                    swept
                 })
                 .collect();
             for (index, data) in swept.into_iter().flatten() {

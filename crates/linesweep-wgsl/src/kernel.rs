@@ -360,6 +360,27 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
         "fn condenser_scan(state: ptr<function, CondenserState>, sample: Sample)",
         &scan.unwrap_or_default(),
     );
+    let second = c.second_sweep();
+    asm.add(
+        format!("{who}: second sweep"),
+        &format!("const CONDENSER_SECOND_SWEEP: bool = {};\n", second.is_some()),
+    );
+    let (range, keeps) = match second {
+        Some(s) => (s.range, s.keeps),
+        None => ("return vec2<u32>(end, end);".into(), "return true;".into()),
+    };
+    function(
+        asm,
+        format!("{who}: second range"),
+        "fn condenser_second_range(state: ptr<function, CondenserState>, first: u32, end: u32) -> vec2<u32>",
+        &range,
+    );
+    function(
+        asm,
+        format!("{who}: keeps"),
+        "fn condenser_keeps(state: ptr<function, CondenserState>, sample: Sample) -> bool",
+        &keeps,
+    );
 }
 
 fn check_segments(options: &KernelOptions, c: &dyn Condenser) -> Result<(), CodegenError> {

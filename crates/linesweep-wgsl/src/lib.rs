@@ -19,6 +19,6 @@ pub use kernel::{Kernel, KernelOptions, Mode};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
     Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch,
-    Parameter, ParameterValue, RayMemory, WordSum,
+    Parameter, ParameterValue, RayMemory, SecondSweep, WordSum,
 };
 pub use types::{StructDef, StructLayout, StructWriter, WgslType};

@@ -218,6 +218,28 @@ pub trait Condenser {
     fn scan(&self) -> Option<String> {
         None
     }
+    /// A second sweep over part of the thread's samples, or `None` (the default) for one
+    /// sweep. With one, the kernel sweeps the thread's steps `[first, end)` as usual, then
+    /// asks `condenser_second_range` for the steps to sweep again and sweeps those, warmed up
+    /// over the memory before them as a segment is. Each sweep stores only the samples its
+    /// `condenser_keeps` accepts, and each sample must be kept by exactly one of the two: a
+    /// condenser can serve two kinds of receiver with two differently kept states.
+    fn second_sweep(&self) -> Option<SecondSweep> {
+        None
+    }
+}
+
+/// A condenser's second sweep over part of each thread's samples ([`Condenser::second_sweep`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SecondSweep {
+    /// Body of `fn condenser_second_range(state: ptr<function, CondenserState>, first: u32,
+    /// end: u32) -> vec2<u32>`: called after the first sweep of steps `[first, end)` (the
+    /// thread's ray or segment); sets the state up for the second sweep and returns its steps
+    /// `[x, y)`, within `[first, end)` (`x >= y`: no second sweep).
+    pub range: String,
+    /// Body of `fn condenser_keeps(state: ptr<function, CondenserState>, sample: Sample) ->
+    /// bool`: whether the current sweep stores the sweep data of `sample`.
+    pub keeps: String,
 }
 
 /// A condenser's loads ahead of its digest ([`Condenser::fetch`]).

@@ -54,9 +54,20 @@
 //! an older occluder is popped only when it is no higher than the newer one by at least
 //! `|s_min| P` per pixel of distance between them (the largest [`Tangents::drop_at`] of those
 //! receivers); without normals, or when no tangent slope is negative, that margin is 0 and the
-//! rule is the plain one. The cost: a ray (segment) with steep downhill tangents pops little,
-//! and its stack then holds most samples within the falloff reach (still exact up to the
-//! cutoff while the reach fits the stack); one on flat ground pops as without normals.
+//! rule is the plain one.
+//!
+//! Any margin above 0 keeps flat ground on the stack: an older ground sample is never lower
+//! than a newer one. So one stack with the margin of every receiver in its ray segment holds
+//! nearly every sample within the falloff reach wherever the segment crosses one downhill
+//! tangent, and every receiver's walk goes through it. Counted at 1920x1080 with the scene's
+//! derived normals, 16 directions: 2.3% of the receivers have a downhill tangent, yet the
+//! others visited 4.3 entries each against 2.0 without normals. So each thread sweeps its
+//! samples twice. The first sweep pops by no margin and serves the receivers with a margin
+//! of 0. The second serves only those with a downhill tangent, and pops by the largest of
+//! their margins, over the steps from the first of them to the last (warmed up over the
+//! reach before it). The other receivers are pushed in both sweeps but walked in one. Each
+//! sweep is exact for the receivers it serves, by the argument above (the second up to the
+//! cutoff while the reach fits the stack, which then holds most samples within it).
 
 use linesweep_core::pattern::SweepPattern;
 
@@ -312,9 +323,10 @@ fn largest_pixel(depth: &DepthMap, camera: Camera, invalid_below: f32) -> f32 {
     }
 }
 
-/// The condenser's WGSL hooks `tangent_sin(sample)` and `tangent_drop(direction)`: read from
-/// the bindings `normal` (chunked, `vec2<f32>` per pixel) and `normal_azimuth`
-/// (`vec4<f32>` per direction) when `enabled`, else 0 (no normal map).
+/// The condenser's WGSL hooks `tangent_sin(sample)` and `tangent_drop(state)`, read from the
+/// bindings `normal` (chunked, `vec2<f32>` per pixel) and `normal_azimuth` (`vec4<f32>` per
+/// direction) when `enabled`, with `receiver_drop(sample)` and `receiver_served(state,
+/// sample)` for the scan and the two sweeps; else both hooks give 0 (no normal map).
 pub fn tangent_wgsl(enabled: bool) -> &'static str {
     if enabled {
         r#"// Sine of the receiver's tangent elevation along its azimuth (src/apps/ao/normals.rs).
@@ -340,10 +352,18 @@ fn receiver_drop(sample: Sample) -> f32 {
     return select(0.0, min(-s * a4.z, MAX_DROP), s < 0.0);
 }
 
+// Whether the current sweep serves the receiver of `sample`: the first (sweep 0) those whose
+// margin is 0, the second (sweep 1) those with a downhill tangent.
+fn receiver_served(state: ptr<function, CondenserState>, sample: Sample) -> bool {
+    let downhill = sample.cell != NO_CELL && receiver_drop(sample) > 0.0;
+    return downhill == ((*state).sweep == 1u);
+}
+
 // World height per pixel of distance by which an older occluder must be lower than a newer
-// one to be popped: the largest margin of the receivers the stack serves (the scan's).
+// one to be popped: 0 in the first sweep, whose receivers need none; in the second the
+// largest margin of its receivers (the scan's).
 fn tangent_drop(state: ptr<function, CondenserState>) -> f32 {
-    return (*state).drop;
+    return select(0.0, (*state).drop, (*state).sweep == 1u);
 }
 "#
     } else {

@@ -32,17 +32,23 @@
 //! or pop on enters a loop.
 //!
 //! With a normal map each pixel starts at its tangent elevation (the WGSL hook `tangent_sin`),
-//! and an older sample is popped only when it is lower than the newer one by a margin per
-//! pixel of distance (the hook `tangent_drop`; 0 without normals): the largest its thread's
-//! receivers need, which the condenser's scan gathers over the ray or segment before the walk.
-//! See [`super::normals`] for why that keeps the stack exact.
+//! and each thread sweeps its samples twice (the framework's second sweep). The first serves
+//! the receivers whose tangent does not fall along the ray, with the plain stack. The second
+//! serves those with a downhill tangent, over the steps from the first to the last of them
+//! (warmed up before them as a segment is). Its stack pops an older sample only when it is
+//! lower than the newer one by a margin per pixel of distance (the hook `tangent_drop`): the
+//! largest its receivers need, which the condenser's scan gathers over the ray or segment
+//! before the walk. Each receiver's result comes from the sweep that serves it; the other
+//! sweep only pushes it. See [`super::normals`] for why that keeps the stack exact, and why
+//! one stack for both kinds cost more.
 
 use std::collections::VecDeque;
+use std::ops::Range;
 
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
 use linesweep_wgsl::{
     Accumulator, AtomicAddF32, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch, Parameter,
-    ParameterValue, RayMemory, StructDef, WgslType, WordSum,
+    ParameterValue, RayMemory, SecondSweep, StructDef, WgslType, WordSum,
 };
 
 use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
@@ -477,13 +483,42 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
 "#;
 
 // A pixel that is no geometry has a zero normal, whose margin is 0.
+// The scan with a normal map: the largest margin of the receivers, and the steps of the first
+// and last receiver that needs one (the second sweep's).
 const SCAN: &str = r#"if (sample.cell == NO_CELL) { return; }
-(*state).drop = max((*state).drop, receiver_drop(sample));"#;
+let drop = receiver_drop(sample);
+(*state).drop = max((*state).drop, drop);
+if (drop > 0.0) {
+    (*state).again_first = min((*state).again_first, sample.step);
+    (*state).again_end = sample.step + 1u;
+}"#;
+
+// The state before its scan with a normal map: no receiver of the second sweep yet.
+const INIT_AGAIN: &str = "(*state).again_first = 0xffffffffu;";
+
+// With a normal map, the second sweep serves the receivers with a downhill tangent, from an
+// emptied stack popped by their margin; the first sweep served the others.
+const SECOND_RANGE: &str = r#"(*state).sweep = 1u;
+(*state).top = 0u;
+(*state).bottom = 0u;
+return vec2<u32>((*state).again_first, (*state).again_end);"#;
+
+// With a normal map, whether the current sweep keeps the sample (`kept`; one that is no
+// geometry is the first sweep's), and the digest of a receiver it does not serve: a push.
+const DIGEST_KEPT: &str = "(*state).kept = select(0u, 1u, (*state).sweep == 0u);\n";
+const DIGEST_UNSERVED: &str = r#"let served = receiver_served(state, sample);
+(*state).kept = select(0u, 1u, served);
+if (!served) {
+    stack_push(state, sample, fetched);
+    return;
+}
+"#;
 
 const WARM_UP: &str = r#"if (!depth_valid(fetched.x)) { return; }
 stack_push(state, sample, fetched);"#;
 
-const DIGEST: &str = r#"(*state).occlusion = 0.0;
+// The digest up to the far-end drop, which every sample needs; then `DIGEST_WALK`.
+const DIGEST_DROP: &str = r#"(*state).occlusion = 0.0;
 let z = fetched.x;
 if (!depth_valid(z)) { return; }
 // Drop the far end beyond every receiver's reach (the nearest receiver's, in pinhole mode)
@@ -502,7 +537,10 @@ if ((*state).bottom != (*state).top
         }
     }
 }
-let hp = -z;
+"#;
+
+// The receiver's walk of the stack, then the push.
+const DIGEST_WALK: &str = r#"let hp = -z;
 let rho = line_offset_of(sample);
 let step_world = sample.step_length * receiver_pixel_size(z);
 let step_world_sq = step_world * step_world;
@@ -585,7 +623,7 @@ impl Condenser for ObscuranceCondenser<'_> {
                 .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
                 .field("lane", WgslType::U32),
         };
-        state
+        let state = state
             .field("head", WgslType::VecU32(4))
             .field("head_slope", WgslType::F32)
             .field("second", WgslType::VecU32(4))
@@ -594,19 +632,36 @@ impl Condenser for ObscuranceCondenser<'_> {
             .field("far_step", WgslType::U32)
             .field("top", WgslType::U32)
             .field("occlusion", WgslType::F32)
-            .field("drop", WgslType::F32)
+            .field("drop", WgslType::F32);
+        // With a normal map: the current sweep (0 or 1), whether it keeps the sample just
+        // digested, and the steps [again_first, again_end) of the receivers the second sweep
+        // serves.
+        match self.tangents {
+            Some(_) => state
+                .field("sweep", WgslType::U32)
+                .field("kept", WgslType::U32)
+                .field("again_first", WgslType::U32)
+                .field("again_end", WgslType::U32),
+            None => state,
+        }
     }
     fn sweep_data(&self) -> WgslType {
         WgslType::F32
     }
     fn init(&self) -> String {
-        match self.stack_memory {
-            StackMemory::Private => String::new(),
-            StackMemory::Workgroup => "(*state).lane = ray.lane;".into(),
-        }
+        let lane = match self.stack_memory {
+            StackMemory::Private => "",
+            StackMemory::Workgroup => "(*state).lane = ray.lane;\n",
+        };
+        let again = if self.tangents.is_some() { INIT_AGAIN } else { "" };
+        format!("{lane}{again}")
     }
     fn digest(&self) -> String {
-        DIGEST.into()
+        let (kept, unserved) = match self.tangents {
+            Some(_) => (DIGEST_KEPT, DIGEST_UNSERVED),
+            None => ("", ""),
+        };
+        format!("{kept}{DIGEST_DROP}{unserved}{DIGEST_WALK}")
     }
     fn emit(&self) -> String {
         "return (*state).occlusion;".into()
@@ -667,6 +722,11 @@ impl Condenser for ObscuranceCondenser<'_> {
         // With a normal map the stack's margin is the largest its receivers need.
         self.tangents.is_some().then(|| SCAN.into())
     }
+    fn second_sweep(&self) -> Option<SecondSweep> {
+        self.tangents
+            .is_some()
+            .then(|| SecondSweep { range: SECOND_RANGE.into(), keeps: "return (*state).kept == 1u;".into() })
+    }
 }
 
 impl Accumulator for ObscuranceAccumulator<'_> {
@@ -702,8 +762,14 @@ impl Accumulator for ObscuranceAccumulator<'_> {
 pub struct StackState {
     stack: VecDeque<(Occluder, u32)>,
     occlusion: f64,
-    /// The stack's pop margin: the largest [`Tangents::drop_at`] of the ray's receivers.
+    /// The largest [`Tangents::drop_at`] of the ray's receivers: the pop margin of the
+    /// second sweep.
     drop: f32,
+    /// The current sweep: 0, the first, serves the receivers whose margin is 0 (popping by
+    /// none); 1 the others.
+    sweep: u32,
+    /// The steps from the first to one past the last receiver the second sweep serves.
+    again: Option<Range<u32>>,
 }
 
 impl ObscuranceCondenser<'_> {
@@ -721,7 +787,7 @@ impl ObscuranceCondenser<'_> {
     /// The kernel's `stack_push`.
     fn push(&self, state: &mut StackState, sample: &Sample, cell: usize) {
         let o = self.occluder(sample.direction, cell, self.line_offset_of(sample));
-        let drop = state.drop;
+        let drop = if state.sweep == 1 { state.drop } else { 0.0 };
         let lifted = |(top, word): &(Occluder, u32)| {
             let back = (sample.step - unpack_entry(*word).0) as f32;
             Occluder { h: top.h + drop * back * sample.step_length as f32, ..*top }
@@ -734,6 +800,18 @@ impl ObscuranceCondenser<'_> {
         }
         state.stack.push_back((o, pack_entry(sample.step, o.res)));
     }
+
+    /// The kernel's `receiver_drop`: the margin the receiver at `cell` needs (0 without
+    /// normals).
+    fn receiver_drop(&self, cell: usize, direction: usize) -> f32 {
+        self.tangents.map_or(0.0, |t| t.drop_at(cell, direction))
+    }
+
+    /// The kernel's `receiver_served`.
+    fn served(&self, state: &StackState, sample: &Sample) -> bool {
+        let downhill = sample.cell.is_some_and(|cell| self.receiver_drop(cell, sample.direction) > 0.0);
+        downhill == (state.sweep == 1)
+    }
 }
 
 impl CpuCondenser for ObscuranceCondenser<'_> {
@@ -741,7 +819,13 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
     type Data = f64;
 
     fn init(&self, _direction: usize) -> StackState {
-        StackState { stack: VecDeque::with_capacity(self.capacity as usize), occlusion: 0.0, drop: 0.0 }
+        StackState {
+            stack: VecDeque::with_capacity(self.capacity as usize),
+            occlusion: 0.0,
+            drop: 0.0,
+            sweep: 0,
+            again: None,
+        }
     }
 
     fn digest(&self, state: &mut StackState, sample: &Sample) {
@@ -760,6 +844,10 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
             .is_some_and(|(_, word)| back(*word) as f32 * sample.step_length as f32 > self.reach_cells_f32())
         {
             state.stack.pop_front();
+        }
+        if !self.served(state, sample) {
+            self.push(state, sample, cell);
+            return;
         }
         let hp = -z;
         let rho = self.line_offset_of(sample);
@@ -788,9 +876,27 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
 
     fn scan(&self, state: &mut StackState, sample: &Sample) {
         // A pixel that is no geometry has a zero normal, whose margin is 0.
-        if let (Some(t), Some(cell)) = (self.tangents, sample.cell) {
-            state.drop = state.drop.max(t.drop_at(cell, sample.direction));
+        let Some(cell) = sample.cell else {
+            return;
+        };
+        let drop = self.receiver_drop(cell, sample.direction);
+        state.drop = state.drop.max(drop);
+        if drop > 0.0 {
+            let first = state.again.as_ref().map_or(sample.step, |a| a.start);
+            state.again = Some(first..sample.step + 1);
         }
+    }
+
+    fn second_range(&self, state: &mut StackState, _steps: u32) -> Option<Range<u32>> {
+        // The kernel's `condenser_second_range`; without a receiver to serve, no sweep.
+        state.again.as_ref()?;
+        state.sweep = 1;
+        state.stack.clear();
+        state.again.clone()
+    }
+
+    fn keeps(&self, state: &StackState, sample: &Sample) -> bool {
+        self.served(state, sample)
     }
 }
 
