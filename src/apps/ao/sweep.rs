@@ -12,8 +12,8 @@
 //!
 //! The walk also stops early, which the CPU twin does not need to: each entry keeps a bound
 //! on how steeply the entries below it rise, so the elevation of every farther occluder is
-//! bounded by that of the entry or its bound; once it cannot beat the elevation (or weighted
-//! value) found so far, nothing farther adds. On the far side of a dome or down a slope the
+//! bounded by that of the entry or of its bound's rise at the falloff reach; once it cannot
+//! beat the elevation (or weighted value) found so far, nothing farther adds. On the far side of a dome or down a slope the
 //! stack holds every sample within reach while only the nearest few can add.
 //!
 //! On the GPU the stack is a plain array of 16-byte entries (one load per entry) whose live
@@ -355,8 +355,8 @@ fn entry_covered(e: StackEntry, o: Occluder, drop: f32, sample: Sample) -> bool 
 
 // What the walk needs of one stack entry for a receiver at height `hp` and line offset `rho`
 // (`step_world` world units per ray step): its distance `d`, elevation sine `sin_phi`, and
-// `bound`, the largest elevation sine of it or any farther entry (the
-// larger of its highest point's and its `slope` bound's).
+// `bound`, the largest elevation sine of it or any farther entry (the larger of its highest
+// point's and its `slope` bound's at the reach's end).
 struct WalkVisit {
     d: f32,
     sin_phi: f32,
@@ -369,7 +369,16 @@ fn walk_visit(live: StackEntry, step: u32, step_world: f32, step_world_sq: f32, 
     let d_sq = d * d;
     let o = entry_occluder(e);
     let sin_phi = elevation_sin(occluder_height(o, rho) - hp, d_sq);
-    let bound = max(elevation_sin(upper_height(o) - hp, d_sq), elevation_sin(live.slope, step_world_sq));
+    // A farther entry k steps on is at most k * slope higher than this one's highest point and
+    // lies within the reach, so its elevation is at most the larger of this entry's and that
+    // of the rise at the reach's end (the elevation is monotone in k); without a finite reach,
+    // the slope's own elevation.
+    let upper = upper_height(o) - hp;
+    let reach = min(MAX_DISTANCE, 1e15);
+    let far = select(elevation_sin(live.slope, step_world_sq),
+                     elevation_sin(upper + live.slope * (max(reach - d, 0.0) / step_world), reach * reach),
+                     MAX_DISTANCE < 1e15);
+    let bound = max(elevation_sin(upper, d_sq), far);
     return WalkVisit(d, sin_phi, bound);
 }
 
