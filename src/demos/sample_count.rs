@@ -107,7 +107,7 @@ impl CpuCondenser for SampleCount<'_> {
             state.odd = Some(first..sample.step + 1);
         }
     }
-    fn second_range(&self, state: &mut CountState, _steps: u32) -> Option<Range<u32>> {
+    fn second_range(&self, state: &mut CountState) -> Option<Range<u32>> {
         if !self.split {
             return None;
         }

@@ -50,12 +50,13 @@ pub trait CpuCondenser: Sync {
     /// when [`CpuCondenser::scans`] (the twin of the WGSL `condenser_scan`; the default does
     /// nothing).
     fn scan(&self, _state: &mut Self::State, _sample: &Sample) {}
-    /// After the first sweep of a ray of `steps` samples, sets the state up for a second sweep
-    /// and returns the steps whose sweep data that sweep makes, or `None` (the default) for
-    /// no second sweep (the twin of the WGSL `condenser_second_range`). The executor then
-    /// digests the ray again from its first sample up to the range's end (a whole ray needs no
-    /// warm-up) and hands on the samples of the range that [`CpuCondenser::keeps`] accepts.
-    fn second_range(&self, _state: &mut Self::State, _steps: u32) -> Option<Range<u32>> {
+    /// After the first sweep of a ray, sets the state up for a second sweep and returns the
+    /// steps whose sweep data that sweep makes, or `None` (the default) for no second sweep
+    /// (the twin of the WGSL `condenser_second_range`). The executor then digests the ray
+    /// again from its first sample up to the range's end, clamped to the ray (a whole ray
+    /// needs no warm-up), and hands on the samples of the range that [`CpuCondenser::keeps`]
+    /// accepts.
+    fn second_range(&self, _state: &mut Self::State) -> Option<Range<u32>> {
         None
     }
     /// Whether the current sweep hands on the sweep data of `sample` (the twin of the WGSL
@@ -108,7 +109,7 @@ fn sweep_ray<C: CpuCondenser>(
         }
     };
     sweep(&mut state, 0..steps, 0..steps);
-    if let Some(again) = condenser.second_range(&mut state, steps) {
+    if let Some(again) = condenser.second_range(&mut state) {
         let end = again.end.min(steps);
         sweep(&mut state, 0..end, again.start..end);
     }

@@ -13,8 +13,9 @@
 //! The walk also stops early, which the CPU twin does not need to: each entry keeps a bound
 //! on how steeply the entries below it rise, so the elevation of every farther occluder is
 //! bounded by that of the entry or of its bound's rise at the falloff reach; once it cannot
-//! beat the elevation (or weighted value) found so far, nothing farther adds. On the far side of a dome or down a slope the
-//! stack holds every sample within reach while only the nearest few can add.
+//! beat the elevation (or weighted value) found so far, nothing farther adds. On the far side
+//! of a dome or down a slope the stack holds every sample within reach while only the nearest
+//! few can add.
 //!
 //! On the GPU the stack is a plain array of 16-byte entries (one load per entry) whose live
 //! entries are `bottom..top`: dropped far entries only raise `bottom`, an emptied stack starts
@@ -896,7 +897,7 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
         }
     }
 
-    fn second_range(&self, state: &mut StackState, _steps: u32) -> Option<Range<u32>> {
+    fn second_range(&self, state: &mut StackState) -> Option<Range<u32>> {
         // The kernel's `condenser_second_range`; without a receiver to serve, no sweep.
         state.again.as_ref()?;
         state.sweep = 1;

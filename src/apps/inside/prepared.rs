@@ -172,8 +172,8 @@ impl GridMesh {
     }
 
     /// The line kernel of `sweep` (a slab of this grid) on `ctx`: kept from an earlier call
-    /// (`true`), else compiled now and kept in place of the oldest of the two kept
-    /// (`KEPT_KERNELS`) (`false`). Its source depends only on the grid and `trust_normals`, so
+    /// (`true`), else compiled now and kept in place of the older of the two kept kernels
+    /// (`KEPT_KERNELS`; `false`). Its source depends only on the grid and `trust_normals`, so
     /// every slab and direction count shares it.
     pub fn line_kernel(
         &self,
