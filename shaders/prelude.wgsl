@@ -188,7 +188,7 @@ fn walk_sample(w: ptr<function, RayWalk>, j: u32) -> Sample {
         }
     }
     return Sample(to_vec(pos), to_vec(offset), cell_linear(&cell), j, rec.direction, rec.step_length,
-                  (*w).ray.offset + j * rec.stride, (*w).part);
+                  (*w).ray.offset + j * rec.stride, (*w).part, rec.kind, rec.major);
 }
 
 // Direction-local storage index of sample t on the ray at lattice coordinates `c`, clamped to

@@ -292,6 +292,7 @@ pub(crate) fn batch_tables(
             PatternGeometry::Uniform(g) => {
                 let basis: Vec<f32> = g.basis.iter().flatten().map(|&x| x as f32).collect();
                 w.u32s("kind", &[KIND_UNIFORM])
+                    .u32s("major", &[g.major() as u32])
                     .f32s("grid", &[g.grid as f32])
                     .f32s("anchor", &g.anchor.iter().map(|&x| x as f32).collect::<Vec<_>>())
                     .f32s("basis", &basis);

@@ -82,8 +82,8 @@ floor) # HEAD's kernel: the driver's statistics first, then where the time goes 
 alt) # other binaries named lscli_*.gz and lscli, default and largest, alternating; then the driver's statistics of each one's kernel
   for i in 1 2; do for b in /tmp/b/lscli /tmp/b/lscli_*; do n=$(basename $b); L=$b one ${n}_int_$i LS_DUMP_WGSL=$W/k_$n.wgsl -- ; L=$b one ${n}_lar_$i X=1 -- --estimator largest; done; done
   (timeout 40 /tmp/b/pipeline-stats $W/k_lscli*.wgsl) > $W/pstats_alt.txt 2>&1; cut -c1-700 $W/pstats_alt.txt | grep -v '^$' | head -24 ;;
-normals) # lscli_twosweep (the normal map's receivers in two sweeps) against lscli: both estimators without and with derived normals, twice, alternating
-  for i in 1 2; do for b in /tmp/b/lscli /tmp/b/lscli_twosweep; do n=$(basename $b); L=$b one ${n}_int_$i X=1 -- ; L=$b one ${n}_lar_$i X=1 -- --estimator largest; L=$b one ${n}_nrm_$i X=1 -- --derive-normals; L=$b one ${n}_nrm_lar_$i X=1 -- --derive-normals --estimator largest; done; done ;;
+normals) # lscli and every lscli_* (lscli_onestack: one stack for every receiver; lscli_twosweep: two sweeps): both estimators without and with derived normals, twice, alternating
+  for i in 1 2; do for b in /tmp/b/lscli /tmp/b/lscli_*; do n=$(basename $b); L=$b one ${n}_int_$i X=1 -- ; L=$b one ${n}_lar_$i X=1 -- --estimator largest; L=$b one ${n}_nrm_$i X=1 -- --derive-normals; L=$b one ${n}_nrm_lar_$i X=1 -- --derive-normals --estimator largest; done; done ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)

@@ -217,7 +217,7 @@ fn header(options: &KernelOptions) -> String {
          const KIND_SNAP: u32 = {KIND_SNAP}u;\n\
          alias Vec = {vec};\n\
          alias IVec = {ivec};\n\
-         struct Sample {{\n    position: Vec,\n    line_offset: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n}}\n\
+         struct Sample {{\n    position: Vec,\n    line_offset: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n    kind: u32,\n    major: u32,\n}}\n\
          struct RayInfo {{\n    lattice_cell: u32,\n    steps: u32,\n    direction: u32,\n    lane: u32,\n}}\n\
          struct RayRecord {{\n    lattice_cell: u32,\n    first_step: i32,\n    steps: u32,\n    offset: u32,\n}}\n\
          {part}{params}\

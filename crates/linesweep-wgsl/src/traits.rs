@@ -18,8 +18,14 @@
 //! | [`DirectStore::store`] | `fn direct_store(sample: Sample, data: SweepData)` |
 //! | [`DirectFinish::finish`] | `fn direct_finish(cell: u32) -> FinishOutput` |
 //!
-//! `Sample` has `position: Vec` (cell units), `cell: u32` (linear cell index, or `NO_CELL`),
-//! `step: u32`, `direction: u32`, `step_length: f32` (cell units) and `storage: u32`.
+//! `Sample` has `position: Vec` (cell units), `line_offset: Vec` (from `position` to the ray's
+//! exact line, cell units), `cell: u32` (linear cell index, or `NO_CELL`), `step: u32`,
+//! `direction: u32`, `step_length: f32` (cell units), `storage: u32` (direction-local storage
+//! index), and the facts of its part that the GPU's snippets need at every sample, taken from
+//! the walk's registers rather than the `parts` buffer: `part: u32` (index into `parts`),
+//! `kind: u32` (`KIND_SNAP` or `KIND_UNIFORM`) and `major: u32` (the axis along which its ray
+//! advances most per step: SnapToGrid's one layer per step, Uniform's largest direction
+//! component).
 //! `RayInfo` has `lattice_cell: u32`, `steps: u32` (the ray's samples), `direction: u32` and
 //! `lane: u32`, the thread's index in its workgroup (`0..WORKGROUP_SIZE`), for a condenser that
 //! keeps part of its state in workgroup memory.

@@ -91,8 +91,8 @@ fn occluder_depths(sample: Sample) -> vec3<f32> {
     }
     let lane = lane_index(sample);
     var depths = vec3<f32>(depth_at(lane), none, none);
-    if (INTERPOLATE && parts[sample.part].kind == KIND_SNAP) {
-        let axis = 1u - parts[sample.part].major;
+    if (INTERPOLATE && sample.kind == KIND_SNAP) {
+        let axis = 1u - sample.major;
         let coord = u32(sample.position[axis]);
         let stride = select(1u, params.dims[0], axis == 1u && !COLUMN_PLANE);
         if (coord + 1u < params.dims[axis]) {
@@ -110,7 +110,7 @@ fn occluder_depths(sample: Sample) -> vec3<f32> {
 fn occluder_at(sample: Sample, depths: vec3<f32>) -> Occluder {
     let h = -depths.x;
     var o = Occluder(h, 0.0, 0.0, 0.0);
-    if (!INTERPOLATE || parts[sample.part].kind != KIND_SNAP) {
+    if (!INTERPOLATE || sample.kind != KIND_SNAP) {
         return o;
     }
     if (depth_valid(depths.y)) {

@@ -257,21 +257,18 @@ const NO_SLOPE: f32 = -3.4e38;
 // skipped occluders add at most this much obscurance per azimuth.
 const SKIP_BELOW: f32 = 1e-6;
 
-// Whether part p's rays run nearer the x axis than the y axis, so that neighbouring rays
-// (a warp's lanes at one step) are neighbouring rows: its samples read depth from, and store
-// into, the column-major plane, where those are neighbouring words.
-fn reads_columns(p: u32) -> bool {
-    if (parts[p].kind == KIND_SNAP) {
-        return parts[p].major == 0u;
-    }
-    return abs(parts[p].basis[0]) > abs(parts[p].basis[1]);
+// Whether the sample's ray runs nearer the x axis than the y axis, so that neighbouring rays
+// (a warp's lanes at one step) are neighbouring rows: it reads depth from, and stores into,
+// the column-major plane, where those are neighbouring words.
+fn reads_columns(sample: Sample) -> bool {
+    return sample.major == 0u;
 }
 
 // The index of the sample's cell (not NO_CELL) in the planes of the depth binding and of
 // the direct-mode output: the row-major index in plane 0, or with COLUMN_PLANE the
 // column-major one in plane 1 for a part that reads columns.
 fn lane_index(sample: Sample) -> u32 {
-    if (COLUMN_PLANE && reads_columns(sample.part)) {
+    if (COLUMN_PLANE && reads_columns(sample)) {
         return column_plane_index(u32(sample.position.x), u32(sample.position.y));
     }
     return sample.cell;

@@ -467,6 +467,12 @@ pub fn round_half_up(x: f64) -> i64 {
     (x + 0.5).floor() as i64
 }
 
+/// The axis of the largest component of direction `dir` (the smaller axis of equal ones): the
+/// axis along which its rays advance most per step.
+pub fn major_axis(dir: &[f64]) -> usize {
+    (0..dir.len()).max_by(|&a, &b| dir[a].abs().total_cmp(&dir[b].abs()).then(b.cmp(&a))).unwrap_or(0)
+}
+
 /// Floor division for a positive divisor.
 pub(crate) fn floor_div(a: i64, b: i64) -> i64 {
     a.div_euclid(b)

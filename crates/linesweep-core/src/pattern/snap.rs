@@ -6,7 +6,7 @@
 //! `R(k) + v` with `R_j(k) = floor((k * p_j + q/2) / q)`, computed in integers on CPU and GPU
 //! alike, so each cell is visited by exactly one ray per direction.
 
-use super::{RayLattice, RayRecord, ceil_div, floor_div};
+use super::{RayLattice, RayRecord, ceil_div, floor_div, major_axis};
 use crate::error::{Result, SweepError};
 use crate::space::CellGrid;
 use crate::vector::normalized;
@@ -173,7 +173,7 @@ pub(super) fn build(
     }
     let dir = normalized(dir)
         .ok_or_else(|| SweepError::InvalidDirection(format!("direction {dir:?} is zero or not finite")))?;
-    let major = (0..n).max_by(|&a, &b| dir[a].abs().total_cmp(&dir[b].abs()).then(b.cmp(&a))).unwrap_or(0);
+    let major = major_axis(&dir);
     if size[major] as i64 * SNAP_DENOMINATOR >= 1 << 30 {
         return Err(SweepError::TooLarge(format!(
             "{} cells along the major axis exceed the 2^18 that SnapToGrid's 32-bit arithmetic allows",

@@ -1,6 +1,6 @@
 //! The Uniform pattern: a rotated cubic lattice of spacing `grid` (thesis `default_rays`).
 
-use super::{RayLattice, RayRecord};
+use super::{RayLattice, RayRecord, major_axis};
 use crate::error::{Result, SweepError};
 use crate::space::ProblemSpace;
 use crate::vector::{dot, length, orthonormal_basis};
@@ -17,6 +17,12 @@ pub struct UniformGeometry {
 }
 
 impl UniformGeometry {
+    /// The axis along which the rays advance most per step ([`major_axis`] of the direction
+    /// `basis[0]`).
+    pub fn major(&self) -> usize {
+        major_axis(&self.basis[0])
+    }
+
     /// Position of lattice point `(step, coords)`.
     pub fn position(&self, coords: &[i64], step: i64) -> Vec<f64> {
         let mut p = self.anchor.clone();
