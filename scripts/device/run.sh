@@ -75,8 +75,8 @@ peel) # the walk's and the push's first two visits side by side (variants peel, 
   one ov_peel_all_trusted LS_TRUSTED=loops LS_WGSL_OVERRIDE=/tmp/var/peel_all.wgsl -- ; one trusted_loops_p LS_TRUSTED=loops -- ;;
 floor) # HEAD's kernel: the driver's statistics first, then where the time goes (the framework's floor, the stack's memory)
   one fl_base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
-  (timeout 40 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/private_stack.wgsl /tmp/var/nopush.wgsl /tmp/var/nodigest_nofetch.wgsl /tmp/var/cap8.wgsl /tmp/var/wgstack32.wgsl) > $W/pstats_floor.txt 2>&1; cut -c1-700 $W/pstats_floor.txt | grep -v '^$' | head -30
-  for i in 1 2; do for v in private_stack nopush nodigest nodigest_nofetch cap8 wgstack32 norec; do one fl_${v}_$i LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done; one fl_base_$i X=1 -- ; done
+  (timeout 40 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/private_stack.wgsl /tmp/var/nopush.wgsl /tmp/var/nodigest_nofetch.wgsl /tmp/var/cap8.wgsl /tmp/var/wgstack32.wgsl /tmp/var/noahead.wgsl) > $W/pstats_floor.txt 2>&1; cut -c1-700 $W/pstats_floor.txt | grep -v '^$' | head -30
+  for i in 1 2; do for v in private_stack nopush nodigest nodigest_nofetch cap8 wgstack32 norec noahead; do one fl_${v}_$i LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done; one fl_base_$i X=1 -- ; done
   one fl_lar LS_DUMP_WGSL=$W/k1080_lar.wgsl -- --estimator largest; mkdir -p /tmp/varl; python3 .device/variants.py $W/k1080_lar.wgsl /tmp/varl private_stack > /dev/null
   one fl_lar_private LS_WGSL_OVERRIDE=/tmp/varl/private_stack.wgsl -- --estimator largest; one fl_lar2 X=1 -- --estimator largest ;;
 alt) # other binaries named lscli_*.gz and lscli, default and largest, alternating; then the driver's statistics of each one's kernel

@@ -96,6 +96,37 @@ WARM_AHEAD2 = """var sample = walk_sample(&walk, warm_from);
             fetched1 = next_fetched;
         }"""
 ahead2 = [(SEG_LOOP, SEG_AHEAD2), (WARM_LOOP, WARM_AHEAD2)]
+# Each sample fetched in its own step rather than a step ahead (HEAD's `sweep_steps`): fewer
+# live registers (no second Sample and Fetched across the digest), no overlap of the loads.
+STEPS_LOOP = """    var sample = walk_sample(walk, first);
+    var fetched = condenser_fetch(sample);
+    for (var j = first; j < end; j++) {
+        // The last step fetches its own sample again rather than one past the ray's end.
+        let next = walk_sample(walk, min(j + 1u, end - 1u));
+        let next_fetched = condenser_fetch(next);
+        condenser_digest(state, sample, fetched);"""
+STEPS_NOAHEAD = """    for (var j = first; j < end; j++) {
+        let sample = walk_sample(walk, j);
+        let fetched = condenser_fetch(sample);
+        condenser_digest(state, sample, fetched);"""
+STEPS_TAIL = """        sample = next;
+        fetched = next_fetched;
+    }
+}"""
+STEPS_WARM = """        var sample = walk_sample(walk, warm_from);
+        var fetched = condenser_fetch(sample);
+        for (var j = warm_from; j < first; j++) {
+            let next = walk_sample(walk, j + 1u);
+            let next_fetched = condenser_fetch(next);
+            condenser_warm(state, sample, fetched);
+            sample = next;
+            fetched = next_fetched;
+        }"""
+STEPS_WARM_NOAHEAD = """        for (var j = warm_from; j < first; j++) {
+            let sample = walk_sample(walk, j);
+            condenser_warm(state, sample, condenser_fetch(sample));
+        }"""
+noahead = [(STEPS_LOOP, STEPS_NOAHEAD), (STEPS_TAIL, "    }\n}"), (STEPS_WARM, STEPS_WARM_NOAHEAD)]
 # The SnapToGrid step in vector operations (2-D kernels), no loop or array indexed by axis.
 WALK_SNAP = """    var pos: array<f32, DIM>;
     var offset: array<f32, DIM>;
@@ -342,6 +373,7 @@ variants = {
     "noslope": noslope,
     "count": count,
     "ahead2": ahead2,
+    "noahead": noahead,
     "wg32": wg(32),
     "wg128": wg(128),
     "wg256": wg(256),
