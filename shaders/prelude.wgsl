@@ -1,9 +1,10 @@
 // linesweep framework prelude: ray walking and storage lookup for every pattern.
 //
 // The generator puts in front of this file: the constants DIM, LATTICE_DIM, WORKGROUP_SIZE,
-// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, SNAP_SHIFT, KIND_UNIFORM, KIND_SNAP; the alias `Vec`; the
-// structs Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`; and the bindings
-// `params`, `parts`, `rays` and `cell_ray` of group 0. Arrays of length DIM hold points,
+// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, SNAP_SHIFT, KIND_UNIFORM, KIND_SNAP, LOOP_PROBE; the alias
+// `Vec`; the structs Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`;
+// `report_loop_cut` (with LOOP_PROBE, the `loop_cut` binding); and the bindings `params`,
+// `parts`, `rays` and `cell_ray` of group 0. Arrays of length DIM hold points,
 // LATTICE_DIM the (n-1) ray-lattice coordinates (at least one entry, unused in 1-D).
 //
 // The generator writes out its loops over the axes (`for (var a = 0u; a < DIM; a++)` and
@@ -318,11 +319,27 @@ fn sweep_steps(walk: ptr<function, RayWalk>, state: ptr<function, CondenserState
     }
 }
 
+// Whether this invocation reached the device's loop limit (LOOP_PROBE; see
+// `KernelOptions::loop_probe`): a loop that must run two iterations, whose trip count the
+// driver cannot know, runs only one on a device that has ended the invocation's loops.
+fn loop_limit_reached() -> bool {
+    let want = max(2u, params.thread_count >> 31u);
+    var trips = 0u;
+    loop {
+        trips += 1u;
+        if (trips >= want) {
+            break;
+        }
+    }
+    return trips < want;
+}
+
 // One thread per ray segment (the whole ray when SEGMENT_STEPS is 0): scan the segment if the
 // condenser scans, sweep it, and sweep again the part the condenser asks for if it has a
-// second sweep. Segment s of every ray of a part covers the ray steps segment_origin + s *
-// SEGMENT_STEPS onwards, and consecutive threads take consecutive rays of one segment, so
-// that a warp's lanes walk neighbouring parallel rays in step.
+// second sweep, then report a loop limit reached (`report_loop_cut`). Segment s of every ray
+// of a part covers the ray steps segment_origin + s * SEGMENT_STEPS onwards, and consecutive
+// threads take consecutive rays of one segment, so that a warp's lanes walk neighbouring
+// parallel rays in step.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
          @builtin(local_invocation_index) lane: u32) {
@@ -358,4 +375,5 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         let again = condenser_second_range(&state, first, end);
         sweep_steps(&walk, &state, p, max(again.x, first), min(again.y, end));
     }
+    report_loop_cut();
 }

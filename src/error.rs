@@ -35,4 +35,11 @@ pub enum RuntimeError {
     /// The device did not finish within the time limit.
     #[error("the GPU did not finish within {0} s")]
     Timeout(u64),
+    /// A kernel's loop-limit probe ([`linesweep_wgsl::KernelOptions::loop_probe`]) found that
+    /// the device ended loops early (llvmpipe's limit on loop iterations per invocation): the
+    /// results would be cut short. Shorter ray segments give each thread fewer iterations.
+    #[error(
+        "the device ended the sweep's loops early (its limit on loop iterations per invocation): the result would be incomplete"
+    )]
+    LoopLimit,
 }

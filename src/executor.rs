@@ -537,6 +537,7 @@ fn execute(
         wall_timed = timer.is_none();
         ctx.batch_done(index + 1, shape.plan.batches.len());
     }
+    core.check_loop_cut(ctx)?;
     let timing = if wall_timed { Timing::Wall } else { Timing::Timestamps };
     finalize(
         ctx,

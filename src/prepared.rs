@@ -11,12 +11,12 @@ use linesweep_core::pattern::SweepPattern;
 use linesweep_core::plan::SweepPlan;
 use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::sweep_params;
-use linesweep_wgsl::{Access, Kernel, Mode, StructWriter};
+use linesweep_wgsl::{Access, Kernel, LOOP_CUT_BINDING, Mode, StructWriter};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{batch_tables, sweep_threads, to_u32, validate_shape};
-use crate::gpu::{Timer, dispatch_size, scoped, storage_buffer, storage_entry, zeroed_buffer};
+use crate::gpu::{Timer, dispatch_size, read_back, scoped, storage_buffer, storage_entry, zeroed_buffer};
 
 /// What a sweep runs over: the grid of output cells, one pattern per direction and the plan.
 #[derive(Debug, Clone, Copy)]
@@ -55,7 +55,10 @@ impl SweepPipelines {
             Mode::Direct if kernel.direct_finish => 6,
             Mode::Direct => 5,
         };
-        let frame_entries: Vec<_> = (0..frame_bindings).map(|b| storage_entry(b, b < 4)).collect();
+        let frame_entries: Vec<_> = (0..frame_bindings)
+            .map(|b| storage_entry(b, b < 4))
+            .chain(kernel.options.loop_probe.then(|| storage_entry(LOOP_CUT_BINDING, false)))
+            .collect();
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("linesweep frame"),
             entries: &frame_entries,
@@ -108,6 +111,9 @@ pub(crate) struct RunBuffers {
     sweep_data: wgpu::Buffer,
     acc_state: wgpu::Buffer,
     pub(crate) output: wgpu::Buffer,
+    /// The word a loop-probing kernel sets where a thread reached the device's loop limit
+    /// ([`linesweep_wgsl::KernelOptions::loop_probe`]); `None` for other kernels.
+    pub(crate) loop_cut: Option<wgpu::Buffer>,
 }
 
 /// What the batches of one run share: pipelines, buffers, the user bind group and the cell
@@ -222,6 +228,7 @@ impl SweepCore {
             sweep_data: zeroed_buffer(ctx, "sweep data", max_sweep),
             acc_state: zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes),
             output: zeroed_buffer(ctx, "output", cells * kernel.output_bytes),
+            loop_cut: kernel.options.loop_probe.then(|| zeroed_buffer(ctx, "loop cut", 4)),
         };
         let direct = kernel.mode == Mode::Direct;
         let chunks = if direct {
@@ -314,11 +321,24 @@ impl SweepCore {
                 .enumerate()
                 .map(|(i, resource)| wgpu::BindGroupEntry { binding: 4 + i as u32, resource }),
         );
+        if let Some(cut) = &b.loop_cut {
+            entries
+                .push(wgpu::BindGroupEntry { binding: LOOP_CUT_BINDING, resource: cut.as_entire_binding() });
+        }
         ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("linesweep frame"),
             layout: &self.pipelines.frame_layout,
             entries: &entries,
         })
+    }
+
+    /// [`RuntimeError::LoopLimit`] where a loop-probing kernel found, in the work submitted so
+    /// far, a thread that reached the device's loop limit; blocks until that work is done.
+    pub(crate) fn check_loop_cut(&self, ctx: &GpuContext) -> Result<(), RuntimeError> {
+        match &self.buffers.loop_cut {
+            Some(cut) if read_back(ctx, cut, 4)?.iter().any(|&b| b != 0) => Err(RuntimeError::LoopLimit),
+            _ => Ok(()),
+        }
     }
 
     /// The passes [`SweepCore::record_batch`] records.
@@ -544,5 +564,13 @@ impl PreparedSweep {
     /// Bytes of the output (cells x output element); the buffer may be padded beyond.
     pub fn output_bytes(&self) -> u64 {
         self.output_bytes
+    }
+
+    /// The `u32` word a [`linesweep_wgsl::KernelOptions::loop_probe`] kernel sets (non-zero)
+    /// where a thread reached the device's loop limit, so that its results may be cut short:
+    /// for the caller to read back once the recorded work has run. It is never cleared, so it
+    /// tells of every recording since this sweep was prepared. `None` without the probe.
+    pub fn loop_cut(&self) -> Option<&wgpu::Buffer> {
+        self.core.buffers.loop_cut.as_ref()
     }
 }

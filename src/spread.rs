@@ -147,6 +147,7 @@ fn spread(
     }
     let mut sum = Vec::new();
     for (ctx, core) in contexts.iter().zip(&cores) {
+        core.check_loop_cut(ctx)?;
         let part = read_back(ctx, core.accumulated(), core.accumulated().size())?;
         if sum.is_empty() {
             sum = part;

@@ -250,7 +250,10 @@ fn straight_step_edge_matches_its_closed_form() {
         let depth = DepthMap::new(w, height, d).unwrap();
         let r = (2.0 * a as f64).powi(2);
         let falloff = Falloff { radius_sq: Some(r), cutoff: 0.0 };
-        let p = AoParams { directions: 64, falloff, stack_capacity: Some(64), ..Default::default() };
+        // Without a cutoff the rays are swept whole, 2000 samples long; a receiver needs only
+        // the plateau's nearest entry, and with 16 entries lavapipe's whole rays stay within
+        // its loop limit (with 32 or more its probe finds them cut).
+        let p = AoParams { directions: 64, falloff, stack_capacity: Some(16), ..Default::default() };
         let ao = match &ctx {
             Some(ctx) => sweep(ctx, &depth, &p).unwrap().ao,
             None => sweep_cpu(&depth, &p).unwrap(),
@@ -311,6 +314,42 @@ fn segments_keep_within_a_loop_iteration_limit() {
     assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
     assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
     assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 146);
+    // A run tries whole rays first where the device ends long-running loops (its loop-limit
+    // probe tells when they were cut), unless a length was asked for.
+    assert_eq!(p.first_segments_on(&lavapipe, &depth, 16 * frame), 0);
+    assert_eq!(p.first_segments_on(&gpu, &depth, 16 * frame), 507);
+    let asked = AoParams { segment_steps: Some(100), ..AoParams::default() };
+    assert_eq!(asked.first_segments_on(&lavapipe, &depth, 16 * frame), 100);
+}
+
+/// A bowl, down whose sides every sample's walk visits most of the reach: lavapipe's whole
+/// rays reach its loop limit, which the kernel's probe reports; the run then falls back to
+/// segments provably within the limit and matches the CPU twin. Whole rays asked for are an
+/// error there, not a result cut short.
+#[test]
+fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
+    use linesweep::apps::ao::AoError;
+    let Some(ctx) = common::gpu() else { return };
+    let n = 768usize;
+    let bowl: Vec<f32> = (0..n * n)
+        .map(|i| {
+            let (x, y) = ((i % n) as f32 + 0.5 - n as f32 / 2.0, (i / n) as f32 + 0.5 - n as f32 / 2.0);
+            1000.0 - (x * x + y * y) / 1000.0
+        })
+        .collect();
+    let depth = DepthMap::new(n as u32, n as u32, bowl).unwrap();
+    let p = AoParams { directions: 2, ..AoParams::default() };
+    let out = sweep(&ctx, &depth, &p).unwrap();
+    let err = max_error(&out.ao, &sweep_cpu(&depth, &p).unwrap());
+    assert!(err <= 1e-5, "{err}");
+    let whole = AoParams { segment_steps: Some(0), ..p };
+    let cut = sweep(&ctx, &depth, &whole);
+    if ctx.summary.loop_iteration_limit.is_some() {
+        assert!(out.report.segment_steps > 0, "the fallback's segments");
+        assert!(matches!(cut, Err(AoError::LoopLimit(_))), "{:?}", cut.map(|o| o.report));
+    } else {
+        assert!(max_error(&cut.unwrap().ao, &out.ao) <= 1e-5);
+    }
 }
 
 /// CPU devices keep the stack entries in workgroup memory where 8 lanes' stacks fit (a

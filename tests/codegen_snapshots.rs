@@ -39,6 +39,24 @@ fn direct_kernels_validate_in_every_dimension() {
     }
 }
 
+/// A loop-probing kernel declares the `loop_cut` word at its binding and sets it from the
+/// probe at the sweep's end; a kernel without the probe has neither.
+#[test]
+fn the_loop_probe_adds_its_binding_only_when_asked() {
+    use linesweep::wgsl::LOOP_CUT_BINDING;
+    let grid = CellGrid::new(vec![8, 8]).unwrap();
+    let condenser = SampleCount::new(&grid, &[]);
+    let binding = format!("@group(0) @binding({LOOP_CUT_BINDING}) var<storage, read_write> loop_cut");
+    let probed =
+        kernel::direct(KernelOptions::new(2).with_loop_probe(true), &condenser, &AtomicAddU32).unwrap();
+    assert!(probed.source.contains(&binding) && probed.source.contains("if (loop_limit_reached())"));
+    let plain = kernel::direct(KernelOptions::new(2), &condenser, &AtomicAddU32).unwrap();
+    assert!(
+        !plain.source.contains("var<storage, read_write> loop_cut")
+            && plain.source.contains("fn report_loop_cut() {}")
+    );
+}
+
 #[test]
 fn direct_3d_kernel() {
     let grid = CellGrid::new(vec![4, 4, 4]).unwrap();

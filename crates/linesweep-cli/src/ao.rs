@@ -192,7 +192,7 @@ impl From<AoError> for Failure {
     fn from(e: AoError) -> Self {
         match e {
             AoError::Runtime(r) => r.into(),
-            AoError::Input(_) | AoError::Sweep(_) => usage(e.to_string()),
+            AoError::Input(_) | AoError::Sweep(_) | AoError::LoopLimit(_) => usage(e.to_string()),
             AoError::Codegen(_) => Failure { code: 1, message: e.to_string() },
         }
     }

@@ -55,7 +55,18 @@ pub struct KernelOptions {
     /// same ray steps on every ray of a direction and neighbouring threads take neighbouring
     /// rays, so that a warp's lanes read neighbouring cells at each step.
     pub segment_steps: u32,
+    /// Whether the sweep entry ends with a probe of the device's loop limit, for devices that
+    /// silently end every loop of an invocation once it has run a number of iterations
+    /// (llvmpipe: 65,535 for all loops together, shared by a SIMD group's lanes). Each thread
+    /// then runs a loop of two iterations whose second only a limit not yet reached allows,
+    /// and where it was reached sets the word `loop_cut` (group 0, binding
+    /// [`LOOP_CUT_BINDING`]): the run's results may then be cut short.
+    pub loop_probe: bool,
 }
+
+/// The binding (in group 0) of the word a [`KernelOptions::loop_probe`] kernel sets where a
+/// thread reached the device's loop limit.
+pub const LOOP_CUT_BINDING: u32 = 7;
 
 impl KernelOptions {
     /// Options for dimension `dim` with the default workgroup size of 64.
@@ -65,7 +76,13 @@ impl KernelOptions {
             workgroup_size: 64,
             snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32,
             segment_steps: 0,
+            loop_probe: false,
         }
+    }
+
+    /// These options with the sweep's loop-limit probe on or off ([`Self::loop_probe`]).
+    pub fn with_loop_probe(self, on: bool) -> Self {
+        Self { loop_probe: on, ..self }
     }
 
     /// These options with rays split into segments of `steps` samples (0: whole rays).
@@ -215,6 +232,7 @@ fn header(options: &KernelOptions) -> String {
          const SNAP_SHIFT: u32 = {shift}u;\n\
          const KIND_UNIFORM: u32 = {KIND_UNIFORM}u;\n\
          const KIND_SNAP: u32 = {KIND_SNAP}u;\n\
+         const LOOP_PROBE: bool = {probe};\n\
          alias Vec = {vec};\n\
          alias IVec = {ivec};\n\
          struct Sample {{\n    position: Vec,\n    line_offset: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n    kind: u32,\n    major: u32,\n}}\n\
@@ -225,7 +243,7 @@ fn header(options: &KernelOptions) -> String {
          @group(0) @binding(1) var<storage, read> parts: array<PartRecord>;\n\
          @group(0) @binding(2) var<storage, read> rays: array<RayRecord>;\n\
          @group(0) @binding(3) var<storage, read> cell_ray: array<u32>;\n\
-         {to_vec}",
+         {loop_cut}{to_vec}",
         dim = options.dim,
         ld = options.lattice_dim(),
         wg = options.workgroup_size,
@@ -235,7 +253,22 @@ fn header(options: &KernelOptions) -> String {
         part = part_record(options).wgsl(),
         params = sweep_params(options).wgsl(),
         to_vec = to_vec(options.dim),
+        probe = options.loop_probe,
+        loop_cut = loop_cut(options),
     )
+}
+
+/// The `loop_cut` binding and `report_loop_cut`, which the sweep entry calls last: with
+/// [`KernelOptions::loop_probe`] it sets `loop_cut` where the device's loop limit was reached,
+/// else it does nothing.
+fn loop_cut(options: &KernelOptions) -> String {
+    match options.loop_probe {
+        true => format!(
+            "@group(0) @binding({LOOP_CUT_BINDING}) var<storage, read_write> loop_cut: atomic<u32>;\n\
+             fn report_loop_cut() {{\n    if (loop_limit_reached()) {{ atomicOr(&loop_cut, 1u); }}\n}}\n"
+        ),
+        false => "fn report_loop_cut() {}\n".into(),
+    }
 }
 
 fn parameters_and_bindings(

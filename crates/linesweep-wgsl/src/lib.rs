@@ -15,7 +15,7 @@ pub mod unroll;
 pub mod vector;
 
 pub use error::CodegenError;
-pub use kernel::{Kernel, KernelOptions, Mode};
+pub use kernel::{Kernel, KernelOptions, LOOP_CUT_BINDING, Mode};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
     Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch,

@@ -139,6 +139,10 @@ pub enum AoError {
     /// Device error.
     #[error(transparent)]
     Runtime(#[from] RuntimeError),
+    /// The device's loop limit cut the sweep short ([`RuntimeError::LoopLimit`]) and no
+    /// automatic segment length can avoid it; the message says which parameter to change.
+    #[error("{0}")]
+    LoopLimit(String),
 }
 
 /// The sweep pattern AO uses.
@@ -315,6 +319,18 @@ impl AoParams {
         }
     }
 
+    /// Samples per ray segment a run on the adapter `summary` tries first: on a device that
+    /// ends long-running loops (lavapipe), unless a length was asked for, whole rays (0),
+    /// which the kernel's loop-limit probe ([`KernelOptions::loop_probe`]) finds within the
+    /// limit on most depth maps and which need no warm-up (1.5x faster than
+    /// [`segment_within`]'s provable bound at 1024x436); else [`Self::segments_on`]'s.
+    pub fn first_segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
+        match (self.segment_steps, summary.loop_iteration_limit) {
+            (None, Some(_)) => 0,
+            _ => self.segments_on(summary, depth, samples),
+        }
+    }
+
     /// Whether kernels on the adapter `summary` keep the column-major plane: the one asked
     /// for, else on every device but CPU ones.
     pub fn column_plane_on(&self, summary: &AdapterSummary) -> bool {
@@ -487,8 +503,45 @@ impl DeviceLayout {
     }
 }
 
+/// Runs `run` with the ray segments of [`AoParams::first_segments_on`] and, where that run
+/// reached the device's loop limit ([`RuntimeError::LoopLimit`]) and [`AoParams::segments_on`]
+/// picks others, again with those: on lavapipe, whole rays first, then segments provably
+/// within the limit.
+fn with_segments_within_loop_limit<T>(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    params: &AoParams,
+    patterns: &[SweepPattern],
+    run: impl Fn(&AoParams) -> Result<T, AoError>,
+) -> Result<T, AoError> {
+    let samples = patterns.iter().map(|p| p.samples()).sum();
+    let first = params.first_segments_on(&ctx.summary, depth, samples);
+    let safe = params.segments_on(&ctx.summary, depth, samples);
+    let cut = |steps: u32| {
+        match (params.segment_steps, steps) {
+        (Some(_), 0) => "the device's loop limit cut the whole rays asked for: let segments be picked".to_string(),
+        (Some(s), _) => format!("the device's loop limit cut the sweep's {s}-sample ray segments: use shorter ones"),
+        (None, _) => "the device's loop limit cut the sweep's whole rays, and a reach that is unbounded or \
+                      longer than the stack allows no segments: use a falloff cutoff whose reach fits the stack \
+                      (--cutoff, --stack)"
+            .to_string(),
+    }
+    };
+    let mut result = run(&AoParams { segment_steps: Some(first), ..params.clone() });
+    let mut steps = first;
+    if matches!(result, Err(AoError::Runtime(RuntimeError::LoopLimit))) && safe != first {
+        result = run(&AoParams { segment_steps: Some(safe), ..params.clone() });
+        steps = safe;
+    }
+    match result {
+        Err(AoError::Runtime(RuntimeError::LoopLimit)) => Err(AoError::LoopLimit(cut(steps))),
+        result => result,
+    }
+}
+
 /// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks,
-/// in workgroups of [`WORKGROUP_STACK_LANES`] threads for stacks in workgroup memory.
+/// in workgroups of [`WORKGROUP_STACK_LANES`] threads for stacks in workgroup memory, with the
+/// loop-limit probe on devices that end long-running loops.
 fn kernel_options(
     ctx: &GpuContext,
     params: &AoParams,
@@ -497,7 +550,9 @@ fn kernel_options(
     stack_memory: StackMemory,
 ) -> KernelOptions {
     let samples = patterns.iter().map(|p| p.samples()).sum();
-    let options = KernelOptions::new(2).with_segments(params.segments_on(&ctx.summary, depth, samples));
+    let options = KernelOptions::new(2)
+        .with_segments(params.segments_on(&ctx.summary, depth, samples))
+        .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
     match stack_memory {
         StackMemory::Private => options,
         StackMemory::Workgroup => options.with_workgroup_size(WORKGROUP_STACK_LANES),
@@ -582,8 +637,6 @@ fn sweep_on(
 ) -> Result<AoOutput, AoError> {
     let (grid, patterns) = patterns(depth, params)?;
     let tangents = Tangents::for_patterns(depth, params, &patterns)?;
-    let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
-    let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
     // An uploaded depth map has its planes on the device already.
     let planes = match upload {
         Some(_) => Cow::Borrowed(&[][..]),
@@ -594,9 +647,13 @@ fn sweep_on(
     if let Some(u) = upload {
         inputs[0] = BindingInput::Uploaded(&u.binding);
     }
-    let shape = SweepShape { grid: &grid, patterns: &patterns, plan: &plan };
-    let out = run_with(ctx, &k, &shape, &inputs)?;
-    Ok(AoOutput { ao: out.values_f32(), report: out.report })
+    with_segments_within_loop_limit(ctx, depth, params, &patterns, |params| {
+        let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
+        let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
+        let shape = SweepShape { grid: &grid, patterns: &patterns, plan: &plan };
+        let out = run_with(ctx, &k, &shape, &inputs)?;
+        Ok(AoOutput { ao: out.values_f32(), report: out.report })
+    })
 }
 
 /// Line-sweep AO with the directions spread over several devices
@@ -625,14 +682,17 @@ pub fn sweep_spread(
     let params = &AoParams { stack_memory: Some(shared), ..params.clone() };
     let (grid, patterns) = patterns(depth, params)?;
     let tangents = Tangents::for_patterns(depth, params, &patterns)?;
-    let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
-    // One progressive step per device: at least as many batches as devices.
-    let plan = SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
     let planes = planes_of(depth, params.column_plane_on(&first.summary));
     let inputs = condenser_inputs(&planes, tangents.as_ref());
-    let job = SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs };
-    let out = crate::spread::run_spread(contexts, &k, &job)?;
-    Ok(AoOutput { ao: out.values_f32(), report: out.report })
+    with_segments_within_loop_limit(first, depth, params, &patterns, |params| {
+        let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
+        // One progressive step per device: at least as many batches as devices.
+        let plan =
+            SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
+        let job = SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs };
+        let out = crate::spread::run_spread(contexts, &k, &job)?;
+        Ok(AoOutput { ao: out.values_f32(), report: out.report })
+    })
 }
 
 /// The GPU kernel of an AO run over `depth` (its size, and its nearest depth under the
@@ -717,22 +777,24 @@ pub fn directional_occlusion(
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
     let capacity = params.capacity(depth);
     let layout = DeviceLayout::on(ctx, &params, capacity)?;
-    let (condenser, _) = parts(depth, &params, &patterns, None, capacity, layout);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
         azimuths: &azimuths,
         invalid_below: params.no_geometry_below(),
     };
-    let options = kernel_options(ctx, &params, depth, &patterns, layout.stack_memory);
-    let k = kernel::two_pass(options, &condenser, &sky)?;
-    let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
-    let planes = planes_of(depth, condenser.column_plane);
+    let planes = planes_of(depth, layout.column_plane);
     let inputs: [&[u8]; 3] =
         [bytemuck::cast_slice(&planes), bytemuck::cast_slice(&env.rgb), bytemuck::cast_slice(&azimuths)];
-    let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
-    let rgba = out.values_f32();
-    Ok((rgba.chunks_exact(4).flat_map(|c| [c[0], c[1], c[2]]).collect(), out.report))
+    with_segments_within_loop_limit(ctx, depth, &params, &patterns, |params| {
+        let (condenser, _) = parts(depth, params, &patterns, None, capacity, layout);
+        let options = kernel_options(ctx, params, depth, &patterns, layout.stack_memory);
+        let k = kernel::two_pass(options, &condenser, &sky)?;
+        let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
+        let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
+        let rgba = out.values_f32();
+        Ok((rgba.chunks_exact(4).flat_map(|c| [c[0], c[1], c[2]]).collect(), out.report))
+    })
 }
 
 /// [`directional_occlusion`] on the CPU reference executor.
