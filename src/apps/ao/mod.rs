@@ -517,16 +517,6 @@ fn with_segments_within_loop_limit<T>(
     let samples = patterns.iter().map(|p| p.samples()).sum();
     let first = params.first_segments_on(&ctx.summary, depth, samples);
     let safe = params.segments_on(&ctx.summary, depth, samples);
-    let cut = |steps: u32| {
-        match (params.segment_steps, steps) {
-        (Some(_), 0) => "the device's loop limit cut the whole rays asked for: let segments be picked".to_string(),
-        (Some(s), _) => format!("the device's loop limit cut the sweep's {s}-sample ray segments: use shorter ones"),
-        (None, _) => "the device's loop limit cut the sweep's whole rays, and a reach that is unbounded or \
-                      longer than the stack allows no segments: use a falloff cutoff whose reach fits the stack \
-                      (--cutoff, --stack)"
-            .to_string(),
-    }
-    };
     let mut result = run(&AoParams { segment_steps: Some(first), ..params.clone() });
     let mut steps = first;
     if matches!(result, Err(AoError::Runtime(RuntimeError::LoopLimit))) && safe != first {
@@ -534,9 +524,23 @@ fn with_segments_within_loop_limit<T>(
         steps = safe;
     }
     match result {
-        Err(AoError::Runtime(RuntimeError::LoopLimit)) => Err(AoError::LoopLimit(cut(steps))),
+        Err(AoError::Runtime(RuntimeError::LoopLimit)) => Err(loop_limit_error(params.segment_steps, steps)),
         result => result,
     }
+}
+
+/// The error of a run whose `steps`-sample ray segments (0: whole rays; `asked` if a length
+/// was asked for) the device's loop limit cut, saying what to change.
+fn loop_limit_error(asked: Option<u32>, steps: u32) -> AoError {
+    AoError::LoopLimit(match (asked, steps) {
+        (Some(_), 0) => "the device's loop limit cut the whole rays asked for: let segments be picked".into(),
+        (Some(s), _) => format!("the device's loop limit cut the sweep's {s}-sample ray segments: use shorter ones"),
+        (None, _) => concat!(
+            "the device's loop limit cut the sweep's whole rays, and a reach that is unbounded or longer than ",
+            "the stack allows no segments: use a falloff cutoff whose reach fits the stack (--cutoff, --stack)"
+        )
+        .into(),
+    })
 }
 
 /// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks,
