@@ -545,18 +545,20 @@ fn loop_limit_error(asked: Option<u32>, steps: u32) -> AoError {
 
 /// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks,
 /// in workgroups of [`WORKGROUP_STACK_LANES`] threads for stacks in workgroup memory, with the
-/// loop-limit probe on devices that end long-running loops.
+/// loop-limit probe on devices that end long-running loops where `probe_loops` (the caller
+/// reads the probe's word after the run).
 fn kernel_options(
     ctx: &GpuContext,
     params: &AoParams,
     depth: &DepthMap,
     patterns: &[SweepPattern],
     stack_memory: StackMemory,
+    probe_loops: bool,
 ) -> KernelOptions {
     let samples = patterns.iter().map(|p| p.samples()).sum();
     let options = KernelOptions::new(2)
         .with_segments(params.segments_on(&ctx.summary, depth, samples))
-        .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
+        .with_loop_probe(probe_loops && ctx.summary.loop_iteration_limit.is_some());
     match stack_memory {
         StackMemory::Private => options,
         StackMemory::Workgroup => options.with_workgroup_size(WORKGROUP_STACK_LANES),
@@ -652,7 +654,7 @@ fn sweep_on(
         inputs[0] = BindingInput::Uploaded(&u.binding);
     }
     with_segments_within_loop_limit(ctx, depth, params, &patterns, |params| {
-        let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
+        let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref(), true)?;
         let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
         let shape = SweepShape { grid: &grid, patterns: &patterns, plan: &plan };
         let out = run_with(ctx, &k, &shape, &inputs)?;
@@ -689,7 +691,7 @@ pub fn sweep_spread(
     let planes = planes_of(depth, params.column_plane_on(&first.summary));
     let inputs = condenser_inputs(&planes, tangents.as_ref());
     with_segments_within_loop_limit(first, depth, params, &patterns, |params| {
-        let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
+        let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref(), true)?;
         // One progressive step per device: at least as many batches as devices.
         let plan =
             SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
@@ -701,13 +703,15 @@ pub fn sweep_spread(
 
 /// The GPU kernel of an AO run over `depth` (its size, and its nearest depth under the
 /// pinhole camera) with `patterns` and the normal map's `tangents`: direct accumulation where
-/// [`AoAccumulation`] allows it.
+/// [`AoAccumulation`] allows it; with the loop-limit probe where `probe_loops`
+/// ([`kernel_options`]).
 fn sweep_kernel(
     ctx: &GpuContext,
     depth: &DepthMap,
     params: &AoParams,
     patterns: &[SweepPattern],
     tangents: Option<&Tangents>,
+    probe_loops: bool,
 ) -> Result<linesweep_wgsl::Kernel, AoError> {
     let capacity = params.capacity(depth);
     let layout = DeviceLayout::on(ctx, params, capacity)?;
@@ -720,7 +724,7 @@ fn sweep_kernel(
         AoAccumulation::TwoPass => false,
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
-    let options = kernel_options(ctx, params, depth, patterns, layout.stack_memory);
+    let options = kernel_options(ctx, params, depth, patterns, layout.stack_memory, probe_loops);
     Ok(match direct {
         false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
@@ -781,18 +785,18 @@ pub fn directional_occlusion(
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
     let capacity = params.capacity(depth);
     let layout = DeviceLayout::on(ctx, &params, capacity)?;
+    let (condenser, _) = parts(depth, &params, &patterns, None, capacity, layout);
     let sky = SkyAccumulator {
         depth: &depth.depth,
         env: &env,
         azimuths: &azimuths,
         invalid_below: params.no_geometry_below(),
     };
-    let planes = planes_of(depth, layout.column_plane);
+    let planes = planes_of(depth, condenser.column_plane);
     let inputs: [&[u8]; 3] =
         [bytemuck::cast_slice(&planes), bytemuck::cast_slice(&env.rgb), bytemuck::cast_slice(&azimuths)];
     with_segments_within_loop_limit(ctx, depth, &params, &patterns, |params| {
-        let (condenser, _) = parts(depth, params, &patterns, None, capacity, layout);
-        let options = kernel_options(ctx, params, depth, &patterns, layout.stack_memory);
+        let options = kernel_options(ctx, params, depth, &patterns, layout.stack_memory, true);
         let k = kernel::two_pass(options, &condenser, &sky)?;
         let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
         let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;

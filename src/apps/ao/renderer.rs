@@ -532,7 +532,10 @@ fn prepare(
     previous: Option<&Prepared>,
 ) -> Result<Prepared, AoError> {
     let (grid, patterns): (CellGrid, _) = patterns(proxy, params)?;
-    let kernel = sweep_kernel(ctx, proxy, params, &patterns, None)?;
+    // The renderer never waits on the GPU to read a loop-limit probe's word, so its kernels
+    // carry no probe (its segments are `segments_on`'s, within the limit wherever the reach
+    // allows segments).
+    let kernel = sweep_kernel(ctx, proxy, params, &patterns, None, false)?;
     if kernel.user_bindings.iter().map(|b| b.buffers()).sum::<u32>() != 1 {
         return Err(AoError::Input(format!(
             "a {}x{} depth map does not fit one binding of this device; the renderer takes one binding of depth",
