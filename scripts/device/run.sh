@@ -73,6 +73,10 @@ peel) # the walk's and the push's first two visits side by side (variants peel, 
   for i in 1 2; do for v in base peel peel_push push_peel peel_all norec; do one ov_${v}_p$i LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done; done
   for v in nodigest_nofetch nowarm; do one ov_${v}_p LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
   one ov_peel_all_trusted LS_TRUSTED=loops LS_WGSL_OVERRIDE=/tmp/var/peel_all.wgsl -- ; one trusted_loops_p LS_TRUSTED=loops -- ;;
+headline) # the shortest call: the two figures (1080p, 16 directions, both estimators), twice, and the driver's statistics of the default kernel
+  one hl_int1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one hl_lar1 X=1 -- --estimator largest
+  (timeout 30 /tmp/b/pipeline-stats $W/k1080.wgsl) > $W/pstats_hl.txt 2>&1; cut -c1-700 $W/pstats_hl.txt | grep -v '^$' | head -12
+  one hl_int2 X=1 -- ; one hl_lar2 X=1 -- --estimator largest ;;
 floor) # HEAD's kernel: the driver's statistics first, then where the time goes (the framework's floor, the stack's memory)
   one fl_base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
   (timeout 40 /tmp/b/pipeline-stats /tmp/var/base.wgsl /tmp/var/private_stack.wgsl /tmp/var/nopush.wgsl /tmp/var/nodigest_nofetch.wgsl /tmp/var/cap8.wgsl /tmp/var/wgstack32.wgsl /tmp/var/noahead.wgsl) > $W/pstats_floor.txt 2>&1; cut -c1-700 $W/pstats_floor.txt | grep -v '^$' | head -30
@@ -84,12 +88,19 @@ alt) # other binaries named lscli_*.gz and lscli, default and largest, alternati
   (timeout 40 /tmp/b/pipeline-stats $W/k_lscli*.wgsl) > $W/pstats_alt.txt 2>&1; cut -c1-700 $W/pstats_alt.txt | grep -v '^$' | head -24 ;;
 normals) # lscli and every lscli_* (lscli_onestack: one stack for every receiver; lscli_twosweep: two sweeps): both estimators without and with derived normals, twice, alternating
   for i in 1 2; do for b in /tmp/b/lscli /tmp/b/lscli_*; do n=$(basename $b); L=$b one ${n}_int_$i X=1 -- ; L=$b one ${n}_lar_$i X=1 -- --estimator largest; L=$b one ${n}_nrm_$i X=1 -- --derive-normals; L=$b one ${n}_nrm_lar_$i X=1 -- --derive-normals --estimator largest; done; done ;;
+dirs) # one direction at a time (only_dN: the other threads return at once), then 8 directions (4.5 ms at 0e4bf28, above 16's 3.65; its own kernel: SEGMENT_STEPS differs), whole and one at a time, and with 16's 507-sample segments and 1024
+  one dr_base LS_DUMP_WGSL=$W/k1080.wgsl -- ; mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var $(seq -f only_d%g 0 15) > /dev/null
+  for d in $(seq 0 15); do one dr_only_d$d LS_WGSL_OVERRIDE=/tmp/var/only_d$d.wgsl -- ; done
+  one dr_8dirs_1 LS_DUMP_WGSL=$W/k1080_8.wgsl -- --directions 8; mkdir -p /tmp/var8; python3 .device/variants.py $W/k1080_8.wgsl /tmp/var8 $(seq -f only_d%g 0 7) > /dev/null
+  for d in $(seq 0 7); do one dr8_only_d$d LS_WGSL_OVERRIDE=/tmp/var8/only_d$d.wgsl -- --directions 8; done
+  one dr_8dirs_2 X=1 -- --directions 8; one dr_8dirs_seg507 X=1 -- --directions 8 --segment 507; one dr_8dirs_seg1024 X=1 -- --directions 8 --segment 1024 ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)
   # The README's H100 table (override with BENCH_ARGS; BENCH_TAG names its folder, for several in one call).
+  # Not quiet: the rows are in the log as they are measured, so a bench cut by its timeout still tells them.
   B=${BENCH_ARGS:-"--runs 5 --ao-sizes 1024x436,1920x1080 --ao-directions 8,16,32,64 --ao-brute 16,32,64 --ao-reference 256"}
-  timeout ${BENCH_S:-330} $L bench ao -q $B --out $W/bench$BENCH_TAG > $W/bench$BENCH_TAG.log 2>&1; echo "bench$BENCH_TAG rc $?" | tee -a $W/res.tsv ;;
+  timeout ${BENCH_S:-330} $L bench ao $B --out $W/bench$BENCH_TAG > $W/bench$BENCH_TAG.log 2>&1; echo "bench$BENCH_TAG rc $?" | tee -a $W/res.tsv ;;
 tests)
   [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
   for t in /tmp/b/t_*; do echo "== $t"; CI=true timeout 200 $t --test-threads 3 2>&1 | tail -4; done > $W/tests.log 2>&1; grep -E "==|test result" $W/tests.log ;;

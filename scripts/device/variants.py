@@ -48,6 +48,12 @@ count = [(VISIT_STOPS, "var<private> visits: u32;\n" + VISIT_STOPS + "    visits
 count_direction = lambda d: count[:2] + [(PUSH_DIGEST, "(*state).occlusion = select(0.0, f32(visits) * 0.001, "
                                           f"sample.direction == {d}u);\nstack_push(state, sample, fetched{SECOND_ARG});")]
 
+# Only direction d's threads sweep (every other thread returns at once): with about 1/16 of
+# the threads at 16 directions the GPU is far from full, so the time is one thread's chain of
+# steps, the per-step latency times (segment + warm-up) steps, and directions can be compared.
+only_direction = lambda d: [("    let p = find_part(thread);\n",
+                             f"    let p = find_part(thread);\n    if (parts[p].direction != {d}u) {{\n        return;\n    }}\n")]
+
 SEG_LOOP = """var sample = walk_sample(&walk, first);
     var fetched = condenser_fetch(sample);
     for (var j = first; j < end; j++) {
@@ -386,6 +392,7 @@ variants = {
     "cap64": cap(64),
     "noinitcopy": noinitcopy,
     **{f"count_d{d}": count_direction(d) for d in range(4)},
+    **{f"only_d{d}": only_direction(d) for d in range(16)},
 }
 functions = {
     "private_stack": private_stack,
