@@ -1,10 +1,10 @@
 // linesweep framework prelude: ray walking and storage lookup for every pattern.
 //
 // The generator puts in front of this file: the constants DIM, LATTICE_DIM, WORKGROUP_SIZE,
-// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, SNAP_SHIFT, KIND_UNIFORM, KIND_SNAP, LOOP_PROBE; the alias
-// `Vec`; the structs Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`;
-// `report_loop_cut` (with LOOP_PROBE, the `loop_cut` binding); and the bindings `params`,
-// `parts`, `rays` and `cell_ray` of group 0. Arrays of length DIM hold points,
+// NO_RAY, NO_CELL, NO_SAMPLE, SNAP_Q, SNAP_SHIFT, KIND_UNIFORM, KIND_SNAP; the alias `Vec`;
+// the structs Sample, RayInfo, RayRecord, PartRecord, SweepParams; `to_vec`;
+// `report_loop_cut` (with `KernelOptions::loop_probe`, the `loop_cut` binding); and the
+// bindings `params`, `parts`, `rays` and `cell_ray` of group 0. Arrays of length DIM hold points,
 // LATTICE_DIM the (n-1) ray-lattice coordinates (at least one entry, unused in 1-D).
 //
 // The generator writes out its loops over the axes (`for (var a = 0u; a < DIM; a++)` and
@@ -275,8 +275,12 @@ fn storage_index_cell(p: u32, c: ptr<function, array<i32, DIM>>) -> u32 {
     return storage_index_preprojected(p, &proj);
 }
 
-// Warm-up samples before a segment of part p: the condenser's memory in steps.
+// Warm-up samples before a segment of part p: the condenser's memory in steps, or every step
+// before the segment (from the ray's start) where the memory is unbounded (MEMORY_CELLS < 0).
 fn warm_up_steps(p: u32) -> u32 {
+    if (MEMORY_CELLS < 0.0) {
+        return 0xffffffffu;
+    }
     return u32(ceil(MEMORY_CELLS / parts[p].step_length));
 }
 
@@ -319,7 +323,7 @@ fn sweep_steps(walk: ptr<function, RayWalk>, state: ptr<function, CondenserState
     }
 }
 
-// Whether this invocation reached the device's loop limit (LOOP_PROBE; see
+// Whether this invocation reached the device's loop limit (called by `report_loop_cut` with
 // `KernelOptions::loop_probe`): a loop that must run two iterations, whose trip count the
 // driver cannot know, runs only one on a device that has ended the invocation's loops.
 fn loop_limit_reached() -> bool {

@@ -10,8 +10,14 @@ use serde::Serialize;
 use crate::error::RuntimeError;
 use crate::prepared::SweepPipelines;
 
-/// How long any single wait on the GPU may take before the run fails.
+/// How long any single wait on a GPU may take before the run fails.
 pub const GPU_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// How long any single wait on a CPU device (lavapipe) may take before the run fails. Such a
+/// device compiles a kernel when it first runs it, inside the wait: llvmpipe took over 120 s
+/// for the AO kernel with 512-entry stacks in the thread's own memory (`--falloff inf` at
+/// 512x512), and its sweeps run a hundred times longer than a GPU's.
+pub const CPU_DEVICE_TIMEOUT: Duration = Duration::from_secs(1200);
 
 /// What the runtime knows about its adapter, as `lscli info` prints it.
 #[derive(Debug, Clone, Serialize)]
@@ -46,6 +52,13 @@ pub struct AdapterSummary {
     /// driver ends every loop of it early without an error; `None` where no such limit is
     /// known. [`LLVMPIPE_LOOP_ITERATIONS`] on llvmpipe (lavapipe).
     pub loop_iteration_limit: Option<u64>,
+}
+
+impl AdapterSummary {
+    /// Whether the adapter is a CPU device (lavapipe), not a GPU.
+    pub fn is_cpu(&self) -> bool {
+        self.device_type == "Cpu"
+    }
 }
 
 /// The loop iterations llvmpipe lets one shader invocation run: Mesa's
@@ -260,11 +273,18 @@ impl GpuContext {
         linesweep_wgsl::AtomicAddF32 { native: self.summary.float32_atomics }
     }
 
-    /// Blocks until all submitted work is done, at most [`GPU_TIMEOUT`].
+    /// The longest single wait on this device: [`CPU_DEVICE_TIMEOUT`] on CPU devices, else
+    /// [`GPU_TIMEOUT`].
+    pub fn timeout(&self) -> Duration {
+        if self.summary.is_cpu() { CPU_DEVICE_TIMEOUT } else { GPU_TIMEOUT }
+    }
+
+    /// Blocks until all submitted work is done, at most [`Self::timeout`].
     pub fn wait(&self) -> Result<(), RuntimeError> {
-        match self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(GPU_TIMEOUT) }) {
+        let timeout = self.timeout();
+        match self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(timeout) }) {
             Ok(_) => Ok(()),
-            Err(wgpu::PollError::Timeout) => Err(RuntimeError::Timeout(GPU_TIMEOUT.as_secs())),
+            Err(wgpu::PollError::Timeout) => Err(RuntimeError::Timeout(timeout.as_secs())),
             Err(e) => Err(RuntimeError::Gpu(e.to_string())),
         }
     }

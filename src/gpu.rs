@@ -31,7 +31,7 @@ pub(crate) fn dispatch_size(threads: u64, wg: u32, max_per_dim: u32) -> (u32, u3
 /// Whether `ctx`'s GPU timestamps measure its work: it has `TIMESTAMP_QUERY` and is not a
 /// CPU device (see [`Timer::new`]).
 pub(crate) fn timestamps_trusted(ctx: &GpuContext) -> bool {
-    ctx.summary.timestamps && ctx.summary.device_type != "Cpu"
+    ctx.summary.timestamps && !ctx.summary.is_cpu()
 }
 
 /// Timestamp queries of one submission, resolved into a mappable buffer.
@@ -108,7 +108,7 @@ pub(crate) fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec
     match rx.try_recv() {
         Ok(Ok(())) => {}
         Ok(Err(e)) => return Err(RuntimeError::Gpu(format!("buffer mapping failed: {e}"))),
-        Err(_) => return Err(RuntimeError::Timeout(crate::context::GPU_TIMEOUT.as_secs())),
+        Err(_) => return Err(RuntimeError::Timeout(ctx.timeout().as_secs())),
     }
     let data = slice
         .get_mapped_range()

@@ -99,7 +99,7 @@ pub fn run_pointwise(
     buffers.extend(inputs.iter().map(|i| storage_buffer(ctx, "input", &pad(i))));
     buffers.push(zeroed_buffer(ctx, "output", output_bytes));
     let output = buffers.last().expect("output buffer").clone();
-    let per_dispatch = if ctx.summary.device_type == "Cpu" { CPU_DISPATCH_THREADS } else { threads.max(1) };
+    let per_dispatch = if ctx.summary.is_cpu() { CPU_DISPATCH_THREADS } else { threads.max(1) };
     let mut gpu_ms = None;
     for first in (0..threads).step_by(per_dispatch as usize) {
         let first_buffer = storage_buffer(ctx, "first thread", bytemuck::bytes_of(&(first as u32)));

@@ -568,9 +568,17 @@ impl PreparedSweep {
 
     /// The `u32` word a [`linesweep_wgsl::KernelOptions::loop_probe`] kernel sets (non-zero)
     /// where a thread reached the device's loop limit, so that its results may be cut short:
-    /// for the caller to read back once the recorded work has run. It is never cleared, so it
-    /// tells of every recording since this sweep was prepared. `None` without the probe.
+    /// for the caller to read back once the recorded work has run. The sweep never clears it,
+    /// so it tells of every recording since this sweep was prepared or since the caller last
+    /// cleared it (`AoRenderer` clears it at the start of each set of directions; the buffer
+    /// has `COPY_DST` usage). `None` without the probe.
     pub fn loop_cut(&self) -> Option<&wgpu::Buffer> {
         self.core.buffers.loop_cut.as_ref()
+    }
+
+    /// [`RuntimeError::LoopLimit`] where [`Self::loop_cut`]'s word is set; `Ok` without the
+    /// probe. Blocks until the submitted work is done.
+    pub fn check_loop_cut(&self, ctx: &GpuContext) -> Result<(), RuntimeError> {
+        self.core.check_loop_cut(ctx)
     }
 }

@@ -12,8 +12,8 @@ use linesweep::apps::ao::brute::{
 };
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, StackMemory, pattern_azimuths,
-    patterns, sweep, sweep_cpu,
+    AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, StackMemory,
+    UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep, sweep_cpu,
 };
 
 /// A copyable buffer holding `depth`'s values, as an application hands the renderer its depth.
@@ -24,6 +24,20 @@ fn depth_buffer(ctx: &linesweep::GpuContext, depth: &DepthMap) -> linesweep::wgp
         contents: bytemuck::cast_slice(&depth.depth),
         usage: linesweep::wgpu::BufferUsages::COPY_SRC,
     })
+}
+
+/// The max error of one `AoRenderer` frame of `depth` (from a depth buffer, one batch of
+/// directions) against its CPU twin.
+fn renderer_frame_error(ctx: &linesweep::GpuContext, depth: &DepthMap, params: &AoParams) -> f64 {
+    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
+    use linesweep::apps::ao::sweep_cpu_progressive;
+    let renderer = AoRenderer::new(ctx, depth.width, depth.height, params, 1.0, 1).unwrap();
+    let input = depth_buffer(ctx, depth);
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    renderer.record(&mut encoder, ctx, DepthInput::Buffer(&input)).unwrap();
+    ctx.queue.submit([encoder.finish()]);
+    let cpu = sweep_cpu_progressive(depth, renderer.params(), 1, 0).unwrap();
+    max_error(&renderer.read_output(ctx).unwrap(), &cpu)
 }
 
 /// An adapter of `device_type` with lavapipe's 32 KiB of workgroup memory.
@@ -307,28 +321,61 @@ fn segments_keep_within_a_loop_iteration_limit() {
     // The automatic choice per device for the default reach.
     let (gpu, cpu) = (adapter("DiscreteGpu", None), adapter("Cpu", None));
     let lavapipe = adapter("Cpu", Some(LLVMPIPE_LOOP_ITERATIONS));
-    let (p, depth) = (AoParams::default(), builtin_scene(64, 64));
+    // The map only sets the stack: rays of 256 samples hold the reach's 201 (256 entries).
+    let (p, depth) = (AoParams::default(), builtin_scene(256, 4));
     let frame = 1920 * 1080;
     assert_eq!(p.segments_on(&gpu, &depth, 16 * frame), 507, "2^16 threads at 16 directions");
     assert_eq!(p.segments_on(&gpu, &depth, 64 * frame), 512, "at most MAX_SEGMENT");
     assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
     assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
     assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 146);
+    // Rays shorter than the reach: a stack that holds a whole ray allows segments too.
+    assert_eq!(p.segments_on(&gpu, &builtin_scene(64, 64), 16 * frame), 507);
     // A run tries whole rays first where the device ends long-running loops (its loop-limit
     // probe tells when they were cut), unless a length was asked for.
     assert_eq!(p.first_segments_on(&lavapipe, &depth, 16 * frame), 0);
     assert_eq!(p.first_segments_on(&gpu, &depth, 16 * frame), 507);
     let asked = AoParams { segment_steps: Some(100), ..AoParams::default() };
     assert_eq!(asked.first_segments_on(&lavapipe, &depth, 16 * frame), 100);
+    // Without a reach segments warm up from the ray's start: only for cut whole rays.
+    let no_reach = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
+    assert_eq!(no_reach.first_segments_on(&lavapipe, &depth, 16 * frame), 0);
+    assert_eq!(no_reach.segments_on(&lavapipe, &depth, 16 * frame), UNBOUNDED_SEGMENT);
+    assert_eq!(no_reach.segments_on(&gpu, &depth, 16 * frame), 0);
+    assert_eq!(no_reach.segments_on(&cpu, &depth, 16 * frame), 0);
+}
+
+/// Without a reach (no falloff) the state remembers the whole ray, so each ray segment warms
+/// up from the ray's start, and the segments equal whole rays and the CPU twin, in one-shot
+/// runs and in the renderer's frames.
+#[test]
+fn segments_without_a_reach_warm_up_from_the_ray_start() {
+    let Some(ctx) = common::gpu() else { return };
+    let depth = builtin_scene(160, 120);
+    let no_reach =
+        AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..params(Estimator::Integral, 8) };
+    let cpu = sweep_cpu(&depth, &no_reach).unwrap();
+    for (estimator, steps) in [(Estimator::Integral, 0), (Estimator::Integral, 16), (Estimator::Largest, 37)]
+    {
+        let p = AoParams { estimator, segment_steps: Some(steps), ..no_reach.clone() };
+        let gpu = sweep(&ctx, &depth, &p).unwrap();
+        assert_eq!(gpu.report.segment_steps, steps);
+        let err = max_error(&gpu.ao, &cpu);
+        assert!(err <= 1e-5, "{estimator:?}, {steps}-sample segments vs the CPU twin: {err}");
+    }
+    // The renderer's frames too.
+    let err = renderer_frame_error(&ctx, &depth, &AoParams { segment_steps: Some(16), ..no_reach });
+    assert!(err <= 1e-5, "renderer in 16-sample segments without a reach: {err}");
 }
 
 /// A bowl, down whose sides every sample's walk visits most of the reach: lavapipe's whole
 /// rays reach its loop limit, which the kernel's probe reports; the run then falls back to
 /// segments provably within the limit and matches the CPU twin. Whole rays asked for are an
-/// error there, not a result cut short.
+/// error there, not a result cut short, in a one-shot run and in the renderer's frames.
 #[test]
 fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
     use linesweep::apps::ao::AoError;
+    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
     let Some(ctx) = common::gpu() else { return };
     let n = 768usize;
     let bowl: Vec<f32> = (0..n * n)
@@ -342,13 +389,34 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
     let out = sweep(&ctx, &depth, &p).unwrap();
     let err = max_error(&out.ao, &sweep_cpu(&depth, &p).unwrap());
     assert!(err <= 1e-5, "{err}");
-    let whole = AoParams { segment_steps: Some(0), ..p };
+    let whole = AoParams { segment_steps: Some(0), ..p.clone() };
     let cut = sweep(&ctx, &depth, &whole);
+    // The renderer's frames: its picked segments fit the limit; the probe tells of whole
+    // rays cut, and a later frame that fits clears what an earlier one reported.
+    let input = depth_buffer(&ctx, &depth);
+    let frame = |renderer: &AoRenderer| {
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        renderer.record(&mut encoder, &ctx, DepthInput::Buffer(&input)).unwrap();
+        ctx.queue.submit([encoder.finish()]);
+        renderer.read_output(&ctx)
+    };
+    let picked = AoRenderer::new(&ctx, n as u32, n as u32, &p, 1.0, 1).unwrap();
+    let err = max_error(&frame(&picked).unwrap(), &out.ao);
+    assert!(err <= 1e-5, "renderer: {err}");
+    let whole_frames = AoRenderer::new(&ctx, n as u32, n as u32, &whole, 1.0, 1).unwrap();
+    let cut_frame = frame(&whole_frames);
     if ctx.summary.loop_iteration_limit.is_some() {
         assert!(out.report.segment_steps > 0, "the fallback's segments");
         assert!(matches!(cut, Err(AoError::LoopLimit(_))), "{:?}", cut.map(|o| o.report));
+        assert!(matches!(cut_frame, Err(AoError::LoopLimit(_))), "renderer: {:?}", cut_frame.map(|_| ()));
+        let flat = DepthMap::new(n as u32, n as u32, vec![1.0; n * n]).unwrap();
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        whole_frames.record(&mut encoder, &ctx, DepthInput::Buffer(&depth_buffer(&ctx, &flat))).unwrap();
+        ctx.queue.submit([encoder.finish()]);
+        assert!(whole_frames.check_loop_limit(&ctx).is_ok(), "a flat frame's rays fit the limit");
     } else {
         assert!(max_error(&cut.unwrap().ao, &out.ao) <= 1e-5);
+        assert!(max_error(&cut_frame.unwrap(), &out.ao) <= 1e-5, "renderer's whole rays");
     }
 }
 
@@ -401,7 +469,7 @@ fn the_stack_memory_changes_no_result() {
 #[test]
 fn stack_capacity_covers_the_falloff_reach() {
     let p = AoParams::default();
-    let depth = builtin_scene(16, 16);
+    let depth = builtin_scene(512, 4);
     // Reach sqrt(400 * 99) ~ 199 px: 201 samples -> 256 entries.
     assert_eq!(p.capacity(&depth), 256);
     let explicit = AoParams { stack_capacity: Some(512), ..p.clone() };
@@ -410,11 +478,64 @@ fn stack_capacity_covers_the_falloff_reach() {
     assert_eq!(no_falloff.capacity(&depth), 512);
     // Pinhole: the nearest receiver (depth 100 at focal 400: a quarter unit per pixel) sees
     // the 199-unit reach as ~796 px, more than the largest stack.
-    let pinhole = AoParams { camera: Camera::Pinhole { focal: 400.0 }, ..p };
-    assert_eq!(pinhole.capacity(&DepthMap::new(2, 1, vec![100.0, 300.0]).unwrap()), 512);
+    let mut near = vec![300.0; 1024];
+    near[0] = 100.0;
+    let near = DepthMap::new(1024, 1, near).unwrap();
+    let pinhole = AoParams { camera: Camera::Pinhole { focal: 400.0 }, ..p.clone() };
+    assert_eq!(pinhole.capacity(&near), 512);
     // At focal 50 (two units per pixel at depth 100) the reach is ~99.5 px: 128 entries.
     let wide = AoParams { camera: Camera::Pinhole { focal: 50.0 }, ..AoParams::default() };
-    assert_eq!(wide.capacity(&DepthMap::new(2, 1, vec![100.0, 300.0]).unwrap()), 128);
+    assert_eq!(wide.capacity(&near), 128);
+}
+
+#[test]
+fn stack_capacity_is_at_most_the_longest_ray() {
+    let no_falloff = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
+    // SnapToGrid rays hold at most the longer side's pixels (over the spacing).
+    assert_eq!(no_falloff.capacity(&builtin_scene(120, 90)), 128);
+    assert_eq!(no_falloff.capacity(&builtin_scene(256, 256)), 256);
+    let spaced = AoParams { pattern: AoPattern::SnapToGrid { spacing: 2 }, ..no_falloff.clone() };
+    assert_eq!(spaced.capacity(&builtin_scene(256, 256)), 128);
+    // Uniform rays run up to the diagonal: 150 px at grid 1, 151 samples.
+    let uniform = AoParams { pattern: AoPattern::Uniform { grid: 1.0 }, ..no_falloff.clone() };
+    assert_eq!(uniform.capacity(&builtin_scene(120, 90)), 256);
+    // The reach bounds it where it is shorter than the rays; the falloff's 199 px does not here.
+    assert_eq!(AoParams::default().capacity(&builtin_scene(16, 16)), 16);
+    assert_eq!(AoParams::default().capacity(&builtin_scene(1024, 16)), 256);
+}
+
+/// Heights `0.005 (width - x)^2`, falling along +x and steeper behind: a ray along +x keeps
+/// every sample on its stack (each lower than the last, so none is covered), and looking back
+/// each farther sample rises above the last one's elevation, so every entry is an occluder.
+fn falling_bowl_side(width: u32, height: u32) -> DepthMap {
+    let depth =
+        (0..height).flat_map(|_| (0..width).map(move |x| -0.005 * ((width - x) as f32).powi(2))).collect();
+    DepthMap::new(width, height, depth).unwrap()
+}
+
+#[test]
+fn a_stack_that_holds_the_longest_ray_drops_nothing() {
+    let depth = falling_bowl_side(128, 128);
+    let no_falloff =
+        AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..params(Estimator::Integral, 16) };
+    assert_eq!(no_falloff.capacity(&depth), 128);
+    let full = sweep_cpu(&depth, &AoParams { stack_capacity: Some(512), ..no_falloff.clone() }).unwrap();
+    let automatic = sweep_cpu(&depth, &no_falloff).unwrap();
+    assert!(max_error(&automatic, &full) == 0.0, "{}", max_error(&automatic, &full));
+    // A stack of half the ray drops occluders here, so the bowl's side does fill the stack.
+    let half = sweep_cpu(&depth, &AoParams { stack_capacity: Some(64), ..no_falloff.clone() }).unwrap();
+    assert!(max_error(&half, &full) > 1e-3, "{}", max_error(&half, &full));
+    if let Some(ctx) = common::gpu() {
+        let gpu = sweep(&ctx, &depth, &no_falloff).unwrap().ao;
+        assert!(max_error(&gpu, &automatic) <= 1e-5, "GPU vs CPU twin: {}", max_error(&gpu, &automatic));
+        // The default falloff's 199 px reach is longer than these rays: the 128-entry stack
+        // holds a whole ray, so segments warmed up over the reach are exact.
+        let falloff = AoParams { segment_steps: Some(16), ..params(Estimator::Integral, 16) };
+        assert_eq!(falloff.capacity(&depth), 128);
+        let err =
+            max_error(&sweep(&ctx, &depth, &falloff).unwrap().ao, &sweep_cpu(&depth, &falloff).unwrap());
+        assert!(err <= 1e-5, "16-sample segments, reach beyond the rays: {err}");
+    }
 }
 
 #[test]
@@ -448,14 +569,6 @@ fn ray_segments_equal_whole_rays() {
             assert!(max_error(&out.ao, &reference.ao) <= 1e-5);
         }
     }
-    let unbounded = AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..AoParams::default() };
-    let segmented = AoParams { segment_steps: Some(32), ..unbounded.clone() };
-    assert!(sweep(&ctx, &depth, &segmented).is_err(), "no reach, no segments");
-    assert_eq!(
-        unbounded.segments_on(&ctx.summary, &depth, 1 << 30),
-        0,
-        "automatic: whole rays without a reach"
-    );
 }
 
 #[test]
@@ -596,8 +709,7 @@ fn renderer_rebuilds_only_what_a_change_needs() {
 /// twin, for both patterns, both accumulations, ray segments and the renderer's copy.
 #[test]
 fn the_column_plane_changes_no_result() {
-    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
-    use linesweep::apps::ao::{sweep_cpu_progressive, sweep_uploaded, upload_depth};
+    use linesweep::apps::ao::{sweep_uploaded, upload_depth};
     let Some(ctx) = common::gpu() else { return };
     let mut depth = builtin_scene(90, 70);
     depth.depth[20 * 90 + 33] = f32::NAN;
@@ -631,14 +743,8 @@ fn the_column_plane_changes_no_result() {
         let whole = sweep(&ctx, &depth, &AoParams { segment_steps: Some(0), ..uniform.clone() }).unwrap().ao;
         let err = max_error(&segmented, &whole);
         assert!(err <= 1e-5, "{column_plane:?} Uniform: segments vs whole rays {err}");
-        let p = AoParams { column_plane, ..params(Estimator::Integral, 8) };
-        let renderer = AoRenderer::new(&ctx, 90, 70, &p, 1.0, 1).unwrap();
-        let input = depth_buffer(&ctx, &depth);
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        renderer.record(&mut encoder, &ctx, DepthInput::Buffer(&input)).unwrap();
-        ctx.queue.submit([encoder.finish()]);
-        let cpu = sweep_cpu_progressive(&depth, renderer.params(), 1, 0).unwrap();
-        let err = max_error(&renderer.read_output(&ctx).unwrap(), &cpu);
+        let err =
+            renderer_frame_error(&ctx, &depth, &AoParams { column_plane, ..params(Estimator::Integral, 8) });
         assert!(err <= 1e-5, "renderer {column_plane:?}: {err}");
     }
     // An uploaded depth map has the default layout of its device; asking for the other is an error.

@@ -87,7 +87,7 @@ fn huge_maps_are_batched_not_refused() {
     // is exact up to the cutoff and must equal the brute force on the same samples.
     let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.01 };
     let p = AoParams { directions: 2, falloff, ..Default::default() };
-    assert_eq!(p.capacity(&builtin_scene(8, 8)), 128);
+    assert_eq!(p.capacity(&depth), 128);
     let out = sweep(&ctx, &depth, &p).unwrap();
     let limit = ctx.plan_limits().max_binding_bytes;
     if (n as u64 * n as u64 * 4) > limit {

@@ -123,10 +123,16 @@ fn bad_options_are_errors() {
     options = KernelOptions { snap_denominator: 3000, ..KernelOptions::new(2) };
     let err = kernel::two_pass(options, &Broken(""), &MaxOverDirections).unwrap_err();
     assert!(matches!(&err, CodegenError::Options(m) if m.contains("power of two")), "{err}");
-    // A running maximum remembers the whole ray: it cannot be split into segments.
+}
+
+#[test]
+fn segments_of_an_unbounded_memory_warm_up_from_the_ray_start() {
+    // A condenser that remembers the whole ray (the default memory) may still be cut into
+    // segments: each warms up over every step before it.
     let segmented = KernelOptions::new(2).with_segments(64);
-    let err = kernel::direct(segmented, &Broken(""), &AtomicAddU32).unwrap_err();
-    assert!(matches!(&err, CodegenError::Options(m) if m.contains("bounded memory")), "{err}");
+    let k = kernel::two_pass(segmented, &Broken(""), &MaxOverDirections).unwrap();
+    assert!(k.source.contains("const MEMORY_CELLS: f32 = -1.0f;"), "{}", k.source);
+    assert!(k.source.contains("if (MEMORY_CELLS < 0.0) {\n        return 0xffffffffu;"));
 }
 
 #[test]

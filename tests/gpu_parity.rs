@@ -50,6 +50,7 @@ fn check_running_max(
     kind: PatternKind,
     layout: StorageLayout,
     budget: Option<u64>,
+    segment_steps: u32,
 ) {
     let Some(ctx) = common::gpu() else { return };
     let grid = CellGrid::new(dims).unwrap();
@@ -61,7 +62,8 @@ fn check_running_max(
     }
     let values = field(&grid);
     let condenser = RunningMax { grid: &grid, field: &values };
-    let k = kernel::two_pass(KernelOptions::new(grid.dim()), &condenser, &MaxOverDirections).unwrap();
+    let options = KernelOptions::new(grid.dim()).with_segments(segment_steps);
+    let k = kernel::two_pass(options, &condenser, &MaxOverDirections).unwrap();
     let out = run(
         &ctx,
         &k,
@@ -101,6 +103,7 @@ fn running_max_2d_snap() {
         PatternKind::SnapToGrid { spacing: 1 },
         StorageLayout::Contiguous,
         None,
+        0,
     );
 }
 
@@ -112,6 +115,7 @@ fn running_max_2d_snap_interleaved_spacing_2() {
         PatternKind::SnapToGrid { spacing: 2 },
         StorageLayout::Interleaved { width: 32 },
         None,
+        0,
     );
 }
 
@@ -123,6 +127,7 @@ fn running_max_3d_snap_many_batches() {
         PatternKind::SnapToGrid { spacing: 1 },
         StorageLayout::Contiguous,
         Some(4096),
+        0,
     );
 }
 
@@ -134,12 +139,20 @@ fn running_max_5d_snap() {
         PatternKind::SnapToGrid { spacing: 1 },
         StorageLayout::Contiguous,
         None,
+        0,
     );
 }
 
 #[test]
 fn running_max_2d_uniform() {
-    check_running_max(vec![50, 37], 16, PatternKind::Uniform { grid: 0.8 }, StorageLayout::Contiguous, None);
+    check_running_max(
+        vec![50, 37],
+        16,
+        PatternKind::Uniform { grid: 0.8 },
+        StorageLayout::Contiguous,
+        None,
+        0,
+    );
 }
 
 #[test]
@@ -150,6 +163,7 @@ fn running_max_3d_uniform_many_batches() {
         PatternKind::Uniform { grid: 1.0 },
         StorageLayout::Interleaved { width: 8 },
         Some(8192),
+        0,
     );
 }
 
@@ -161,7 +175,17 @@ fn running_max_5d_uniform() {
         PatternKind::Uniform { grid: 1.0 },
         StorageLayout::Contiguous,
         None,
+        0,
     );
+}
+
+/// A running maximum remembers its whole ray, so each ray segment warms up from the ray's start:
+/// the same maxima as whole rays, in 2-D and 3-D, in one batch and in many.
+#[test]
+fn running_max_in_ray_segments_warms_up_from_the_ray_start() {
+    let snap = PatternKind::SnapToGrid { spacing: 1 };
+    check_running_max(vec![61, 47], 16, snap, StorageLayout::Contiguous, None, 7);
+    check_running_max(vec![20, 16, 11], 16, snap, StorageLayout::Contiguous, Some(4096), 3);
 }
 
 /// Every cell of `dims` gets one counted sample per direction from `count` SnapToGrid

@@ -73,12 +73,13 @@ pub(crate) struct AoArgs {
     /// the exact line through each pixel (faster, less accurate on slopes).
     #[arg(long)]
     nearest: bool,
-    /// Samples per ray segment on the GPU (0: one thread per whole ray); default: whole rays
-    /// on CPU devices, else segments that fill the GPU.
+    /// Samples per ray segment on the GPU (0: one thread per whole ray); default: segments
+    /// that fill the GPU, whole rays on CPU devices, and on lavapipe whole rays, swept again in
+    /// segments where its loop limit cut them.
     #[arg(long)]
     segment: Option<u32>,
     /// Occluder stack entries per ray (a power of two, 2..=512); default: enough for the
-    /// falloff reach.
+    /// falloff reach or the longest ray, whichever is shorter.
     #[arg(long)]
     stack: Option<u32>,
     /// Where the GPU kernel keeps each ray's stack: the thread's own memory (GPUs), workgroup
@@ -533,6 +534,14 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
     };
     let finite = ao.iter().filter(|v| v.is_finite());
     let mean = finite.clone().map(|&v| v as f64).sum::<f64>() / finite.count().max(1) as f64;
+    // The occluder stack the sweep ran with (its memory on the one device, where there was one).
+    let stack = (args.method == MethodArg::Sweep).then(|| {
+        let capacity = p.capacity(&depth);
+        let memory = ctx
+            .filter(|_| args.adapters.is_none())
+            .and_then(|c| p.stack_memory_on(&c.summary, capacity).ok());
+        json!({ "capacity": capacity, "memory": memory })
+    });
     Ok(json!({
         "app": "ao",
         "input": args.input.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| format!("built-in scene {}", args.scene)),
@@ -546,6 +555,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "device": ctx.map(|c| c.summary.name.clone()).unwrap_or_else(|| "CPU reference".into()),
         "gpu_ms": method_ms,
         "run": run_report,
+        "stack": stack,
         "compare_brute": comparison,
         "mean_obscurance": mean,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,

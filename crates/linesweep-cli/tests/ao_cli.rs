@@ -1,6 +1,7 @@
 //! `lscli ao --adapters`: the sweep spread over several devices (two devices of one adapter
 //! here) gives the one-device result, and bad specs or combinations fail with one line.
 //! `lscli ao --normals`: normal maps from files or derived from the depth, and bad ones.
+//! `lscli ao --json`: the report names the occluder stack the sweep ran with.
 
 use std::path::Path;
 use std::process::Command;
@@ -38,6 +39,19 @@ fn adapters_spread_the_sweep_and_match_one_device() {
         let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("lscli:")).collect();
         assert_eq!(lines.len(), 1, "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn the_report_names_the_stack_the_sweep_ran_with() {
+    // Without falloff the stack holds the longest ray: 80 samples, so 128 entries.
+    let gpu = report(&["--scene", "80x48", "--directions", "4", "--falloff", "inf", "--json"]);
+    assert_eq!(gpu["stack"]["capacity"], 128);
+    assert!(["private", "workgroup"].contains(&gpu["stack"]["memory"].as_str().unwrap()), "{}", gpu["stack"]);
+    let cpu = report(&["--scene", "80x48", "--directions", "4", "--cpu", "--json"]);
+    assert_eq!(cpu["stack"]["capacity"], 128);
+    assert!(cpu["stack"]["memory"].is_null());
+    let brute = report(&["--scene", "24x16", "--method", "brute", "--brute-azimuths", "4", "--json"]);
+    assert!(brute["stack"].is_null());
 }
 
 /// Exactly one `lscli:` line on stderr and exit code `code`.

@@ -50,8 +50,10 @@ pub struct KernelOptions {
     pub snap_denominator: u32,
     /// Samples per ray segment, or 0 to walk every ray in one thread. With segments, one
     /// thread walks each run of `segment_steps` ray steps of a ray, first warming its state up
-    /// over the condenser's [`RayMemory`] — more threads for the GPU at the
-    /// price of the warm-up. Needs a condenser with bounded memory. Segments are cut at the
+    /// over the condenser's [`RayMemory`] — more threads for the GPU at the price of the
+    /// warm-up. With unbounded memory each segment warms up from the ray's start, so a ray's
+    /// warm-ups grow with the square of its segment count: for devices that cannot run whole
+    /// rays (a loop limit), not for speed. Segments are cut at the
     /// same ray steps on every ray of a direction and neighbouring threads take neighbouring
     /// rays, so that a warp's lanes read neighbouring cells at each step.
     pub segment_steps: u32,
@@ -232,7 +234,6 @@ fn header(options: &KernelOptions) -> String {
          const SNAP_SHIFT: u32 = {shift}u;\n\
          const KIND_UNIFORM: u32 = {KIND_UNIFORM}u;\n\
          const KIND_SNAP: u32 = {KIND_SNAP}u;\n\
-         const LOOP_PROBE: bool = {probe};\n\
          alias Vec = {vec};\n\
          alias IVec = {ivec};\n\
          struct Sample {{\n    position: Vec,\n    line_offset: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n    kind: u32,\n    major: u32,\n}}\n\
@@ -253,7 +254,6 @@ fn header(options: &KernelOptions) -> String {
         part = part_record(options).wgsl(),
         params = sweep_params(options).wgsl(),
         to_vec = to_vec(options.dim),
-        probe = options.loop_probe,
         loop_cut = loop_cut(options),
     )
 }
@@ -353,7 +353,7 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
         &format!("{}alias SweepData = {};\n", state.wgsl(), c.sweep_data()),
     );
     let memory = match c.memory() {
-        RayMemory::Unbounded => 0.0,
+        RayMemory::Unbounded => -1.0,
         RayMemory::Bounded { cells } => cells,
     };
     asm.add(format!("{who}: memory"), &format!("const MEMORY_CELLS: f32 = {};\n", format_f32(memory)));
@@ -416,15 +416,11 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
     );
 }
 
-fn check_segments(options: &KernelOptions, c: &dyn Condenser) -> Result<(), CodegenError> {
+fn check_memory(c: &dyn Condenser) -> Result<(), CodegenError> {
     match c.memory() {
         RayMemory::Bounded { cells } if !(cells.is_finite() && cells >= 0.0) => Err(CodegenError::Options(
             format!("condenser {} declares a memory of {cells} cells; it must be finite and >= 0", c.name()),
         )),
-        RayMemory::Unbounded if options.segment_steps > 0 => Err(CodegenError::Options(format!(
-            "rays can be split into segments only for a condenser with bounded memory, and {} has none",
-            c.name()
-        ))),
         _ => Ok(()),
     }
 }
@@ -553,7 +549,7 @@ pub fn two_pass(
     accumulator: &dyn Accumulator,
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
-    check_segments(&options, condenser)?;
+    check_memory(condenser)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&accumulator.parameters())?;
     let mut asm = Assembler::default();
@@ -638,7 +634,7 @@ fn direct_kernel(
     finisher: Option<&dyn DirectFinish>,
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
-    check_segments(&options, condenser)?;
+    check_memory(condenser)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&store.parameters())?;
     if let Some(f) = finisher {

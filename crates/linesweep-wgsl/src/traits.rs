@@ -197,8 +197,9 @@ pub trait Condenser {
     fn helpers(&self) -> String {
         String::new()
     }
-    /// How far back along the ray the state remembers; a bounded memory lets the runtime split
-    /// rays into segments (see [`crate::KernelOptions::segment_steps`]).
+    /// How far back along the ray the state remembers: a segment of a ray (see
+    /// [`crate::KernelOptions::segment_steps`]) warms up over a bounded memory, or from the
+    /// ray's start over an unbounded one.
     fn memory(&self) -> RayMemory {
         RayMemory::Unbounded
     }

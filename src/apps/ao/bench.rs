@@ -125,7 +125,7 @@ pub fn run_ao_bench(
     }
     let base = AoParams::default();
     let reference_params = AoParams { estimator: Estimator::Integral, ..base.clone() };
-    let gpu = ctx.summary.device_type != "Cpu";
+    let gpu = !ctx.summary.is_cpu();
     let mut rows = Vec::new();
     for &(w, h) in &config.sizes {
         let size = format!("{w}x{h}");

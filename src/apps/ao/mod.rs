@@ -67,6 +67,14 @@ pub const MIN_SEGMENT: u32 = 64;
 /// 1024-sample segments took 3.8, 3.8-4.0 and 4.1 ms, 2048 5.7 ms.
 pub const MAX_SEGMENT: u32 = 512;
 
+/// Samples per ray segment where the reach is unbounded (`--falloff inf` or a zero cutoff) on a
+/// device that ends long-running loops, for runs whose whole rays its loop limit cut. Each such
+/// segment warms up from its ray's start, so no length is provably within the limit; the
+/// kernel's loop-limit probe checks this one. On lavapipe at 1920x1080 with 16 directions,
+/// where `--falloff inf` cuts whole rays, these took 12.0-13.2 s (two warm runs) against 2.1 s
+/// for the default falloff's whole rays.
+pub const UNBOUNDED_SEGMENT: u32 = 256;
+
 /// Lanes of one llvmpipe SIMD group, at most (16 on 512-bit vectors), which share its loop
 /// counter ([`crate::context::LLVMPIPE_LOOP_ITERATIONS`]): a loop runs as long as any lane
 /// of the group still loops.
@@ -292,29 +300,31 @@ impl AoParams {
         if self.normals.is_some() && self.estimator == Estimator::Horizon {
             return bad("the horizon estimator (directional occlusion) does not take a normal map".into());
         }
-        if self.segment_steps.is_some_and(|s| s > 0) && self.falloff.max_distance().is_none() {
-            return bad("ray segments need a falloff with a cutoff (a bounded reach); use --segment 0".into());
-        }
         Ok(())
     }
 
     /// Samples per ray segment on the adapter `summary` for a run over `depth` of `samples`
-    /// samples in all: the one asked for; else whole rays (0) where the reach is unbounded or
-    /// does not fit the stack; else on a device that ends long-running loops (lavapipe) the
-    /// longest segment within its limit ([`segment_within`]); else whole rays on other CPU
-    /// devices; else segments of [`MIN_SEGMENT`] to [`MAX_SEGMENT`] samples that give the GPU
-    /// about [`SEGMENT_THREADS`] threads.
+    /// samples in all: the one asked for; else, without a reach, [`UNBOUNDED_SEGMENT`] on a
+    /// device that ends long-running loops (lavapipe) and whole rays (0) on others; else whole
+    /// rays where the stack is shorter than [`Self::stack_samples`]; else on a device that ends long-running
+    /// loops the longest segment within its limit ([`segment_within`]); else whole rays on
+    /// other CPU devices; else segments of [`MIN_SEGMENT`] to [`MAX_SEGMENT`] samples that give
+    /// the GPU about [`SEGMENT_THREADS`] threads.
     pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
         }
-        let capacity = self.capacity(depth);
-        let Some(reach) = self.reach_pixels(depth).filter(|r| r + 2.0 <= capacity as f64) else {
-            return 0;
+        let Some(reach) = self.reach_pixels(depth) else {
+            return if summary.loop_iteration_limit.is_some() { UNBOUNDED_SEGMENT } else { 0 };
         };
+        let needed = self.samples_for_reach(Some(reach), depth);
+        let capacity = self.stack_capacity.unwrap_or_else(|| capacity_holding(needed));
+        if needed > capacity as f64 {
+            return 0;
+        }
         match summary.loop_iteration_limit {
             Some(limit) => segment_within(limit, reach, capacity),
-            None if summary.device_type == "Cpu" => 0,
+            None if summary.is_cpu() => 0,
             None => samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, MAX_SEGMENT as u64) as u32,
         }
     }
@@ -334,7 +344,7 @@ impl AoParams {
     /// Whether kernels on the adapter `summary` keep the column-major plane: the one asked
     /// for, else on every device but CPU ones.
     pub fn column_plane_on(&self, summary: &AdapterSummary) -> bool {
-        self.column_plane.unwrap_or(summary.device_type != "Cpu")
+        self.column_plane.unwrap_or(!summary.is_cpu())
     }
 
     /// Where the kernels on the adapter `summary` keep stacks of `capacity` entries: the memory
@@ -352,7 +362,7 @@ impl AoParams {
                 summary.name
             ))),
             Some(memory) => Ok(memory),
-            None if summary.device_type == "Cpu" && fits => Ok(StackMemory::Workgroup),
+            None if summary.is_cpu() && fits => Ok(StackMemory::Workgroup),
             None => Ok(StackMemory::Private),
         }
     }
@@ -371,20 +381,38 @@ impl AoParams {
     }
 
     /// The occluder stack's ring capacity over `depth`: the one asked for, or the smallest
-    /// power of two above the number of samples within the falloff cutoff distance
-    /// `sqrt(R (1 / cutoff - 1))` ([`Self::reach_pixels`]), at most [`MAX_STACK`] (also used
-    /// without falloff or cutoff). Where the stack is smaller than that reach, a full stack
-    /// drops its farthest occluder, so the sweep is exact up to the cutoff only when the reach
-    /// fits the stack.
+    /// power of two above [`Self::stack_samples`], at most [`MAX_STACK`]. A stack holds as
+    /// many entries as its capacity and drops its farthest occluder only on a push when full,
+    /// so a ray never loses one to a stack that holds all its samples. Where the stack is
+    /// smaller than the reach and the ray, the sweep is exact up to the cutoff only where no
+    /// ray keeps that many occluders at once.
     pub fn capacity(&self, depth: &DepthMap) -> u32 {
-        if let Some(c) = self.stack_capacity {
-            return c;
-        }
-        let samples = self.reach_pixels(depth).unwrap_or(f64::INFINITY) + 2.0;
-        if samples >= MAX_STACK as f64 {
-            MAX_STACK
-        } else {
-            (samples.ceil() as u32).next_power_of_two().max(2)
+        self.stack_capacity.unwrap_or_else(|| capacity_holding(self.stack_samples(depth)))
+    }
+
+    /// The most entries a ray's stack may need over `depth`: the samples within the falloff
+    /// cutoff distance `sqrt(R (1 / cutoff - 1))` ([`Self::reach_pixels`]), or where fewer (and
+    /// without falloff or cutoff) those of the longest ray ([`Self::longest_ray_samples`]). A
+    /// stack of that many entries keeps every occluder the sweep needs, so ray segments warmed
+    /// up over the reach are exact.
+    pub fn stack_samples(&self, depth: &DepthMap) -> f64 {
+        self.samples_for_reach(self.reach_pixels(depth), depth)
+    }
+
+    /// [`Self::stack_samples`] for a reach of `reach` pixels ([`Self::reach_pixels`]), so that
+    /// a caller that has the reach does not scan the depth map for it again.
+    fn samples_for_reach(&self, reach: Option<f64>, depth: &DepthMap) -> f64 {
+        (reach.unwrap_or(f64::INFINITY) + 2.0).min(self.longest_ray_samples(depth))
+    }
+
+    /// At least the number of samples on any ray of the run's patterns over `depth`: the
+    /// longer side over the spacing for SnapToGrid (a step moves `spacing` pixels along the
+    /// ray's major axis), the diagonal over the step, plus one, for Uniform.
+    pub fn longest_ray_samples(&self, depth: &DepthMap) -> f64 {
+        let (w, h) = (depth.width as f64, depth.height as f64);
+        match self.pattern {
+            AoPattern::SnapToGrid { spacing } => (w.max(h) / spacing.max(1) as f64).ceil(),
+            AoPattern::Uniform { grid } => (w.hypot(h) / grid).ceil() + 1.0,
         }
     }
 
@@ -503,6 +531,12 @@ impl DeviceLayout {
     }
 }
 
+/// The smallest power-of-two stack capacity (at least 2) that holds `samples` entries, at most
+/// [`MAX_STACK`].
+fn capacity_holding(samples: f64) -> u32 {
+    if samples >= MAX_STACK as f64 { MAX_STACK } else { (samples.ceil() as u32).next_power_of_two().max(2) }
+}
+
 /// Runs `run` with the ray segments of [`AoParams::first_segments_on`] and, where that run
 /// reached the device's loop limit ([`RuntimeError::LoopLimit`]) and [`AoParams::segments_on`]
 /// picks others, again with those: on lavapipe, whole rays first, then segments provably
@@ -535,11 +569,15 @@ fn loop_limit_error(asked: Option<u32>, steps: u32) -> AoError {
     AoError::LoopLimit(match (asked, steps) {
         (Some(_), 0) => "the device's loop limit cut the whole rays asked for: let segments be picked".into(),
         (Some(s), _) => format!("the device's loop limit cut the sweep's {s}-sample ray segments: use shorter ones"),
-        (None, _) => concat!(
-            "the device's loop limit cut the sweep's whole rays, and a reach that is unbounded or longer than ",
-            "the stack allows no segments: use a falloff cutoff whose reach fits the stack (--cutoff, --stack)"
+        (None, 0) => concat!(
+            "the device's loop limit cut the sweep's whole rays, and a reach longer than the stack allows no ",
+            "segments: use a falloff cutoff whose reach fits the stack (--cutoff, --stack)"
         )
         .into(),
+        (None, s) => format!(
+            "the device's loop limit cut the sweep's whole rays and its {s}-sample ray segments: ask for shorter \
+             ones (--segment)"
+        ),
     })
 }
 

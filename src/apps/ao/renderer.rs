@@ -11,6 +11,11 @@
 //! direction count or seed rebuilds the patterns and their tables; the pipelines are
 //! compiled again only when the kernel's WGSL changes (resolution changes can change the
 //! stack size or the input's chunking).
+//!
+//! On a device that ends long-running loops (lavapipe) the kernels carry the loop-limit probe
+//! ([`linesweep_wgsl::KernelOptions::loop_probe`]): [`AoRenderer::read_output`] fails with
+//! [`AoError::LoopLimit`] where the limit cut the frame's rays, and
+//! [`AoRenderer::check_loop_limit`] tells so without reading the AO.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,8 +24,9 @@ use linesweep_core::SweepPlan;
 use linesweep_core::space::CellGrid;
 use wgpu::util::DeviceExt;
 
-use super::{AoError, AoParams, DepthMap, patterns, sweep_kernel};
+use super::{AoError, AoParams, DepthMap, loop_limit_error, patterns, sweep_kernel};
 use crate::context::GpuContext;
+use crate::error::RuntimeError;
 use crate::gpu::{read_back, timestamps_trusted};
 use crate::pointwise::validate_wgsl;
 use crate::prepared::{PreparedSweep, SweepPipelines, SweepShape, TimestampSpan};
@@ -168,6 +174,8 @@ struct Prepared {
 #[derive(Debug)]
 pub struct AoRenderer {
     params: AoParams,
+    /// The ray segments asked for at creation (`None`: picked for the device).
+    asked_segments: Option<u32>,
     width: u32,
     height: u32,
     near: f32,
@@ -204,12 +212,13 @@ impl AoRenderer {
         let conversions = Conversions::new(ctx)?;
         let timer = FrameTimer::new(ctx);
         let mut params = params.clone();
+        let asked_segments = params.segment_steps;
         let proxy = planning_depth(width, height, near)?;
         let (_, initial) = patterns(&proxy, &params)?;
         let samples = initial.iter().map(|p| p.samples()).sum();
         params.segment_steps = Some(params.segments_on(&ctx.summary, &proxy, samples));
         let prepared = prepare(ctx, &proxy, &params, steps, None)?;
-        Ok(Self { params, width, height, near, steps, conversions, timer, prepared })
+        Ok(Self { params, asked_segments, width, height, near, steps, conversions, timer, prepared })
     }
 
     /// The parameters in use (with the ray segments fixed at creation).
@@ -364,6 +373,7 @@ impl AoRenderer {
         depth: DepthInput<'_>,
     ) -> Result<(), AoError> {
         self.record_depth(encoder, ctx, depth)?;
+        self.clear_loop_cut(encoder);
         self.prepared.sweep.record(encoder, self.sweep_span());
         self.resolve_timestamps(encoder);
         Ok(())
@@ -376,10 +386,21 @@ impl AoRenderer {
         if step >= self.steps() {
             return Err(AoError::Input(format!("step {step} of {} does not exist", self.steps())));
         }
+        if step == 0 {
+            self.clear_loop_cut(encoder);
+        }
         self.prepared.sweep.record_step(encoder, step, true, self.sweep_span());
         self.resolve_timestamps(encoder);
         self.mark_copy_timed(false);
         Ok(())
+    }
+
+    /// Clears the loop-limit probe's word (if the kernel has one) at the start of a set of
+    /// directions, so that it tells of that set's sweep alone.
+    fn clear_loop_cut(&self, encoder: &mut wgpu::CommandEncoder) {
+        if let Some(cut) = self.prepared.sweep.loop_cut() {
+            encoder.clear_buffer(cut, 0, None);
+        }
     }
 
     fn sweep_span(&self) -> Option<TimestampSpan<'_>> {
@@ -474,9 +495,27 @@ impl AoRenderer {
         Ok(())
     }
 
-    /// Reads the AO back (blocks until the submitted work is done).
+    /// Reads the AO back (blocks until the submitted work is done); [`AoError::LoopLimit`]
+    /// where the device's loop limit cut the rays of the set of directions last begun (see
+    /// [`AoRenderer::check_loop_limit`]).
     pub fn read_output(&self, ctx: &GpuContext) -> Result<Vec<f32>, AoError> {
+        self.check_loop_limit(ctx)?;
         Ok(bytemuck::pod_collect_to_vec(&read_back(ctx, self.output(), self.pixels() * 4)?))
+    }
+
+    /// [`AoError::LoopLimit`] where the device's loop limit (lavapipe's) cut the rays of the
+    /// set of directions last begun ([`AoRenderer::record`], or [`AoRenderer::record_step`]'s
+    /// steps from 0 on), whose output is then short of occlusion: use a falloff cutoff that
+    /// bounds the reach, or let the segments be picked. Always `Ok` on devices without such a
+    /// limit, whose kernels carry no probe; elsewhere it blocks until the submitted work is
+    /// done.
+    pub fn check_loop_limit(&self, ctx: &GpuContext) -> Result<(), AoError> {
+        match self.prepared.sweep.check_loop_cut(ctx) {
+            Err(RuntimeError::LoopLimit) => {
+                Err(loop_limit_error(self.asked_segments, self.params.segment_steps.unwrap_or(0)))
+            }
+            other => other.map_err(AoError::Runtime),
+        }
     }
 
     /// Reads back the linear depth the last recorded copy produced (blocks).
@@ -532,10 +571,7 @@ fn prepare(
     previous: Option<&Prepared>,
 ) -> Result<Prepared, AoError> {
     let (grid, patterns): (CellGrid, _) = patterns(proxy, params)?;
-    // The renderer never waits on the GPU to read a loop-limit probe's word, so its kernels
-    // carry no probe (its segments are `segments_on`'s, within the limit wherever the reach
-    // allows segments).
-    let kernel = sweep_kernel(ctx, proxy, params, &patterns, None, false)?;
+    let kernel = sweep_kernel(ctx, proxy, params, &patterns, None, true)?;
     if kernel.user_bindings.iter().map(|b| b.buffers()).sum::<u32>() != 1 {
         return Err(AoError::Input(format!(
             "a {}x{} depth map does not fit one binding of this device; the renderer takes one binding of depth",

@@ -220,7 +220,7 @@ impl Buffers {
     ) -> Result<Option<f64>, RuntimeError> {
         let device = &ctx.device;
         let count = threads.end - threads.start;
-        let per = if ctx.summary.device_type == "Cpu" { CPU_DISPATCH_THREADS } else { count.max(1) };
+        let per = if ctx.summary.is_cpu() { CPU_DISPATCH_THREADS } else { count.max(1) };
         let mut ms = Some(0.0);
         for first in threads.clone().step_by(per as usize) {
             let p = LineParams { first_thread: first as u32, ..params };
