@@ -26,16 +26,26 @@ fn depth_buffer(ctx: &linesweep::GpuContext, depth: &DepthMap) -> linesweep::wgp
     })
 }
 
-/// The max error of one `AoRenderer` frame of `depth` (from a depth buffer, one batch of
-/// directions) against its CPU twin.
-fn renderer_frame_error(ctx: &linesweep::GpuContext, depth: &DepthMap, params: &AoParams) -> f64 {
-    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
-    use linesweep::apps::ao::sweep_cpu_progressive;
-    let renderer = AoRenderer::new(ctx, depth.width, depth.height, params, 1.0, 1).unwrap();
+/// Records and submits one `AoRenderer` frame of `depth`, handed over in a depth buffer.
+fn submit_frame(
+    ctx: &linesweep::GpuContext,
+    renderer: &linesweep::apps::ao::renderer::AoRenderer,
+    depth: &DepthMap,
+) {
+    use linesweep::apps::ao::renderer::DepthInput;
     let input = depth_buffer(ctx, depth);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     renderer.record(&mut encoder, ctx, DepthInput::Buffer(&input)).unwrap();
     ctx.queue.submit([encoder.finish()]);
+}
+
+/// The max error of one `AoRenderer` frame of `depth` (one batch of directions) against its
+/// CPU twin.
+fn renderer_frame_error(ctx: &linesweep::GpuContext, depth: &DepthMap, params: &AoParams) -> f64 {
+    use linesweep::apps::ao::renderer::AoRenderer;
+    use linesweep::apps::ao::sweep_cpu_progressive;
+    let renderer = AoRenderer::new(ctx, depth.width, depth.height, params, 1.0, 1).unwrap();
+    submit_frame(ctx, &renderer, depth);
     let cpu = sweep_cpu_progressive(depth, renderer.params(), 1, 0).unwrap();
     max_error(&renderer.read_output(ctx).unwrap(), &cpu)
 }
@@ -375,7 +385,7 @@ fn segments_without_a_reach_warm_up_from_the_ray_start() {
 #[test]
 fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
     use linesweep::apps::ao::AoError;
-    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
+    use linesweep::apps::ao::renderer::AoRenderer;
     let Some(ctx) = common::gpu() else { return };
     let n = 768usize;
     let bowl: Vec<f32> = (0..n * n)
@@ -393,11 +403,8 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
     let cut = sweep(&ctx, &depth, &whole);
     // The renderer's frames: its picked segments fit the limit; the probe tells of whole
     // rays cut, and a later frame that fits clears what an earlier one reported.
-    let input = depth_buffer(&ctx, &depth);
     let frame = |renderer: &AoRenderer| {
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        renderer.record(&mut encoder, &ctx, DepthInput::Buffer(&input)).unwrap();
-        ctx.queue.submit([encoder.finish()]);
+        submit_frame(&ctx, renderer, &depth);
         renderer.read_output(&ctx)
     };
     let picked = AoRenderer::new(&ctx, n as u32, n as u32, &p, 1.0, 1).unwrap();
@@ -410,9 +417,7 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
         assert!(matches!(cut, Err(AoError::LoopLimit(_))), "{:?}", cut.map(|o| o.report));
         assert!(matches!(cut_frame, Err(AoError::LoopLimit(_))), "renderer: {:?}", cut_frame.map(|_| ()));
         let flat = DepthMap::new(n as u32, n as u32, vec![1.0; n * n]).unwrap();
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        whole_frames.record(&mut encoder, &ctx, DepthInput::Buffer(&depth_buffer(&ctx, &flat))).unwrap();
-        ctx.queue.submit([encoder.finish()]);
+        submit_frame(&ctx, &whole_frames, &flat);
         assert!(whole_frames.check_loop_limit(&ctx).is_ok(), "a flat frame's rays fit the limit");
     } else {
         assert!(max_error(&cut.unwrap().ao, &out.ao) <= 1e-5);
@@ -678,13 +683,10 @@ fn renderer_progressive_steps_match_their_cpu_twins() {
 
 #[test]
 fn renderer_rebuilds_only_what_a_change_needs() {
-    use linesweep::apps::ao::renderer::{AoRenderer, DepthInput};
+    use linesweep::apps::ao::renderer::AoRenderer;
     let Some(ctx) = common::gpu() else { return };
     let frame = |renderer: &AoRenderer, depth: &DepthMap| {
-        let input = depth_buffer(&ctx, depth);
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        renderer.record(&mut encoder, &ctx, DepthInput::Buffer(&input)).unwrap();
-        ctx.queue.submit([encoder.finish()]);
+        submit_frame(&ctx, renderer, depth);
         let expected = sweep(&ctx, depth, renderer.params()).unwrap().ao;
         let err = max_error(&renderer.read_output(&ctx).unwrap(), &expected);
         assert!(err <= 1e-5, "{:?}: |renderer - sweep| = {err}", renderer.size());

@@ -306,10 +306,10 @@ impl AoParams {
     /// Samples per ray segment on the adapter `summary` for a run over `depth` of `samples`
     /// samples in all: the one asked for; else, without a reach, [`UNBOUNDED_SEGMENT`] on a
     /// device that ends long-running loops (lavapipe) and whole rays (0) on others; else whole
-    /// rays where the stack is shorter than [`Self::stack_samples`]; else on a device that ends long-running
-    /// loops the longest segment within its limit ([`segment_within`]); else whole rays on
-    /// other CPU devices; else segments of [`MIN_SEGMENT`] to [`MAX_SEGMENT`] samples that give
-    /// the GPU about [`SEGMENT_THREADS`] threads.
+    /// rays where the stack is shorter than [`Self::stack_samples`]; else on a device that
+    /// ends long-running loops the longest segment within its limit ([`segment_within`]); else
+    /// whole rays on other CPU devices; else segments of [`MIN_SEGMENT`] to [`MAX_SEGMENT`]
+    /// samples that give the GPU about [`SEGMENT_THREADS`] threads.
     pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
@@ -318,7 +318,7 @@ impl AoParams {
             return if summary.loop_iteration_limit.is_some() { UNBOUNDED_SEGMENT } else { 0 };
         };
         let needed = self.samples_for_reach(Some(reach), depth);
-        let capacity = self.stack_capacity.unwrap_or_else(|| capacity_holding(needed));
+        let capacity = self.capacity_for(needed);
         if needed > capacity as f64 {
             return 0;
         }
@@ -387,7 +387,13 @@ impl AoParams {
     /// smaller than the reach and the ray, the sweep is exact up to the cutoff only where no
     /// ray keeps that many occluders at once.
     pub fn capacity(&self, depth: &DepthMap) -> u32 {
-        self.stack_capacity.unwrap_or_else(|| capacity_holding(self.stack_samples(depth)))
+        self.capacity_for(self.stack_samples(depth))
+    }
+
+    /// [`Self::capacity`] for stacks that need `samples` entries ([`Self::stack_samples`]):
+    /// the one asked for, or [`capacity_holding`] them.
+    fn capacity_for(&self, samples: f64) -> u32 {
+        self.stack_capacity.unwrap_or_else(|| capacity_holding(samples))
     }
 
     /// The most entries a ray's stack may need over `depth`: the samples within the falloff
@@ -583,20 +589,19 @@ fn loop_limit_error(asked: Option<u32>, steps: u32) -> AoError {
 
 /// Kernel options of a GPU run: 2-D, with the ray segments [`AoParams::segments_on`] picks,
 /// in workgroups of [`WORKGROUP_STACK_LANES`] threads for stacks in workgroup memory, with the
-/// loop-limit probe on devices that end long-running loops where `probe_loops` (the caller
-/// reads the probe's word after the run).
+/// loop-limit probe on devices that end long-running loops (every caller reads the probe's
+/// word after the run).
 fn kernel_options(
     ctx: &GpuContext,
     params: &AoParams,
     depth: &DepthMap,
     patterns: &[SweepPattern],
     stack_memory: StackMemory,
-    probe_loops: bool,
 ) -> KernelOptions {
     let samples = patterns.iter().map(|p| p.samples()).sum();
     let options = KernelOptions::new(2)
         .with_segments(params.segments_on(&ctx.summary, depth, samples))
-        .with_loop_probe(probe_loops && ctx.summary.loop_iteration_limit.is_some());
+        .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
     match stack_memory {
         StackMemory::Private => options,
         StackMemory::Workgroup => options.with_workgroup_size(WORKGROUP_STACK_LANES),
@@ -692,7 +697,7 @@ fn sweep_on(
         inputs[0] = BindingInput::Uploaded(&u.binding);
     }
     with_segments_within_loop_limit(ctx, depth, params, &patterns, |params| {
-        let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref(), true)?;
+        let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
         let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
         let shape = SweepShape { grid: &grid, patterns: &patterns, plan: &plan };
         let out = run_with(ctx, &k, &shape, &inputs)?;
@@ -729,7 +734,7 @@ pub fn sweep_spread(
     let planes = planes_of(depth, params.column_plane_on(&first.summary));
     let inputs = condenser_inputs(&planes, tangents.as_ref());
     with_segments_within_loop_limit(first, depth, params, &patterns, |params| {
-        let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref(), true)?;
+        let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
         // One progressive step per device: at least as many batches as devices.
         let plan =
             SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
@@ -741,15 +746,14 @@ pub fn sweep_spread(
 
 /// The GPU kernel of an AO run over `depth` (its size, and its nearest depth under the
 /// pinhole camera) with `patterns` and the normal map's `tangents`: direct accumulation where
-/// [`AoAccumulation`] allows it; with the loop-limit probe where `probe_loops`
-/// ([`kernel_options`]).
+/// [`AoAccumulation`] allows it; with the loop-limit probe on devices that end long-running
+/// loops ([`kernel_options`]).
 fn sweep_kernel(
     ctx: &GpuContext,
     depth: &DepthMap,
     params: &AoParams,
     patterns: &[SweepPattern],
     tangents: Option<&Tangents>,
-    probe_loops: bool,
 ) -> Result<linesweep_wgsl::Kernel, AoError> {
     let capacity = params.capacity(depth);
     let layout = DeviceLayout::on(ctx, params, capacity)?;
@@ -762,7 +766,7 @@ fn sweep_kernel(
         AoAccumulation::TwoPass => false,
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
-    let options = kernel_options(ctx, params, depth, patterns, layout.stack_memory, probe_loops);
+    let options = kernel_options(ctx, params, depth, patterns, layout.stack_memory);
     Ok(match direct {
         false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
@@ -834,7 +838,7 @@ pub fn directional_occlusion(
     let inputs: [&[u8]; 3] =
         [bytemuck::cast_slice(&planes), bytemuck::cast_slice(&env.rgb), bytemuck::cast_slice(&azimuths)];
     with_segments_within_loop_limit(ctx, depth, &params, &patterns, |params| {
-        let options = kernel_options(ctx, params, depth, &patterns, layout.stack_memory, true);
+        let options = kernel_options(ctx, params, depth, &patterns, layout.stack_memory);
         let k = kernel::two_pass(options, &condenser, &sky)?;
         let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
         let out = run(ctx, &k, &SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs })?;
