@@ -8,14 +8,17 @@ export LINESWEEP_ADAPTER=${LINESWEEP_ADAPTER:-nvidia}
 mkdir -p /tmp/b $W/r
 for f in .device/*.gz; do n=$(basename $f .gz); gunzip -c $f > /tmp/b/$n; chmod +x /tmp/b/$n; done
 [ -n "$SMOKE" ] || nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm,utilization.gpu --format=csv | tee $W/smi0.txt
-[ -n "$SMOKE" ] || nvidia-smi --query-gpu=timestamp,clocks.sm,utilization.gpu,temperature.gpu,power.draw --format=csv -lms 500 > $W/smi.log 2>&1 &
+[ -n "$SMOKE" ] || nvidia-smi --query-gpu=timestamp,clocks.sm,utilization.gpu,temperature.gpu,power.draw --format=csv -lms 100 > $W/smi.log 2>&1 &
+[ -n "$SMOKE" ] || nvidia-smi -q -d PERFORMANCE,CLOCK,POWER > $W/smiq.txt 2>&1
 L=${L:-/tmp/b/lscli}
 S=${S:-"--scene 1920x1080 -q --json --out /tmp/o.npy"}
 summ() { python3 -c '
 import json,sys
 name=sys.argv[1]; r=json.load(open(sys.argv[2]))
 b=r["run"]["batches"]
-print("\t".join([name, "%.3f"%r["gpu_ms"], "%.3f"%sum(x["sweep_ms"] for x in b), str(r["run"]["finish_ms"]), "%.6f"%r["mean_obscurance"], str(r["run"]["segment_steps"]), str(sum(x["threads"] for x in b))]))' "$@"; }
+f=r.get("frames") or {}
+steady=["frames %.3f min %.3f first %.3f diff %.1e" % (f["median_ms"], f["min_ms"], f["frames_ms"][0], f["max_diff_vs_run"])] if f else []
+print("\t".join([name, "%.3f"%r["gpu_ms"], "%.3f"%sum(x["sweep_ms"] for x in b), str(r["run"]["finish_ms"]), "%.6f"%r["mean_obscurance"], str(r["run"]["segment_steps"]), str(sum(x["threads"] for x in b))] + steady))' "$@"; }
 one() { # name env... -- args...
   local name=$1; shift; local envs=(); while [ "$1" != "--" ]; do envs+=("$1"); shift; done; shift
   if env "${envs[@]}" $L ao $S "$@" > $W/r/$name.json 2> $W/r/$name.err; then summ $name $W/r/$name.json | tee -a $W/res.tsv
@@ -94,6 +97,15 @@ dirs) # one direction at a time (only_dN: the other threads return at once), the
   one dr_8dirs_1 LS_DUMP_WGSL=$W/k1080_8.wgsl -- --directions 8; mkdir -p /tmp/var8; python3 .device/variants.py $W/k1080_8.wgsl /tmp/var8 $(seq -f only_d%g 0 7) > /dev/null
   for d in $(seq 0 7); do one dr8_only_d$d LS_WGSL_OVERRIDE=/tmp/var8/only_d$d.wgsl -- --directions 8; done
   one dr_8dirs_2 X=1 -- --directions 8; one dr_8dirs_seg507 X=1 -- --directions 8 --segment 507; one dr_8dirs_seg1024 X=1 -- --directions 8 --segment 1024 ;;
+steady) # --time-frames: frames of one prepared renderer back to back (the steady state) beside the run's single cold sweep; then HEAD's floor variants the same way
+  F=${FRAMES:-60}
+  one st_int16 LS_DUMP_WGSL=$W/k1080.wgsl -- --time-frames $F; one st_lar16 X=1 -- --estimator largest --time-frames $F
+  one st_int8 X=1 -- --directions 8 --time-frames $F; one st_lar8 X=1 -- --directions 8 --estimator largest --time-frames $F
+  mkdir -p /tmp/var; python3 .device/variants.py $W/k1080.wgsl /tmp/var > /dev/null
+  for v in nopush nodigest_nofetch private_stack cap8 noahead; do one st_$v LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- --time-frames $F; done
+  for d in 32 64; do one st_int$d X=1 -- --directions $d --time-frames $F; done
+  one st_seg256 X=1 -- --segment 256 --time-frames $F; one st_seg1024 X=1 -- --segment 1024 --time-frames $F; one st_whole X=1 -- --segment 0 --time-frames $F
+  one st_int16_b X=1 -- --time-frames $F; one st_lar16_b X=1 -- --estimator largest --time-frames $F ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)

@@ -9,6 +9,7 @@ use linesweep::apps::ao::brute::{
     FixedStepSampler, brute, brute_cpu, fixed_step, fixed_step_cpu, uniform_azimuths,
 };
 use linesweep::apps::ao::directional::EnvMap;
+use linesweep::apps::ao::frame_timing::time_frames;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
     AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
@@ -123,6 +124,12 @@ pub(crate) struct AoArgs {
     /// Also run the brute-force `integral` with N azimuths and report RMSE and max error.
     #[arg(long)]
     compare_brute: Option<usize>,
+    /// Also apply the same AO in N frames of one prepared renderer (depth copy, sweep and
+    /// finish each), back to back, and report each frame's GPU time and their median after
+    /// the first: the steady state of a frame loop, where a single sweep from a fresh process
+    /// meets an idle GPU. The GPU sweep without normals only.
+    #[arg(long, value_name = "N")]
+    time_frames: Option<usize>,
     /// Size of the built-in scene, WIDTHxHEIGHT.
     #[arg(long, default_value = "512x512")]
     scene: String,
@@ -205,6 +212,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
     check_count("--fixed-azimuths", args.fixed_azimuths)?;
     check_count("--fixed-samples", args.fixed_samples as usize)?;
     check_count("--compare-brute", args.compare_brute.unwrap_or(0))?;
+    check_count("--time-frames", args.time_frames.unwrap_or(1))?;
     let number = |kind: &str, v: &str| {
         v.parse::<f64>().map_err(|_| usage(format!("--camera {kind}:X needs a number, got {v:?}")))
     };
@@ -509,6 +517,24 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         }
         (MethodArg::FixedStep, None) => (fixed_step_cpu(&depth, &p, &fixed_sampler(args))?, None, None),
     };
+    let frames = match (args.time_frames, ctx) {
+        (None, _) => None,
+        (Some(n), Some(ctx))
+            if args.method == MethodArg::Sweep && args.adapters.is_none() && p.normals.is_none() =>
+        {
+            let times = time_frames(ctx, &depth, &p, n)?;
+            let (_, max_diff) = rmse_and_max(&times.ao, &ao);
+            Some(json!({
+                "frames_ms": times.frames_ms, "median_ms": times.median_ms, "min_ms": times.min_ms,
+                "timing": times.timing, "max_diff_vs_run": max_diff,
+            }))
+        }
+        (Some(_), _) => {
+            return Err(usage(
+                "--time-frames times the GPU sweep on one device without normals; it does not go with --cpu, --adapters, another --method, --normals or --derive-normals",
+            ));
+        }
+    };
     let comparison = match args.compare_brute {
         Some(n) => {
             let reference_params = AoParams { estimator: Estimator::Integral, ..p.clone() };
@@ -557,6 +583,7 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         "run": run_report,
         "stack": stack,
         "compare_brute": comparison,
+        "frames": frames,
         "mean_obscurance": mean,
         "wall_ms": start.elapsed().as_secs_f64() * 1e3,
         "output": args.out.as_ref().map(|p| p.display().to_string()),

@@ -54,6 +54,28 @@ fn the_report_names_the_stack_the_sweep_ran_with() {
     assert!(brute["stack"].is_null());
 }
 
+#[test]
+fn timed_frames_report_each_frame_and_match_the_run() {
+    let r = report(&["--scene", "80x48", "--directions", "8", "--time-frames", "3", "--json"]);
+    let frames = &r["frames"];
+    let times = frames["frames_ms"].as_array().unwrap();
+    assert_eq!(times.len(), 3, "{frames}");
+    assert!(times.iter().all(|t| t.as_f64().unwrap() > 0.0), "{frames}");
+    let (median, min) = (frames["median_ms"].as_f64().unwrap(), frames["min_ms"].as_f64().unwrap());
+    assert!(min > 0.0 && min <= median, "{frames}");
+    assert!(["timestamps", "wall"].contains(&frames["timing"].as_str().unwrap()), "{frames}");
+    assert!(frames["max_diff_vs_run"].as_f64().unwrap() <= 1e-5, "{frames}");
+    assert!(report(&["--scene", "24x16", "--json"])["frames"].is_null());
+    for args in [
+        ["--scene", "24x16", "--time-frames", "2", "--cpu"],
+        ["--scene", "24x16", "--time-frames", "2", "--derive-normals"],
+        ["--scene", "24x16", "--time-frames", "2", "--method", "brute"],
+        ["--scene", "24x16", "--time-frames", "0", "--json"],
+    ] {
+        fails_with_one_line(&args, 2);
+    }
+}
+
 /// Exactly one `lscli:` line on stderr and exit code `code`.
 fn fails_with_one_line(args: &[&str], code: i32) -> String {
     let run = lscli(args);

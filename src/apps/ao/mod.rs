@@ -21,6 +21,7 @@ pub mod bench;
 pub mod brute;
 pub mod directional;
 pub mod estimator;
+pub mod frame_timing;
 pub mod normals;
 pub mod occluder;
 pub mod renderer;
