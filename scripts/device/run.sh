@@ -106,6 +106,22 @@ steady) # --time-frames: frames of one prepared renderer back to back (the stead
   for d in 32 64; do one st_int$d X=1 -- --directions $d --time-frames $F; done
   one st_seg256 X=1 -- --segment 256 --time-frames $F; one st_seg1024 X=1 -- --segment 1024 --time-frames $F; one st_whole X=1 -- --segment 0 --time-frames $F
   one st_int16_b X=1 -- --time-frames $F; one st_lar16_b X=1 -- --estimator largest --time-frames $F ;;
+axis) # why near-axis directions are slow (8 directions: d0-d3 near the axes 2.9 ms alone, d4-d7 diagonal 1.0 ms): one direction with parts of its work cut out
+  for D in 8 16; do
+    one ax${D}_base LS_DUMP_WGSL=$W/k1080_$D.wgsl -- --directions $D; mkdir -p /tmp/var$D
+    [ $D = 8 ] && ds="0 2 4" || ds="0 15"
+    names=""; for d in $ds; do for v in "" +nostore +nopush +nodigest_nofetch +nowarm +cap8 +nofetch +nowalk; do names="$names only_d$d$v"; done; done
+    python3 .device/variants.py $W/k1080_$D.wgsl /tmp/var$D $names > /dev/null
+    for n in $names; do [ -e /tmp/var$D/$n.wgsl ] && one ax${D}_$n LS_WGSL_OVERRIDE=/tmp/var$D/$n.wgsl -- --directions $D; done
+  done ;;
+walkb) # the walk's loop loading 2, 4 or 8 slots before visiting them, against HEAD's, both estimators, 16 and 8 directions (and 8's slow direction 0 alone)
+  for E in integral largest; do for D in 16 8; do
+    one wb_${E}_${D}_base LS_DUMP_WGSL=$W/k_${E}_$D.wgsl -- --directions $D --estimator $E; mkdir -p /tmp/wb_${E}_$D
+    python3 .device/variants.py $W/k_${E}_$D.wgsl /tmp/wb_${E}_$D walk2 walk4 walk8 only_d0 only_d0+walk4 > /dev/null
+    for v in walk2 walk4 walk8 only_d0 only_d0+walk4; do one wb_${E}_${D}_$v LS_WGSL_OVERRIDE=/tmp/wb_${E}_$D/$v.wgsl -- --directions $D --estimator $E; done
+    one wb_${E}_${D}_base2 X=1 -- --directions $D --estimator $E
+  done; done
+  mkdir -p $W/ir; (PSTATS_IR=$W/ir timeout 60 /tmp/b/pipeline-stats $W/k_integral_16.wgsl /tmp/wb_integral_16/walk4.wgsl) > $W/pstats_wb.txt 2>&1; cut -c1-300 $W/pstats_wb.txt | head -20 ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)

@@ -11,7 +11,6 @@ SECOND_ARG = ", second" if "stack_push(state, sample, fetched, second);" in src 
 PUSH_DIGEST = f"(*state).occlusion = occlusion;\nstack_push(state, sample, fetched{SECOND_ARG});"
 WARM = ("if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetched"
         + (", stack_second(state));" if SECOND_ARG else ");"))
-WALK_HEAD = "for (var slot = (*state).top; slot > (*state).bottom; slot--) {"
 VISIT_STOPS = "fn visit_stops(v: WalkVisit, sin_t: f32, sin_star: ptr<function, f32>, occlusion: ptr<function, f32>) -> bool {\n"
 STORE_NATIVE = "atomicAdd(&output[lane_index(sample)], data);"
 FETCH = "return occluder_depths(sample);"
@@ -33,7 +32,8 @@ nostore = [(STORE_NATIVE, "if (data == 123.25) { atomicAdd(&output[lane_index(sa
 nofetch = [(FETCH, "let v = -f32(sample.cell & 1023u) * 0.01 - 100.0;\nreturn vec3<f32>(v, v - 0.01, v + 0.01);")]
 # The digest only passes its fetched depth on: the framework's walk, fetch and store alone.
 nodigest = [(DIGEST_HEAD, DIGEST_HEAD + "(*state).occlusion = fetched.x * 1e-9;\nif (fetched.y != 12.5) { return; }\n")] + nopush
-nowalk = [(WALK_HEAD, "for (var slot = (*state).top; slot > (*state).top; slot--) {")]
+# No visit at all: the push alone (occlusion stays 0).
+nowalk = [("var walking = live >= 1u;", "var walking = false;")]
 # No warm-up before a segment (wrong output; times what the warm-up costs).
 nowarm = [("    if (first > 0u) {\n        let warm_from", "    if (false) {\n        let warm_from")]
 noslope = [(SLOPE, "elevation_sin(bitcast<f32>(e.z), step_world_sq)")]
@@ -362,8 +362,36 @@ FAR_END = """        (*state).far_step = entry_step(stack_entry(state, (*state).
 }"""
 farguard = [(FAR_LOOP, FAR_GUARDED), (FAR_END, FAR_END + "\n}")]
 
+WALK_LOOP = """    for (var slot = top - 2u; slot > (*state).bottom; slot--) {
+        let entry = stack_slot(state, slot - 1u);
+        if (visit_stops(walk_visit(entry, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                        &occlusion)) {
+            break;
+        }
+    }"""
+
+
+def walk_batched(k):
+    """The walk's loop loads k slots before visiting any (clamped to the bottom slot), so that a
+    long walk waits on one load latency per k entries instead of one per entry."""
+    loads = "".join(f"        let e{i} = stack_slot(state, max(s, bottom + {i}u) - {i}u);\n" for i in range(k))
+    visits = ""
+    for i in range(k):
+        if i > 0:
+            visits += f"        if (s <= bottom + {i - 1}u) {{ break; }}\n"
+        visits += (f"        if (visit_stops(walk_visit(e{i}, sample.step, step_world, step_world_sq, hp, rho), sin_t, "
+                   "&sin_star, &occlusion)) { break; }\n")
+    body = ("    let bottom = (*state).bottom;\n    var slot = top - 2u;\n    loop {\n"
+            "        if (slot <= bottom) { break; }\n        let s = slot - 1u;\n"
+            + loads + visits + f"        if (s < bottom + {k}u) {{ break; }}\n        slot = s - {k - 1}u;\n    }}")
+    return [(WALK_LOOP, body)]
+
+
 variants = {
     "base": [],
+    "walk2": walk_batched(2),
+    "walk4": walk_batched(4),
+    "walk8": walk_batched(8),
     "nopush": nopush,
     "nopush_nostore": nopush + nostore,
     "nopush_nostore_nofetch": nopush + nostore + nofetch,
@@ -391,7 +419,7 @@ variants = {
     "cap32": cap(32),
     "cap64": cap(64),
     "noinitcopy": noinitcopy,
-    **{f"count_d{d}": count_direction(d) for d in range(4)},
+    **{f"count_d{d}": count_direction(d) for d in range(16)},
     **{f"only_d{d}": only_direction(d) for d in range(16)},
 }
 functions = {
@@ -409,7 +437,8 @@ functions = {
 names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
     try:
-        text = functions[name](src) if name in functions else rep(src, variants[name])
+        # `a+b+...`: the replacements of list variants a, b, ... together.
+        text = functions[name](src) if name in functions else rep(src, sum((variants[n] for n in name.split("+")), []))
     except (SystemExit, ValueError) as e:
         print(f"variant {name}: {e}", file=sys.stderr)
         continue

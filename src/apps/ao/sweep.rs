@@ -571,13 +571,28 @@ if (walking && live >= 2u) {
 } else {
     walking = false;
 }
+// From the third visit on, the walk reads the stack's slots four at a time (clamped to the
+// bottom one): their loads are issued together before any of them is visited, so that a long
+// walk waits on one memory latency per four entries, not per entry.
 if (walking) {
-    for (var slot = top - 2u; slot > (*state).bottom; slot--) {
-        let entry = stack_slot(state, slot - 1u);
-        if (visit_stops(walk_visit(entry, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
-                        &occlusion)) {
-            break;
-        }
+    let bottom = (*state).bottom;
+    var slot = top - 2u;
+    loop {
+        if (slot <= bottom) { break; }
+        let s = slot - 1u;
+        let e0 = stack_slot(state, s);
+        let e1 = stack_slot(state, max(s, bottom + 1u) - 1u);
+        let e2 = stack_slot(state, max(s, bottom + 2u) - 2u);
+        let e3 = stack_slot(state, max(s, bottom + 3u) - 3u);
+        if (visit_stops(walk_visit(e0, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                        &occlusion) || s == bottom) { break; }
+        if (visit_stops(walk_visit(e1, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                        &occlusion) || s == bottom + 1u) { break; }
+        if (visit_stops(walk_visit(e2, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                        &occlusion) || s == bottom + 2u) { break; }
+        if (visit_stops(walk_visit(e3, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                        &occlusion)) { break; }
+        slot = s - 3u;
     }
 }
 (*state).occlusion = occlusion;

@@ -1,5 +1,7 @@
 //! Prints the driver's pipeline-executable statistics (registers, local memory, ...) of each
-//! compute entry point in the given WGSL files (VK_KHR_pipeline_executable_properties).
+//! compute entry point in the given WGSL files (VK_KHR_pipeline_executable_properties). With
+//! `PSTATS_IR=DIR` it also writes the driver's internal representations of each (where the
+//! driver gives any) to `DIR/<file>.<entry>.<n>.txt`.
 use ash::vk;
 use std::ffi::CStr;
 
@@ -131,6 +133,7 @@ fn main() {
                 let ci = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout).flags(
                     if has_stats {
                         vk::PipelineCreateFlags::CAPTURE_STATISTICS_KHR
+                            | vk::PipelineCreateFlags::CAPTURE_INTERNAL_REPRESENTATIONS_KHR
                     } else {
                         vk::PipelineCreateFlags::empty()
                     },
@@ -163,9 +166,45 @@ fn main() {
                         line += &format!("\t{n}={v}");
                     }
                     println!("{line}");
+                    if let Ok(dir) = std::env::var("PSTATS_IR") {
+                        write_internal(&pe, &einfo, &dir, &path, &ep.name);
+                    }
                 }
                 device.destroy_pipeline(pipe, None);
             }
+        }
+    }
+}
+
+/// Writes the driver's internal representations of one executable (two calls: sizes, then data).
+unsafe fn write_internal(
+    pe: &ash::khr::pipeline_executable_properties::Device,
+    einfo: &vk::PipelineExecutableInfoKHR,
+    dir: &str,
+    path: &str,
+    entry: &str,
+) {
+    unsafe {
+        let f = pe.fp().get_pipeline_executable_internal_representations_khr;
+        let mut count = 0u32;
+        let _ = f(pe.device(), einfo, &mut count, std::ptr::null_mut());
+        let mut reps = vec![vk::PipelineExecutableInternalRepresentationKHR::default(); count as usize];
+        let _ = f(pe.device(), einfo, &mut count, reps.as_mut_ptr());
+        let mut bufs: Vec<Vec<u8>> = reps.iter().map(|r| vec![0u8; r.data_size]).collect();
+        for (r, b) in reps.iter_mut().zip(bufs.iter_mut()) {
+            r.p_data = b.as_mut_ptr().cast();
+        }
+        let _ = f(pe.device(), einfo, &mut count, reps.as_mut_ptr());
+        let base = std::path::Path::new(path).file_name().unwrap().to_string_lossy().into_owned();
+        for (n, (r, b)) in reps.iter().zip(&bufs).enumerate() {
+            let name = CStr::from_ptr(r.name.as_ptr()).to_string_lossy();
+            let text = if r.is_text != 0 { String::from_utf8_lossy(b).into_owned() } else { format!("{} bytes of binary", b.len()) };
+            let file = format!("{dir}/{base}.{entry}.{n}.txt");
+            std::fs::write(&file, format!("{name}\n{text}")).unwrap();
+            println!("internal representation {file}: {name} ({} bytes)", b.len());
+        }
+        if count == 0 {
+            println!("no internal representations of {path} {entry}");
         }
     }
 }
