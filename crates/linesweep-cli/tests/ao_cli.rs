@@ -66,12 +66,8 @@ fn timed_frames_report_each_frame_and_match_the_run() {
     assert!(["timestamps", "wall"].contains(&frames["timing"].as_str().unwrap()), "{frames}");
     assert!(frames["max_diff_vs_run"].as_f64().unwrap() <= 1e-5, "{frames}");
     assert!(report(&["--scene", "24x16", "--json"])["frames"].is_null());
-    for args in [
-        ["--scene", "24x16", "--time-frames", "2", "--cpu"],
-        ["--scene", "24x16", "--time-frames", "2", "--derive-normals"],
-        ["--scene", "24x16", "--time-frames", "2", "--method", "brute"],
-        ["--scene", "24x16", "--time-frames", "0", "--json"],
-    ] {
+    for extra in [&["2", "--cpu"][..], &["2", "--derive-normals"], &["2", "--method", "brute"], &["0"]] {
+        let args = [&["--scene", "24x16", "--time-frames"][..], extra].concat();
         fails_with_one_line(&args, 2);
     }
 }
