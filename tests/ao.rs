@@ -324,7 +324,7 @@ fn segments_keep_within_a_loop_iteration_limit() {
     // sample and warms up longer, so it gets shorter segments; a full stack that compacts on
     // every push still gets one sample per thread; an unlimited device whole runs.
     let lavapipe = |reach, capacity| segment_within(LLVMPIPE_LOOP_ITERATIONS, reach, capacity);
-    assert_eq!(lavapipe(199.0, 256), 146);
+    assert_eq!(lavapipe(199.0, 256), 279);
     assert!(lavapipe(44.0, 64) > lavapipe(100.0, 128) && lavapipe(100.0, 128) > lavapipe(199.0, 256));
     assert!(lavapipe(510.0, 512) >= 1);
     assert_eq!(segment_within(u64::MAX, 199.0, 256), u32::MAX);
@@ -338,7 +338,7 @@ fn segments_keep_within_a_loop_iteration_limit() {
     assert_eq!(p.segments_on(&gpu, &depth, 64 * frame), 512, "at most MAX_SEGMENT");
     assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
     assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
-    assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 146);
+    assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 279);
     // Rays shorter than the reach: a stack that holds a whole ray allows segments too.
     assert_eq!(p.segments_on(&gpu, &builtin_scene(64, 64), 16 * frame), 507);
     // A run tries whole rays first where the device ends long-running loops (its loop-limit
@@ -378,8 +378,10 @@ fn segments_without_a_reach_warm_up_from_the_ray_start() {
     assert!(err <= 1e-5, "renderer in 16-sample segments without a reach: {err}");
 }
 
-/// A bowl, down whose sides every sample's walk visits most of the reach: lavapipe's whole
-/// rays reach its loop limit, which the kernel's probe reports; the run then falls back to
+/// A trough whose floor rises ever more steeply along x: the two directions run along it (14
+/// degrees off the x axis, opposite ways), and down it every sample's walk visits every entry
+/// within the reach, four per loop iteration. Its rays of up to 1,900 samples reach
+/// lavapipe's loop limit, which the kernel's probe reports; the run then falls back to
 /// segments provably within the limit and matches the CPU twin. Whole rays asked for are an
 /// error there, not a result cut short, in a one-shot run and in the renderer's frames.
 #[test]
@@ -387,14 +389,9 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
     use linesweep::apps::ao::AoError;
     use linesweep::apps::ao::renderer::AoRenderer;
     let Some(ctx) = common::gpu() else { return };
-    let n = 768usize;
-    let bowl: Vec<f32> = (0..n * n)
-        .map(|i| {
-            let (x, y) = ((i % n) as f32 + 0.5 - n as f32 / 2.0, (i / n) as f32 + 0.5 - n as f32 / 2.0);
-            1000.0 - (x * x + y * y) / 1000.0
-        })
-        .collect();
-    let depth = DepthMap::new(n as u32, n as u32, bowl).unwrap();
+    let (w, h) = (2048u32, 480u32);
+    let trough: Vec<f32> = (0..w * h).map(|i| 3000.0 - ((i % w) as f32 + 0.5).powi(2) / 2000.0).collect();
+    let depth = DepthMap::new(w, h, trough).unwrap();
     let p = AoParams { directions: 2, ..AoParams::default() };
     let out = sweep(&ctx, &depth, &p).unwrap();
     let err = max_error(&out.ao, &sweep_cpu(&depth, &p).unwrap());
@@ -407,16 +404,16 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
         submit_frame(&ctx, renderer, &depth);
         renderer.read_output(&ctx)
     };
-    let picked = AoRenderer::new(&ctx, n as u32, n as u32, &p, 1.0, 1).unwrap();
+    let picked = AoRenderer::new(&ctx, w, h, &p, 1.0, 1).unwrap();
     let err = max_error(&frame(&picked).unwrap(), &out.ao);
     assert!(err <= 1e-5, "renderer: {err}");
-    let whole_frames = AoRenderer::new(&ctx, n as u32, n as u32, &whole, 1.0, 1).unwrap();
+    let whole_frames = AoRenderer::new(&ctx, w, h, &whole, 1.0, 1).unwrap();
     let cut_frame = frame(&whole_frames);
     if ctx.summary.loop_iteration_limit.is_some() {
         assert!(out.report.segment_steps > 0, "the fallback's segments");
         assert!(matches!(cut, Err(AoError::LoopLimit(_))), "{:?}", cut.map(|o| o.report));
         assert!(matches!(cut_frame, Err(AoError::LoopLimit(_))), "renderer: {:?}", cut_frame.map(|_| ()));
-        let flat = DepthMap::new(n as u32, n as u32, vec![1.0; n * n]).unwrap();
+        let flat = DepthMap::new(w, h, vec![1.0; (w * h) as usize]).unwrap();
         submit_frame(&ctx, &whole_frames, &flat);
         assert!(whole_frames.check_loop_limit(&ctx).is_ok(), "a flat frame's rays fit the limit");
     } else {

@@ -87,7 +87,8 @@ const LOOP_COUNTER_LANES: u64 = 16;
 /// every sample. Lavapipe's limit made whole rays of thousands of samples lose the tails of
 /// their sweep data, and with normals (whose stacks fill) made rays of a few hundred differ
 /// from the CPU twin. Per digested sample the walk visits at most `live` entries (those
-/// within the reach); the pops, the far entries dropped, the final test of each such loop,
+/// within the reach), four (`WALK_SLOTS`) per iteration of its loop, plus one iteration that
+/// ends it; the pops, the far entries dropped, the final test of each such loop,
 /// the sweep step and the normals scan add one each, and the moves of the stack's compaction
 /// `live / (capacity - live)` (amortised); the amortised terms may fall on different samples
 /// in different lanes of a SIMD group, so they count once per lane. A warm-up sample has no
@@ -96,7 +97,7 @@ pub fn segment_within(limit: u64, reach: f64, capacity: u32) -> u32 {
     let (capacity, reach) = (capacity as u64, reach.max(0.0).ceil() as u64);
     let live = (reach + 1).min(capacity - 1);
     let moves = live.div_ceil(capacity - live);
-    let per_sample = live + LOOP_COUNTER_LANES * (moves + 3) + 2;
+    let per_sample = live.div_ceil(sweep::WALK_SLOTS) + 1 + LOOP_COUNTER_LANES * (moves + 3) + 2;
     let per_warm_up = LOOP_COUNTER_LANES * (moves + 2) + 1;
     let warm_up = reach + 2;
     let left = limit.saturating_sub(warm_up * per_warm_up);

@@ -546,6 +546,9 @@ if ((*state).bottom != (*state).top
 }
 "#;
 
+/// Stack slots the walk's loop reads per iteration (`e0`-`e3` of `DIGEST_WALK`).
+pub(crate) const WALK_SLOTS: u64 = 4;
+
 // The receiver's walk of the stack, then the push.
 const DIGEST_WALK: &str = r#"let hp = -z;
 let rho = line_offset_of(sample);
