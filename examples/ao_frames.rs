@@ -5,8 +5,9 @@
 //! The camera orbits and the direction set is rotated each frame (temporal jitter); the last
 //! frame is written to `ao_frames.png` and the per-frame GPU time of the AO is reported.
 //!
-//! `cargo run --release --example ao_frames -- [FRAMES] [WIDTH] [HEIGHT]` (default 8 frames
-//! of 640x360).
+//! `cargo run --release --example ao_frames -- [FRAMES] [WIDTH] [HEIGHT] [STACK]` (default 8
+//! frames of 640x360; `STACK` is `private` or `workgroup`, where the occluder stacks live,
+//! default the device's, see [`AoParams::stack_memory`]).
 
 use glam::camera::rh::proj::directx;
 use glam::camera::rh::view::look_at_mat4;
@@ -15,7 +16,7 @@ use std::time::Instant;
 
 use linesweep::GpuContext;
 use linesweep::apps::ao::renderer::{AoRenderer, DepthEncoding, DepthInput};
-use linesweep::apps::ao::{AoParams, Camera, Falloff};
+use linesweep::apps::ao::{AoParams, Camera, Falloff, StackMemory};
 use linesweep::io::{Raster, WriteOptions, write_raster};
 use linesweep::wgpu;
 use linesweep::wgpu::util::DeviceExt;
@@ -204,23 +205,26 @@ pub(crate) struct Frames {
 }
 
 /// Renders `frames` frames of `width x height` on the application's device `ctx` and applies
-/// AO to each with one prepared [`AoRenderer`].
+/// AO to each with one prepared [`AoRenderer`], its stacks in `stack_memory` (`None`: the
+/// device's default).
 pub(crate) fn run_frames(
     ctx: &GpuContext,
     frames: u32,
     width: u32,
     height: u32,
+    stack_memory: Option<StackMemory>,
 ) -> Result<Frames, Box<dyn std::error::Error>> {
     let scene = SceneRenderer::new(&ctx.device, width, height);
     let params = AoParams {
         directions: 16,
         camera: Camera::Ortho { pixel_size: (VIEW_WIDTH / width as f32) as f64 },
         falloff: Falloff { radius_sq: Some(1.0), cutoff: 0.01 },
+        stack_memory,
         ..Default::default()
     };
     let mut renderer = AoRenderer::new(ctx, width, height, &params, NEAR, 1)?;
     let mut gpu_ms = Vec::new();
-    let cpu_device = ctx.summary.device_type == "Cpu";
+    let cpu_device = ctx.summary.is_cpu();
     for frame in 0..frames {
         renderer.set_seed(ctx, params.seed.wrapping_add(frame as u64))?;
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
@@ -251,9 +255,15 @@ pub(crate) fn run_frames(
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arg = |i: usize, default: u32| std::env::args().nth(i).map_or(Ok(default), |a| a.parse());
     let (frames, width, height) = (arg(1, 8)?, arg(2, 640)?, arg(3, 360)?);
+    let stack_memory = match std::env::args().nth(4).as_deref() {
+        None => None,
+        Some("private") => Some(StackMemory::Private),
+        Some("workgroup") => Some(StackMemory::Workgroup),
+        Some(other) => return Err(format!("STACK is private or workgroup, not {other:?}").into()),
+    };
     let (device, queue, info) = open_app_device()?;
     let ctx = GpuContext::from_device(device, queue, &info);
-    let Frames { renderer, gpu_ms, timing } = run_frames(&ctx, frames, width, height)?;
+    let Frames { renderer, gpu_ms, timing } = run_frames(&ctx, frames, width, height, stack_memory)?;
     let ao = renderer.read_output(&ctx)?;
     write_raster("ao_frames.png", &Raster::new(width, height, 1, ao)?, &WriteOptions::default())?;
     if let Some(first) = gpu_ms.first() {

@@ -65,7 +65,7 @@ fn ao_frames_example_equals_the_cli_path_on_the_same_depth() {
     }
     let (device, queue, info) = ao_frames::open_app_device().unwrap();
     let ctx = linesweep::GpuContext::from_device(device, queue, &info);
-    let frames = ao_frames::run_frames(&ctx, 3, 96, 64).unwrap();
+    let frames = ao_frames::run_frames(&ctx, 3, 96, 64, None).unwrap();
     let renderer = &frames.renderer;
     let ao = renderer.read_output(&ctx).unwrap();
     let depth = renderer.read_depth(&ctx).unwrap();

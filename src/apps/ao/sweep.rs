@@ -106,8 +106,9 @@ pub enum StackMemory {
     /// The entries in workgroup memory, for workgroups of [`WORKGROUP_STACK_LANES`] threads,
     /// slot-major (slot s of lane l at `s * WORKGROUP_SIZE + l`); their slope bounds stay in
     /// the state. llvmpipe compiles this kernel in seconds where the function-scope entries of
-    /// a 256-entry stack take it over a minute, and runs it as fast; a GPU's workgroup memory
-    /// holds too few such stacks.
+    /// a 256-entry stack take it over a minute. It runs shallow stacks (the built-in scene) as
+    /// fast or faster, but deep ones (a slope in the height field, as in `examples/ao_frames.rs`)
+    /// 2-3x slower. A GPU's workgroup memory holds too few such stacks.
     Workgroup,
 }
 
