@@ -3,14 +3,17 @@
 //! without interpolation onto exact lines; on GPUs also whole rays against ray segments), the
 //! brute-force march (every 1-pixel step out to the reach) and the HBAO-style fixed-step
 //! sampler (the usual screen-space method) on the built-in scene, each timed by GPU
-//! timestamps (fastest and median of [`AoBenchConfig::runs`] after one untimed run) and compared by RMSE with the brute-force
-//! `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on the same device.
+//! timestamps (fastest and median of [`AoBenchConfig::runs`] after one untimed run; on GPUs
+//! the sweep rows' runs are steady-state frames, see [`AoBenchRow::gpu_ms`]) and compared by
+//! RMSE with the brute-force `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on
+//! the same device.
 
 use serde::Serialize;
 
 use super::brute::{BruteOutput, FixedStepSampler, brute, fixed_step, uniform_azimuths};
+use super::frame_timing::time_frames;
 use super::scene::builtin_scene;
-use super::{AoAccumulation, AoError, AoParams, AoPattern, Estimator, sweep};
+use super::{AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, sweep};
 use crate::context::GpuContext;
 
 /// What to measure.
@@ -63,9 +66,10 @@ pub struct AoBenchRow {
     /// Whether occluders were interpolated onto exact lines (the sweep) or the depth sampled
     /// bilinearly (the marches); false: pixel-centre depths.
     pub interpolate: bool,
-    /// Fastest GPU time of the runs (sweep + gather + finish, or the march), ms; wall time
-    /// without timestamps. The fastest, since an H100 between short runs read up to 3x slower
-    /// in some runs of a long bench than the same kernel in a fresh process.
+    /// Fastest GPU time of the runs, ms. On GPUs a sweep row's runs are frames of one
+    /// prepared [`super::renderer::AoRenderer`] (depth copy, sweep, gather and finish) after
+    /// [`WARM_UP_MS`] of untimed frames, and a march row's runs are one-shot marches; on CPU
+    /// devices every row's runs are one-shot, by the wall clock.
     pub gpu_ms: f64,
     /// Median GPU time of the runs, ms.
     pub gpu_ms_median: f64,
@@ -94,6 +98,28 @@ pub struct AoBenchReport {
     pub config: AoBenchConfig,
     /// The rows, in measuring order.
     pub rows: Vec<AoBenchRow>,
+}
+
+/// GPU time of the untimed frames that run back to back before a sweep row's timed ones, ms.
+/// The H100's and H200's clock governors lower the SM clock after a few seconds of the
+/// bench's bursty work (each one-shot sweep keeps the GPU busy a few percent of its wall
+/// time): an H200 went from 1980 to 615-795 MHz within one bench process, and the rows timed
+/// then read 2-3x slower than from a fresh process. Sustained frames bring the clock back.
+pub const WARM_UP_MS: f64 = 200.0;
+
+/// Steady-state times of `runs` frames of one prepared renderer ([`time_frames`]) applying
+/// `p` to `depth`, after enough untimed frames to take about [`WARM_UP_MS`] (at `first_ms`
+/// per frame, the one-shot sweep's time; at most 500 frames).
+fn steady_times(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    p: &AoParams,
+    first_ms: f64,
+    runs: usize,
+) -> Result<Vec<f64>, AoError> {
+    let warm = (WARM_UP_MS / first_ms.max(0.01)).ceil().clamp(1.0, 500.0) as usize;
+    let frames = time_frames(ctx, depth, p, warm + runs)?;
+    Ok(frames.frames_ms[warm..].to_vec())
 }
 
 /// The fastest and the median of `v` (not empty).
@@ -157,18 +183,24 @@ pub fn run_ao_bench(
                         interpolate,
                         ..base.clone()
                     };
-                    let mut times = Vec::new();
-                    let mut ao = Vec::new();
-                    let mut segments = 0;
-                    // The first run compiles the pipeline (lavapipe compiles at first dispatch).
-                    sweep(ctx, &depth, &p)?;
-                    for _ in 0..config.runs {
-                        let out = sweep(ctx, &depth, &p)?;
-                        times.push(out.report.gpu_ms.unwrap_or(out.report.wall_ms));
-                        segments = out.report.segment_steps;
-                        ao = out.ao;
-                    }
-                    let (rmse, max_error) = errors(&ao, &reference);
+                    // The first run compiles the pipeline (lavapipe compiles at first dispatch)
+                    // and gives the output compared with the reference.
+                    let first = sweep(ctx, &depth, &p)?;
+                    let segments = first.report.segment_steps;
+                    let times = match first.report.gpu_ms {
+                        Some(first_ms) if gpu => {
+                            // The frames sweep the segments the one-shot sweep settled on.
+                            let framed = AoParams { segment_steps: Some(segments), ..p.clone() };
+                            steady_times(ctx, &depth, &framed, first_ms, config.runs)?
+                        }
+                        _ => (0..config.runs)
+                            .map(|_| {
+                                sweep(ctx, &depth, &p)
+                                    .map(|out| out.report.gpu_ms.unwrap_or(out.report.wall_ms))
+                            })
+                            .collect::<Result<_, _>>()?,
+                    };
+                    let (rmse, max_error) = errors(&first.ao, &reference);
                     let (gpu_ms, gpu_ms_median) = fastest_and_median(times);
                     record(AoBenchRow {
                         size: size.clone(),
