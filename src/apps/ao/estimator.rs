@@ -164,9 +164,7 @@ impl Camera {
         match self {
             Camera::Ortho { pixel_size } => pixel_size,
             Camera::Pinhole { .. } => {
-                let nearest =
-                    depth.iter().copied().filter(|&z| depth_valid(z, invalid_below)).reduce(f32::min);
-                nearest.map_or(1.0, |z| self.pixel_size_at(z) as f64)
+                nearest_depth(depth, invalid_below).map_or(1.0, |z| self.pixel_size_at(z) as f64)
             }
         }
     }
@@ -190,6 +188,11 @@ pub fn distance_f32(steps: u32, step_length: f64, pixel_size: f64) -> f32 {
 /// Whether a depth value is geometry: finite and not below `invalid_below`.
 pub fn depth_valid(z: f32, invalid_below: f32) -> bool {
     z.is_finite() && z >= invalid_below
+}
+
+/// The smallest depth of `depth` that is geometry ([`depth_valid`]), `None` if none is.
+pub fn nearest_depth(depth: &[f32], invalid_below: f32) -> Option<f32> {
+    depth.iter().copied().filter(|&z| depth_valid(z, invalid_below)).reduce(f32::min)
 }
 
 /// `clamp(1 - total / k, 0, 1)`.

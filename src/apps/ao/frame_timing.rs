@@ -9,6 +9,7 @@ use std::time::Instant;
 use serde::Serialize;
 use wgpu::util::DeviceExt;
 
+use super::estimator::nearest_depth;
 use super::renderer::{AoRenderer, DepthInput};
 use super::{AoError, AoParams, DepthMap};
 use crate::context::GpuContext;
@@ -41,9 +42,9 @@ pub fn time_frames(
     if frames == 0 {
         return Err(AoError::Input("at least one frame must be timed".into()));
     }
-    let near =
-        depth.depth.iter().copied().filter(|z| z.is_finite() && *z > 0.0).fold(f32::INFINITY, f32::min);
-    let near = if near.is_finite() { near } else { 1.0 };
+    // The renderer reads `near` under the pinhole camera only, whose depths are positive; the
+    // orthographic camera's may be anything, and 1 stands in for them.
+    let near = nearest_depth(&depth.depth, params.no_geometry_below()).filter(|&z| z > 0.0).unwrap_or(1.0);
     let renderer = AoRenderer::new(ctx, depth.width, depth.height, params, near, 1)?;
     let input = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("AO timed frames' depth"),
