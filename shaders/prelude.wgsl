@@ -375,7 +375,7 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         end = min(end, u32(stop));
     }
     var state: CondenserState;
-    condenser_init(&state, RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[p].direction, lane));
+    condenser_init(&state, RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[p].direction, lane, thread));
     if (CONDENSER_SCANS) {
         for (var j = first; j < end; j++) {
             condenser_scan(&state, walk_sample(&walk, j));

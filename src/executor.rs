@@ -4,7 +4,7 @@
 use std::ops::Range;
 use std::time::Instant;
 
-use linesweep_core::pattern::{PatternGeometry, SweepPattern};
+use linesweep_core::pattern::{PatternGeometry, RayRecord, SweepPattern};
 use linesweep_core::plan::{Batch, SweepPlan};
 use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::{KIND_SNAP, KIND_UNIFORM, part_record};
@@ -224,23 +224,39 @@ fn segments_of(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec
     batch
         .parts
         .iter()
-        .map(|part| {
-            let rays = &patterns[part.direction].rays()[part.rays.clone()];
-            let origin = rays.iter().map(|r| r.first_step as i64).min().unwrap_or(0);
-            let end = rays.iter().map(|r| r.first_step as i64 + r.steps as i64).max().unwrap_or(origin);
-            let per_ray = match steps {
-                0 => 1,
-                _ => ((end - origin) as u64).div_ceil(steps as u64).max(1),
-            };
-            Segments { origin, per_ray }
-        })
+        .map(|part| segments_over(&patterns[part.direction].rays()[part.rays.clone()], steps))
         .collect()
+}
+
+/// The [`Segments`] of a part of `rays` cut into segments of `steps` ray steps (0: whole rays).
+fn segments_over(rays: &[RayRecord], steps: u32) -> Segments {
+    let origin = rays.iter().map(|r| r.first_step as i64).min().unwrap_or(0);
+    let end = rays.iter().map(|r| r.first_step as i64 + r.steps as i64).max().unwrap_or(origin);
+    let per_ray = match steps {
+        0 => 1,
+        _ => ((end - origin) as u64).div_ceil(steps as u64).max(1),
+    };
+    Segments { origin, per_ray }
+}
+
+/// At least as many threads as any batch's sweep dispatch over `patterns` has with segments of
+/// `segment_steps` ray steps (0: whole rays): the dispatch of all of them in one batch, each
+/// direction one part (a part of fewer rays spans no more steps).
+pub(crate) fn dispatch_threads_bound(patterns: &[SweepPattern], segment_steps: u32) -> u64 {
+    patterns.iter().map(|p| p.rays().len() as u64 * segments_over(p.rays(), segment_steps).per_ray).sum()
 }
 
 /// Threads of the sweep dispatch of `batch`.
 pub(crate) fn sweep_threads(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> u64 {
     let segments = segments_of(kernel, patterns, batch);
     batch.parts.iter().zip(segments).map(|(p, s)| (p.rays.end - p.rays.start) as u64 * s.per_ray).sum()
+}
+
+/// Bytes of each of `kernel`'s thread-scratch arrays ([`Kernel::thread_scratch`]) for the
+/// largest dispatch of `plan`.
+pub(crate) fn thread_scratch_bytes(kernel: &Kernel, patterns: &[SweepPattern], plan: &SweepPlan) -> Vec<u64> {
+    let threads = plan.batches.iter().map(|b| sweep_threads(kernel, patterns, b)).max().unwrap_or(0);
+    kernel.thread_scratch.iter().map(|a| threads * a.bytes_per_thread()).collect()
 }
 
 /// Bytes of the batch's part records, ray records and lattice tables.
@@ -477,7 +493,11 @@ fn split_input<'a>(bytes: &'a [u8], binding: &Binding) -> Vec<&'a [u8]> {
 }
 
 /// Uploads the job's inputs to `ctx` and builds the run's pipelines and buffers there.
-pub(crate) fn core_for(ctx: &GpuContext, kernel: &Kernel, job: &SweepJob<'_>) -> SweepCore {
+pub(crate) fn core_for(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    job: &SweepJob<'_>,
+) -> Result<SweepCore, RuntimeError> {
     let inputs: Vec<BindingInput> = job.inputs.iter().map(|b| BindingInput::Bytes(b)).collect();
     core_with(ctx, kernel, &job.shape(), &inputs)
 }
@@ -488,7 +508,7 @@ fn core_with(
     kernel: &Kernel,
     shape: &SweepShape<'_>,
     inputs: &[BindingInput<'_>],
-) -> SweepCore {
+) -> Result<SweepCore, RuntimeError> {
     let user_buffers: Vec<wgpu::Buffer> = inputs
         .iter()
         .zip(&kernel.user_bindings)
@@ -509,7 +529,7 @@ fn execute(
     inputs: &[BindingInput<'_>],
     start: Instant,
 ) -> Result<RunOutput, RuntimeError> {
-    let core = core_with(ctx, kernel, shape, inputs);
+    let core = core_with(ctx, kernel, shape, inputs)?;
     let mut batches = Vec::new();
     let mut finish_ms = None;
     let mut wall_timed = false;

@@ -11,11 +11,11 @@ use linesweep_core::pattern::SweepPattern;
 use linesweep_core::plan::SweepPlan;
 use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::sweep_params;
-use linesweep_wgsl::{Access, Kernel, LOOP_CUT_BINDING, Mode, StructWriter};
+use linesweep_wgsl::{Access, Kernel, LOOP_CUT_BINDING, Mode, StructWriter, THREAD_SCRATCH_BINDING};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::executor::{batch_tables, sweep_threads, to_u32, validate_shape};
+use crate::executor::{batch_tables, sweep_threads, thread_scratch_bytes, to_u32, validate_shape};
 use crate::gpu::{Timer, dispatch_size, read_back, scoped, storage_buffer, storage_entry, zeroed_buffer};
 
 /// What a sweep runs over: the grid of output cells, one pattern per direction and the plan.
@@ -58,6 +58,9 @@ impl SweepPipelines {
         let frame_entries: Vec<_> = (0..frame_bindings)
             .map(|b| storage_entry(b, b < 4))
             .chain(kernel.options.loop_probe.then(|| storage_entry(LOOP_CUT_BINDING, false)))
+            .chain(
+                (THREAD_SCRATCH_BINDING..).take(kernel.thread_scratch.len()).map(|b| storage_entry(b, false)),
+            )
             .collect();
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("linesweep frame"),
@@ -114,6 +117,9 @@ pub(crate) struct RunBuffers {
     /// The word a loop-probing kernel sets where a thread reached the device's loop limit
     /// ([`linesweep_wgsl::KernelOptions::loop_probe`]); `None` for other kernels.
     pub(crate) loop_cut: Option<wgpu::Buffer>,
+    /// The condenser's thread-scratch arrays ([`Kernel::thread_scratch`]), each sized for the
+    /// largest batch's dispatch.
+    thread_scratch: Vec<wgpu::Buffer>,
 }
 
 /// What the batches of one run share: pipelines, buffers, the user bind group and the cell
@@ -203,14 +209,24 @@ fn directions_swept(plan: &SweepPlan) -> Vec<u32> {
 
 impl SweepCore {
     /// Allocates the run's buffers and binds `user_buffers` (the kernel's user bindings, one
-    /// buffer per binding buffer, in order).
+    /// buffer per binding buffer, in order). Fails where a thread-scratch array of the largest
+    /// batch's dispatch exceeds one binding of the device.
     pub(crate) fn new(
         ctx: &GpuContext,
         kernel: &Kernel,
         pipelines: Arc<SweepPipelines>,
         shape: &SweepShape<'_>,
         user_buffers: &[&wgpu::Buffer],
-    ) -> Self {
+    ) -> Result<Self, RuntimeError> {
+        let scratch_sizes = thread_scratch_bytes(kernel, shape.patterns, shape.plan);
+        let limit = ctx.plan_limits().max_binding_bytes;
+        if let Some((a, bytes)) = kernel.thread_scratch.iter().zip(&scratch_sizes).find(|(_, b)| **b > limit)
+        {
+            return Err(RuntimeError::Input(format!(
+                "the thread-scratch array {} needs {bytes} bytes for the sweep's threads, more than the {limit} of one binding on {}",
+                a.name, ctx.summary.name
+            )));
+        }
         let device = &ctx.device;
         let cells = shape.grid.len() as u64;
         let user_entries: Vec<wgpu::BindGroupEntry> = user_buffers
@@ -229,6 +245,7 @@ impl SweepCore {
             acc_state: zeroed_buffer(ctx, "accumulator state", cells * kernel.state_bytes),
             output: zeroed_buffer(ctx, "output", cells * kernel.output_bytes),
             loop_cut: kernel.options.loop_probe.then(|| zeroed_buffer(ctx, "loop cut", 4)),
+            thread_scratch: scratch_sizes.iter().map(|&b| zeroed_buffer(ctx, "thread scratch", b)).collect(),
         };
         let direct = kernel.mode == Mode::Direct;
         let chunks = if direct {
@@ -238,7 +255,7 @@ impl SweepCore {
             let limit = ctx.plan_limits().max_binding_bytes.min(shape.plan.limits.max_binding_bytes);
             cell_chunks(cells, kernel.state_bytes.max(kernel.output_bytes), limit, align)
         };
-        Self {
+        Ok(Self {
             pipelines,
             buffers,
             chunks,
@@ -247,7 +264,7 @@ impl SweepCore {
             state_bytes: kernel.state_bytes,
             output_bytes: kernel.output_bytes,
             direct,
-        }
+        })
     }
 
     /// Uploads batch `index`'s tables and builds its bind groups; `first` marks the first
@@ -325,6 +342,11 @@ impl SweepCore {
             entries
                 .push(wgpu::BindGroupEntry { binding: LOOP_CUT_BINDING, resource: cut.as_entire_binding() });
         }
+        entries.extend(
+            (THREAD_SCRATCH_BINDING..)
+                .zip(&b.thread_scratch)
+                .map(|(binding, s)| wgpu::BindGroupEntry { binding, resource: s.as_entire_binding() }),
+        );
         ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("linesweep frame"),
             layout: &self.pipelines.frame_layout,
@@ -487,7 +509,7 @@ impl PreparedSweep {
             )));
         }
         scoped(ctx, || {
-            let core = SweepCore::new(ctx, kernel, pipelines, shape, user_buffers);
+            let core = SweepCore::new(ctx, kernel, pipelines, shape, user_buffers)?;
             let swept = directions_swept(shape.plan);
             let batches = (0..shape.plan.batches.len())
                 .map(|i| core.batch(ctx, kernel, shape, (i, i == 0), swept[i]))

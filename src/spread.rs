@@ -120,7 +120,7 @@ fn spread(
     let mut pending = Vec::new();
     let mut last_of_first = None;
     for (device, (ctx, share)) in contexts.iter().zip(&shares).enumerate() {
-        let core = core_for(ctx, kernel, job);
+        let core = core_for(ctx, kernel, job)?;
         for (k, &index) in share.iter().enumerate() {
             let resources = core.batch(ctx, kernel, &shape, (index, k == 0), total)?;
             let gathers = core.passes(false).gathers;

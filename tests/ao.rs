@@ -427,34 +427,47 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
 }
 
 /// CPU devices keep the stack entries in workgroup memory where 8 lanes' stacks fit (a
-/// 256-entry stack just fits lavapipe's 32 KiB), GPUs in the threads' own memory; a workgroup
-/// stack asked for that does not fit is an error, not a failed pipeline.
+/// 256-entry stack just fits lavapipe's 32 KiB), GPUs in storage buffers where the entries of
+/// every thread fit one binding and the budget, else in the threads' own memory; a workgroup or
+/// storage stack asked for that does not fit is an error, not a failed pipeline.
 #[test]
 fn stack_memory_follows_the_device() {
     let (gpu, cpu) = (adapter("DiscreteGpu", None), adapter("Cpu", None));
     let auto = AoParams::default();
-    assert_eq!(auto.stack_memory_on(&cpu, 256).unwrap(), StackMemory::Workgroup);
-    assert_eq!(auto.stack_memory_on(&cpu, 512).unwrap(), StackMemory::Private);
-    assert_eq!(auto.stack_memory_on(&gpu, 256).unwrap(), StackMemory::Private);
+    // 1920x1080 with 16 directions: 118,504 threads, 607 MB of stacks.
+    let threads = 118_504;
+    assert_eq!(auto.stack_memory_on(&cpu, 256, threads).unwrap(), StackMemory::Workgroup);
+    assert_eq!(auto.stack_memory_on(&cpu, 512, threads).unwrap(), StackMemory::Private);
+    assert_eq!(auto.stack_memory_on(&gpu, 256, threads).unwrap(), StackMemory::Storage);
+    // Over the 1 GiB budget (64 directions) and over the test adapter's 1 GiB binding.
+    assert_eq!(auto.stack_memory_on(&gpu, 256, 4 * threads).unwrap(), StackMemory::Private);
+    assert_eq!(StackMemory::storage_bytes(256, threads), 606_740_480);
+    let few_buffers = linesweep::AdapterSummary { max_storage_buffers_per_shader_stage: 8, ..gpu.clone() };
+    assert_eq!(auto.stack_memory_on(&few_buffers, 256, threads).unwrap(), StackMemory::Private);
     let private = AoParams { stack_memory: Some(StackMemory::Private), ..AoParams::default() };
-    assert_eq!(private.stack_memory_on(&cpu, 256).unwrap(), StackMemory::Private);
+    assert_eq!(private.stack_memory_on(&cpu, 256, threads).unwrap(), StackMemory::Private);
     let workgroup = AoParams { stack_memory: Some(StackMemory::Workgroup), ..AoParams::default() };
-    assert_eq!(workgroup.stack_memory_on(&gpu, 64).unwrap(), StackMemory::Workgroup);
-    let err = workgroup.stack_memory_on(&cpu, 512).unwrap_err().to_string();
+    assert_eq!(workgroup.stack_memory_on(&gpu, 64, threads).unwrap(), StackMemory::Workgroup);
+    let err = workgroup.stack_memory_on(&cpu, 512, threads).unwrap_err().to_string();
     assert!(err.contains("65536 bytes") && err.contains("32768"), "{err}");
+    let storage = AoParams { stack_memory: Some(StackMemory::Storage), ..AoParams::default() };
+    assert_eq!(storage.stack_memory_on(&cpu, 256, threads).unwrap(), StackMemory::Storage);
+    assert_eq!(storage.stack_memory_on(&gpu, 256, 2 * threads).unwrap(), StackMemory::Storage);
+    let err = storage.stack_memory_on(&gpu, 512, 2 * threads).unwrap_err().to_string();
+    assert!(err.contains("1941569536 bytes") && err.contains("1073741824"), "{err}");
 }
 
-/// Where the stack entries live changes no result: with either memory the GPU equals the CPU
+/// Where the stack entries live changes no result: with each memory the GPU equals the CPU
 /// twin with the default 256-entry stack (both estimators, both accumulations, NaN holes) and
-/// with an 8-entry stack that fills and compacts. The private stack is the GPUs' kernel,
-/// which lavapipe runs only here (and compiles for over a minute per kernel).
+/// with an 8-entry stack that fills and compacts. The storage and private stacks are the GPUs'
+/// kernels, which lavapipe runs only here (it compiles the private one for over a minute).
 #[test]
 fn the_stack_memory_changes_no_result() {
     let Some(ctx) = common::gpu() else { return };
     let mut scene = builtin_scene(90, 70);
     scene.depth[20 * 90 + 33] = f32::NAN;
     let bowl = bowl_with_a_box();
-    for memory in [StackMemory::Private, StackMemory::Workgroup] {
+    for memory in [StackMemory::Private, StackMemory::Workgroup, StackMemory::Storage] {
         for (depth, estimator, accumulation, capacity) in [
             (&scene, Estimator::Integral, AoAccumulation::Direct, None),
             (&scene, Estimator::Largest, AoAccumulation::TwoPass, None),

@@ -4,7 +4,10 @@ use linesweep::core::CellGrid;
 use linesweep::demos::running_max::{MaxOverDirections, RunningMax};
 use linesweep::demos::sample_count::SampleCount;
 use linesweep::wgsl::kernel::{self, KernelOptions};
-use linesweep::wgsl::{AtomicAddF32, AtomicAddU32, CodegenError, Condenser, RayMemory, StructDef, WgslType};
+use linesweep::wgsl::{
+    AtomicAddF32, AtomicAddU32, CodegenError, Condenser, RayMemory, StructDef, THREAD_SCRATCH_BINDING,
+    ThreadScratch, WgslType,
+};
 
 fn running_max_source(dims: Vec<u32>) -> String {
     let grid = CellGrid::new(dims).unwrap();
@@ -176,6 +179,60 @@ fn a_bounded_memory_may_align_its_warm_up() {
         let err = kernel::two_pass(segmented(), &Remembering(bad), &MaxOverDirections).unwrap_err();
         assert!(matches!(&err, CodegenError::Options(m) if m.contains("Remembering")), "{err}");
     }
+}
+
+/// A condenser that notes each sample's step in a thread-scratch array of `per_thread` slots
+/// (and keeps a second array it never reads).
+struct Scratching(u32);
+
+impl Condenser for Scratching {
+    fn name(&self) -> &str {
+        "Scratching"
+    }
+    fn state(&self) -> StructDef {
+        StructDef::new("S").field("thread", WgslType::U32)
+    }
+    fn sweep_data(&self) -> WgslType {
+        WgslType::F32
+    }
+    fn init(&self) -> String {
+        "(*state).thread = ray.thread;".into()
+    }
+    fn digest(&self) -> String {
+        "notes[scratch_index((*state).thread, sample.step % 4u)] = sample.step;".into()
+    }
+    fn emit(&self) -> String {
+        "return f32(notes[scratch_index((*state).thread, sample.step % 4u)]);".into()
+    }
+    fn thread_scratch(&self) -> Vec<ThreadScratch> {
+        vec![
+            ThreadScratch::new("notes", WgslType::U32, self.0),
+            ThreadScratch::new("unread", WgslType::VecF32(4), self.0),
+        ]
+    }
+}
+
+#[test]
+fn thread_scratch_arrays_are_bound_after_the_frame() {
+    let k = kernel::two_pass(KernelOptions::new(2), &Scratching(4), &MaxOverDirections).unwrap();
+    let b = THREAD_SCRATCH_BINDING;
+    assert!(
+        k.source.contains(&format!("@group(0) @binding({b}) var<storage, read_write> notes: array<u32>;"))
+    );
+    assert!(k.source.contains(&format!(
+        "@group(0) @binding({}) var<storage, read_write> unread: array<vec4<f32>>;",
+        b + 1
+    )));
+    assert!(k.source.contains("return k * params.thread_count + thread;"), "{}", k.source);
+    assert!(
+        k.source.contains("RayInfo(walk.ray.lattice_cell, walk.ray.steps, parts[p].direction, lane, thread)")
+    );
+    let bytes: Vec<u64> = k.thread_scratch.iter().map(|a| a.bytes_per_thread()).collect();
+    assert_eq!(bytes, [16, 64]);
+    let plain = kernel::two_pass(KernelOptions::new(2), &Broken(""), &MaxOverDirections).unwrap();
+    assert!(plain.thread_scratch.is_empty() && !plain.source.contains("fn scratch_index"));
+    let err = kernel::two_pass(KernelOptions::new(2), &Scratching(0), &MaxOverDirections).unwrap_err();
+    assert!(matches!(&err, CodegenError::Options(m) if m.contains("notes")), "{err}");
 }
 
 #[test]

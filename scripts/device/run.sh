@@ -122,6 +122,18 @@ walkb) # the walk's loop loading 2, 4 or 8 slots before visiting them, against H
     one wb_${E}_${D}_base2 X=1 -- --directions $D --estimator $E
   done; done
   mkdir -p $W/ir; (PSTATS_IR=$W/ir timeout 60 /tmp/b/pipeline-stats $W/k_integral_16.wgsl /tmp/wb_integral_16/walk4.wgsl) > $W/pstats_wb.txt 2>&1; cut -c1-300 $W/pstats_wb.txt | head -20 ;;
+zi) # what the stack arrays' zero-initialisation costs (naga gives every function variable a null initialiser): capacities that give the same results; then the trusted module, --nearest and 384-sample segments
+  for E in largest integral; do
+    one zi_${E}_base LS_DUMP_WGSL=$W/k_zi_$E.wgsl -- --estimator $E --stack-memory private; mkdir -p /tmp/zi_$E
+    python3 .device/variants.py $W/k_zi_$E.wgsl /tmp/zi_$E base cap64 cap128 cap512 > /dev/null
+  done
+  (timeout 40 /tmp/b/pipeline-stats /tmp/zi_largest/base.wgsl /tmp/zi_largest/cap128.wgsl /tmp/zi_largest/cap512.wgsl /tmp/zi_integral/base.wgsl) > $W/pstats_zi.txt 2>&1; cut -c1-700 $W/pstats_zi.txt | grep -v '^$' | head -24
+  for i in 1 2; do for E in largest integral; do for v in base cap64 cap128 cap512; do one zi_${E}_${v}_$i LS_WGSL_OVERRIDE=/tmp/zi_$E/$v.wgsl -- --estimator $E --stack-memory private; done; done; done
+  for E in largest integral; do one zi_${E}_trusted LS_TRUSTED=all -- --estimator $E --stack-memory private; one zi_${E}_nearest X=1 -- --estimator $E --nearest --stack-memory private; one zi_${E}_seg384 X=1 -- --estimator $E --segment 384 --stack-memory private; done ;;
+storage) # the stacks in storage buffers (the GPU default since they came) against the threads' own memory, both estimators, 16, 8, 32 and 64 directions, alternating
+  for D in 16 8 32 64; do for E in largest integral; do for i in 1 2 3; do
+    one st_${E}_${D}_storage_$i X=1 -- --estimator $E --directions $D --stack-memory storage; one st_${E}_${D}_private_$i X=1 -- --estimator $E --directions $D --stack-memory private
+  done; done; done ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)

@@ -455,6 +455,8 @@ variants = {
     "cap8": cap(8),
     "cap32": cap(32),
     "cap64": cap(64),
+    "cap128": cap(128),
+    "cap512": cap(512),
     "noinitcopy": noinitcopy,
     **{f"count_d{d}": count_direction(d) for d in range(16)},
     **{f"only_d{d}": only_direction(d) for d in range(16)},

@@ -14,7 +14,7 @@ use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
     AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
     StackMemory, directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu,
-    sweep_spread, sweep_uploaded, upload_depth,
+    sweep_spread, sweep_stack_memory, sweep_uploaded, upload_depth,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -83,9 +83,9 @@ pub(crate) struct AoArgs {
     /// falloff reach or the longest ray, whichever is shorter.
     #[arg(long)]
     stack: Option<u32>,
-    /// Where the GPU kernel keeps each ray's stack: the thread's own memory (GPUs), workgroup
-    /// memory (CPU devices such as lavapipe, which compile it in seconds rather than minutes),
-    /// or by device.
+    /// Where the GPU kernel keeps each ray's stack: the thread's own memory, workgroup memory
+    /// (CPU devices such as lavapipe, which compile it in seconds rather than minutes), storage
+    /// buffers of every thread's slots (GPUs, up to 1 GiB: no per-thread zeroing), or by device.
     #[arg(long, value_enum, default_value_t = StackMemoryArg::Auto)]
     stack_memory: StackMemoryArg,
     /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
@@ -181,6 +181,7 @@ enum AccumulationArg {
 enum StackMemoryArg {
     Private,
     Workgroup,
+    Storage,
     Auto,
 }
 
@@ -263,6 +264,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
         stack_memory: match args.stack_memory {
             StackMemoryArg::Private => Some(StackMemory::Private),
             StackMemoryArg::Workgroup => Some(StackMemory::Workgroup),
+            StackMemoryArg::Storage => Some(StackMemory::Storage),
             StackMemoryArg::Auto => None,
         },
         ..Default::default()
@@ -563,9 +565,8 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
     // The occluder stack the sweep ran with (its memory on the one device, where there was one).
     let stack = (args.method == MethodArg::Sweep).then(|| {
         let capacity = p.capacity(&depth);
-        let memory = ctx
-            .filter(|_| args.adapters.is_none())
-            .and_then(|c| p.stack_memory_on(&c.summary, capacity).ok());
+        let memory =
+            ctx.filter(|_| args.adapters.is_none()).and_then(|c| sweep_stack_memory(c, &depth, &p).ok());
         json!({ "capacity": capacity, "memory": memory })
     });
     Ok(json!({

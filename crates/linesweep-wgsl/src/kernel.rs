@@ -7,7 +7,7 @@ use crate::error::CodegenError;
 use crate::traits::WordSum;
 use crate::traits::{
     Access, Accumulator, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch, Parameter,
-    ParameterValue, RayMemory, format_f32,
+    ParameterValue, RayMemory, ThreadScratch, format_f32,
 };
 use crate::types::{StructDef, WgslType};
 use crate::unroll::unroll_axis_loops;
@@ -69,6 +69,10 @@ pub struct KernelOptions {
 /// The binding (in group 0) of the word a [`KernelOptions::loop_probe`] kernel sets where a
 /// thread reached the device's loop limit.
 pub const LOOP_CUT_BINDING: u32 = 7;
+
+/// The first binding (in group 0) of a condenser's [`ThreadScratch`] arrays, one binding each
+/// in declaration order.
+pub const THREAD_SCRATCH_BINDING: u32 = 8;
 
 impl KernelOptions {
     /// Options for dimension `dim` with the default workgroup size of 64.
@@ -135,6 +139,9 @@ pub struct Kernel {
     /// [`crate::Accumulator::combine`] or [`DirectStore::combine`]); `None`: they do not,
     /// and the kernel runs on one device only.
     pub combine: Option<WordSum>,
+    /// The condenser's per-thread arrays ([`crate::Condenser::thread_scratch`]), bound from
+    /// [`THREAD_SCRATCH_BINDING`] on: the runtime allocates each for every thread of a dispatch.
+    pub thread_scratch: Vec<ThreadScratch>,
 }
 
 #[derive(Debug, Clone)]
@@ -237,7 +244,7 @@ fn header(options: &KernelOptions) -> String {
          alias Vec = {vec};\n\
          alias IVec = {ivec};\n\
          struct Sample {{\n    position: Vec,\n    line_offset: Vec,\n    cell: u32,\n    step: u32,\n    direction: u32,\n    step_length: f32,\n    storage: u32,\n    part: u32,\n    kind: u32,\n    major: u32,\n}}\n\
-         struct RayInfo {{\n    lattice_cell: u32,\n    steps: u32,\n    direction: u32,\n    lane: u32,\n}}\n\
+         struct RayInfo {{\n    lattice_cell: u32,\n    steps: u32,\n    direction: u32,\n    lane: u32,\n    thread: u32,\n}}\n\
          struct RayRecord {{\n    lattice_cell: u32,\n    first_step: i32,\n    steps: u32,\n    offset: u32,\n}}\n\
          {part}{params}\
          @group(0) @binding(0) var<storage, read> params: SweepParams;\n\
@@ -343,6 +350,7 @@ fn function(asm: &mut Assembler, section: String, signature: &str, body: &str) {
 fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, all: &mut Vec<Binding>) {
     let who = format!("condenser {}", c.name());
     parameters_and_bindings(asm, &who, &c.parameters(), &c.bindings(), next, all);
+    asm.add_unless_empty(format!("{who}: thread scratch"), &thread_scratch(&c.thread_scratch()));
     let mut state = c.state();
     state.name = "CondenserState".into();
     if state.fields.is_empty() {
@@ -422,6 +430,41 @@ fn condenser_sections(asm: &mut Assembler, c: &dyn Condenser, next: &mut u32, al
     );
 }
 
+/// The storage buffers of a condenser's [`ThreadScratch`] arrays and `scratch_index` (nothing
+/// without arrays).
+fn thread_scratch(arrays: &[ThreadScratch]) -> String {
+    if arrays.is_empty() {
+        return String::new();
+    }
+    let mut code: String = arrays
+        .iter()
+        .zip(THREAD_SCRATCH_BINDING..)
+        .map(|(a, binding)| {
+            format!(
+                "@group(0) @binding({binding}) var<storage, read_write> {}: array<{}>;\n",
+                a.name, a.element
+            )
+        })
+        .collect();
+    code.push_str(
+        "// Element k of dispatch thread `thread` in a thread-scratch array: k-major, so that a warp's\n\
+         // lanes at one k touch neighbouring elements.\n\
+         fn scratch_index(thread: u32, k: u32) -> u32 {\n    return k * params.thread_count + thread;\n}\n",
+    );
+    code
+}
+
+fn check_scratch(c: &dyn Condenser) -> Result<(), CodegenError> {
+    match c.thread_scratch().iter().find(|a| a.per_thread == 0) {
+        Some(a) => Err(CodegenError::Options(format!(
+            "condenser {} declares the thread-scratch array {} with 0 elements per thread; it needs at least 1",
+            c.name(),
+            a.name
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn check_memory(c: &dyn Condenser) -> Result<(), CodegenError> {
     match c.memory() {
         RayMemory::Bounded { cells, .. } if !(cells.is_finite() && cells >= 0.0) => {
@@ -488,6 +531,7 @@ fn finish(
         float_atomics,
         direct_finish,
         combine: None,
+        thread_scratch: Vec::new(),
     })
 }
 
@@ -563,6 +607,7 @@ pub fn two_pass(
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
     check_memory(condenser)?;
+    check_scratch(condenser)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&accumulator.parameters())?;
     let mut asm = Assembler::default();
@@ -617,7 +662,7 @@ pub fn two_pass(
         crate::types::stride_of(&accumulator.output()) as u64,
     );
     let kernel = finish(asm, options, Mode::TwoPass, bindings, sizes, false, false)?;
-    Ok(Kernel { combine: accumulator.combine(), ..kernel })
+    Ok(Kernel { combine: accumulator.combine(), thread_scratch: condenser.thread_scratch(), ..kernel })
 }
 
 /// A direct-mode kernel: `sweep` hands each sample's sweep data to the store's atomics.
@@ -648,6 +693,7 @@ fn direct_kernel(
 ) -> Result<Kernel, CodegenError> {
     check_options(&options)?;
     check_memory(condenser)?;
+    check_scratch(condenser)?;
     check_parameters(&condenser.parameters())?;
     check_parameters(&store.parameters())?;
     if let Some(f) = finisher {
@@ -694,5 +740,5 @@ fn direct_kernel(
         None => (0, 0, words),
     };
     let kernel = finish(asm, options, Mode::Direct, bindings, sizes, float_atomics, finisher.is_some())?;
-    Ok(Kernel { combine: store.combine(), ..kernel })
+    Ok(Kernel { combine: store.combine(), thread_scratch: condenser.thread_scratch(), ..kernel })
 }

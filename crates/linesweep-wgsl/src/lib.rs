@@ -15,10 +15,10 @@ pub mod unroll;
 pub mod vector;
 
 pub use error::CodegenError;
-pub use kernel::{Kernel, KernelOptions, LOOP_CUT_BINDING, Mode};
+pub use kernel::{Kernel, KernelOptions, LOOP_CUT_BINDING, Mode, THREAD_SCRATCH_BINDING};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
     Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch,
-    Parameter, ParameterValue, RayMemory, SecondSweep, WordSum,
+    Parameter, ParameterValue, RayMemory, SecondSweep, ThreadScratch, WordSum,
 };
 pub use types::{StructDef, StructLayout, StructWriter, WgslType};

@@ -26,9 +26,11 @@
 //! `kind: u32` (`KIND_SNAP` or `KIND_UNIFORM`) and `major: u32` (the axis along which its ray
 //! advances most per step: SnapToGrid's one layer per step, Uniform's largest direction
 //! component).
-//! `RayInfo` has `lattice_cell: u32`, `steps: u32` (the ray's samples), `direction: u32` and
+//! `RayInfo` has `lattice_cell: u32`, `steps: u32` (the ray's samples), `direction: u32`,
 //! `lane: u32`, the thread's index in its workgroup (`0..WORKGROUP_SIZE`), for a condenser that
-//! keeps part of its state in workgroup memory.
+//! keeps part of its state in workgroup memory, and `thread: u32`, the thread's index in the
+//! dispatch (`0..params.thread_count`), for one that keeps part of it in a
+//! [`ThreadScratch`] array (element k of the thread at `scratch_index(thread, k)`).
 //! `Vec` is `vecN<f32>` for n in 2..=4, `f32` for n = 1 and `array<f32, n>` above 4.
 
 use crate::types::{StructDef, WgslType};
@@ -167,6 +169,36 @@ impl Binding {
     }
 }
 
+/// A per-thread array of a condenser's state in device memory: the storage buffer `name`
+/// (`array<element>`, group 0, bindings from [`crate::kernel::THREAD_SCRATCH_BINDING`] on, in
+/// declaration order) with `per_thread` elements for each thread of the dispatch, which the
+/// runtime allocates. Element k of thread t is `name[scratch_index(t, k)]`, at
+/// `k * params.thread_count + t`, so that a warp's lanes at one k touch neighbouring words.
+/// Unlike a function-scope array it is not zeroed at each thread's start (WGSL zeroes every
+/// variable, so a kilobyte-sized array in the state is that much memory written per thread
+/// before its first sample): the condenser must write an element before it reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThreadScratch {
+    /// WGSL identifier of the storage buffer.
+    pub name: String,
+    /// Element type (host-shareable).
+    pub element: WgslType,
+    /// Elements per thread.
+    pub per_thread: u32,
+}
+
+impl ThreadScratch {
+    /// The array `name` of `per_thread` `element`s per thread.
+    pub fn new(name: impl Into<String>, element: WgslType, per_thread: u32) -> Self {
+        Self { name: name.into(), element, per_thread }
+    }
+
+    /// Bytes per thread.
+    pub fn bytes_per_thread(&self) -> u64 {
+        crate::types::stride_of(&self.element) as u64 * self.per_thread as u64
+    }
+}
+
 /// What a ray remembers as it walks (thesis "information condensation").
 pub trait Condenser {
     /// Name used in error messages.
@@ -191,6 +223,10 @@ pub trait Condenser {
     }
     /// Dynamic inputs (bind group 1).
     fn bindings(&self) -> Vec<Binding> {
+        Vec::new()
+    }
+    /// Per-thread arrays of the state in device memory ([`ThreadScratch`]); none by default.
+    fn thread_scratch(&self) -> Vec<ThreadScratch> {
         Vec::new()
     }
     /// Extra WGSL functions the snippets call.

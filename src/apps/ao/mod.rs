@@ -47,7 +47,9 @@ pub use sweep::{StackMemory, WORKGROUP_STACK_LANES};
 
 use crate::context::{AdapterSummary, GpuContext};
 use crate::error::RuntimeError;
-use crate::executor::{BindingInput, RunReport, SweepJob, UploadedBinding, run, run_with, upload_binding};
+use crate::executor::{
+    BindingInput, RunReport, SweepJob, UploadedBinding, dispatch_threads_bound, run, run_with, upload_binding,
+};
 use crate::prepared::SweepShape;
 
 /// Largest occluder stack the kernels hold (entries per ray). On an NVIDIA H100 (driver
@@ -355,22 +357,46 @@ impl AoParams {
         self.column_plane.unwrap_or(!summary.is_cpu())
     }
 
-    /// Where the kernels on the adapter `summary` keep stacks of `capacity` entries: the memory
-    /// asked for; else workgroup memory on CPU devices (lavapipe, which compiles it in seconds
-    /// rather than minutes) whose workgroup storage holds [`WORKGROUP_STACK_LANES`] of them;
-    /// else the thread's own memory. A workgroup stack asked for that does not fit is an error.
-    pub fn stack_memory_on(&self, summary: &AdapterSummary, capacity: u32) -> Result<StackMemory, AoError> {
+    /// Where the kernels on the adapter `summary` keep stacks of `capacity` entries for a
+    /// dispatch of at most `threads` threads: the memory asked for; else workgroup memory on
+    /// CPU devices (lavapipe, which compiles it in seconds rather than minutes) whose
+    /// workgroup storage holds [`WORKGROUP_STACK_LANES`] of them; else storage buffers on GPUs
+    /// where each array fits one binding and both together [`STORAGE_STACK_BUDGET`]; else the
+    /// thread's own memory. A workgroup or storage stack asked for that does not fit is an
+    /// error.
+    pub fn stack_memory_on(
+        &self,
+        summary: &AdapterSummary,
+        capacity: u32,
+        threads: u64,
+    ) -> Result<StackMemory, AoError> {
         let (bytes, storage) =
             (StackMemory::workgroup_bytes(capacity), summary.max_compute_workgroup_storage_size);
         let fits = bytes <= storage as u64;
+        let binding = summary.max_storage_buffer_binding_size.min(summary.max_buffer_size);
+        let entries = StackMemory::storage_entry_bytes(capacity, threads);
+        let in_storage = entries <= binding;
         match self.stack_memory {
             Some(StackMemory::Workgroup) if !fits => Err(AoError::Input(format!(
                 "stacks of {capacity} entries in workgroup memory need {bytes} bytes per workgroup, \
                  more than the {storage} of {}",
                 summary.name
             ))),
+            Some(StackMemory::Storage) if !in_storage => Err(AoError::Input(format!(
+                "stacks of {capacity} entries in storage buffers need {entries} bytes for {threads} threads, \
+                 more than the {binding} of one binding on {}",
+                summary.name
+            ))),
             Some(memory) => Ok(memory),
             None if summary.is_cpu() && fits => Ok(StackMemory::Workgroup),
+            // 16 storage buffers per stage leave room for the kernel's others (at most 12).
+            None if !summary.is_cpu()
+                && summary.max_storage_buffers_per_shader_stage >= 16
+                && in_storage
+                && StackMemory::storage_bytes(capacity, threads) <= STORAGE_STACK_BUDGET =>
+            {
+                Ok(StackMemory::Storage)
+            }
             None => Ok(StackMemory::Private),
         }
     }
@@ -519,6 +545,22 @@ fn parts<'a>(
     )
 }
 
+/// Where [`sweep()`] on `ctx` keeps the occluder stacks of `params` over `depth`
+/// ([`AoParams::stack_memory_on`] for the sweep's dispatch).
+pub fn sweep_stack_memory(
+    ctx: &GpuContext,
+    depth: &DepthMap,
+    params: &AoParams,
+) -> Result<StackMemory, AoError> {
+    let (_, patterns) = patterns(depth, params)?;
+    Ok(DeviceLayout::on(ctx, params, depth, &patterns, params.capacity(depth))?.stack_memory)
+}
+
+/// The most device memory the stacks take in storage buffers ([`StackMemory::Storage`]) where
+/// the memory is not asked for: 1 GiB. A 1920x1080 sweep of 16 directions takes 607 MB; one of
+/// 64 directions would take 2.4 GB and keeps its stacks in the threads' own memory.
+pub const STORAGE_STACK_BUDGET: u64 = 1 << 30;
+
 /// How an AO kernel lays its data out on a device.
 #[derive(Debug, Clone, Copy)]
 struct DeviceLayout {
@@ -535,14 +577,34 @@ impl DeviceLayout {
     const CPU: Self =
         Self { max_binding_bytes: u64::MAX, column_plane: false, stack_memory: StackMemory::Private };
 
-    /// The layout on `ctx` of `params`' kernel with stacks of `capacity` entries.
-    fn on(ctx: &GpuContext, params: &AoParams, capacity: u32) -> Result<Self, AoError> {
+    /// The layout on `ctx` of `params`' kernel over `depth` and `patterns` with stacks of
+    /// `capacity` entries.
+    fn on(
+        ctx: &GpuContext,
+        params: &AoParams,
+        depth: &DepthMap,
+        patterns: &[SweepPattern],
+        capacity: u32,
+    ) -> Result<Self, AoError> {
+        let threads = dispatch_threads(&ctx.summary, params, depth, patterns);
         Ok(Self {
             max_binding_bytes: ctx.plan_limits().max_binding_bytes,
             column_plane: params.column_plane_on(&ctx.summary),
-            stack_memory: params.stack_memory_on(&ctx.summary, capacity)?,
+            stack_memory: params.stack_memory_on(&ctx.summary, capacity, threads)?,
         })
     }
+}
+
+/// At least as many threads as a sweep dispatch of `params` over `depth` and `patterns` has on
+/// the adapter `summary` (with the ray segments [`AoParams::segments_on`] picks).
+fn dispatch_threads(
+    summary: &AdapterSummary,
+    params: &AoParams,
+    depth: &DepthMap,
+    patterns: &[SweepPattern],
+) -> u64 {
+    let samples = patterns.iter().map(|p| p.samples()).sum();
+    dispatch_threads_bound(patterns, params.segments_on(summary, depth, samples))
 }
 
 /// The smallest power-of-two stack capacity (at least 2) that holds `samples` entries, at most
@@ -611,7 +673,7 @@ fn kernel_options(
         .with_segments(params.segments_on(&ctx.summary, depth, samples))
         .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
     match stack_memory {
-        StackMemory::Private => options,
+        StackMemory::Private | StackMemory::Storage => options,
         StackMemory::Workgroup => options.with_workgroup_size(WORKGROUP_STACK_LANES),
     }
 }
@@ -731,13 +793,18 @@ pub fn sweep_spread(
         ));
     }
     // One kernel runs on every device: its stacks stay in the threads' own memory unless every
-    // device picks workgroup memory.
+    // device picks the same memory.
     let capacity = params.capacity(depth);
-    let memories: Vec<StackMemory> =
-        contexts.iter().map(|c| params.stack_memory_on(&c.summary, capacity)).collect::<Result<_, _>>()?;
+    let (grid, patterns) = patterns(depth, params)?;
+    let memories: Vec<StackMemory> = contexts
+        .iter()
+        .map(|c| {
+            let threads = dispatch_threads(&c.summary, params, depth, &patterns);
+            params.stack_memory_on(&c.summary, capacity, threads)
+        })
+        .collect::<Result<_, _>>()?;
     let shared = if memories.iter().all(|&m| m == memories[0]) { memories[0] } else { StackMemory::Private };
     let params = &AoParams { stack_memory: Some(shared), ..params.clone() };
-    let (grid, patterns) = patterns(depth, params)?;
     let tangents = Tangents::for_patterns(depth, params, &patterns)?;
     let planes = planes_of(depth, params.column_plane_on(&first.summary));
     let inputs = condenser_inputs(&planes, tangents.as_ref());
@@ -764,7 +831,7 @@ fn sweep_kernel(
     tangents: Option<&Tangents>,
 ) -> Result<linesweep_wgsl::Kernel, AoError> {
     let capacity = params.capacity(depth);
-    let layout = DeviceLayout::on(ctx, params, capacity)?;
+    let layout = DeviceLayout::on(ctx, params, depth, patterns, capacity)?;
     let (condenser, accumulator) = parts(depth, params, patterns, tangents, capacity, layout);
     // The direct output holds a plane of f32 sums per depth plane (see `ObscuranceStore`).
     let planes = if condenser.column_plane { 2 } else { 1 };
@@ -834,7 +901,7 @@ pub fn directional_occlusion(
     let DirectionalSetup { params, grid, patterns, env, azimuths } =
         DirectionalSetup::new(depth, params, env, pre_averaged)?;
     let capacity = params.capacity(depth);
-    let layout = DeviceLayout::on(ctx, &params, capacity)?;
+    let layout = DeviceLayout::on(ctx, &params, depth, &patterns, capacity)?;
     let (condenser, _) = parts(depth, &params, &patterns, None, capacity, layout);
     let sky = SkyAccumulator {
         depth: &depth.depth,

@@ -67,7 +67,7 @@ use std::ops::Range;
 use linesweep_core::cpu::{CpuAccumulator, CpuCondenser, Sample};
 use linesweep_wgsl::{
     Accumulator, AtomicAddF32, Binding, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch, Parameter,
-    ParameterValue, RayMemory, SecondSweep, StructDef, WgslType, WordSum,
+    ParameterValue, RayMemory, SecondSweep, StructDef, ThreadScratch, WgslType, WordSum,
 };
 
 use super::estimator::{Camera, Estimator, Falloff, Walk, depth_valid, distance_f32, obscurance};
@@ -118,9 +118,18 @@ pub struct ObscuranceCondenser<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StackMemory {
-    /// In the thread's state, function-scope arrays: registers and the driver's local memory,
-    /// as GPUs want it.
+    /// In the thread's state, function-scope arrays: registers and the driver's local memory.
+    /// WGSL zeroes them at every thread's start (5 KiB for a 256-entry stack), which costs a
+    /// GPU that much memory traffic per thread before its first sample.
     Private,
+    /// The entries and their slope bounds in two storage buffers of every thread's
+    /// `capacity` slots ([`linesweep_wgsl::ThreadScratch`]: slot s of dispatch thread t at
+    /// `s * threads + t`, so that a warp's lanes at one slot touch neighbouring entries), which
+    /// no thread zeroes: only the slots a stack reaches are ever written. On an H100 at
+    /// 1920x1080 with 16 directions, 9% faster than [`StackMemory::Private`] for both
+    /// estimators (0.15-0.2 ms); the buffers take `20 * capacity` bytes per thread (607 MB
+    /// there).
+    Storage,
     /// The entries in workgroup memory, for workgroups of [`WORKGROUP_STACK_LANES`] threads,
     /// slot-major (slot s of lane l at `s * WORKGROUP_SIZE + l`); their slope bounds stay in
     /// the state. llvmpipe compiles this kernel in seconds where the function-scope entries of
@@ -137,6 +146,18 @@ pub enum StackMemory {
 pub const WORKGROUP_STACK_LANES: u32 = 8;
 
 impl StackMemory {
+    /// Bytes of the entries' storage buffer that [`StackMemory::Storage`] takes for stacks of
+    /// `capacity` entries and `threads` threads (16 per entry).
+    pub fn storage_entry_bytes(capacity: u32, threads: u64) -> u64 {
+        16 * capacity as u64 * threads
+    }
+
+    /// Bytes of device memory that [`StackMemory::Storage`] takes for stacks of `capacity`
+    /// entries and `threads` threads: the entries and their 4-byte slope bounds.
+    pub fn storage_bytes(capacity: u32, threads: u64) -> u64 {
+        20 * capacity as u64 * threads
+    }
+
     /// Bytes of workgroup memory that [`StackMemory::Workgroup`] takes for stacks of
     /// `capacity` entries (16 per entry and lane).
     pub fn workgroup_bytes(capacity: u32) -> u64 {
@@ -146,8 +167,8 @@ impl StackMemory {
     /// The WGSL of the workgroup's entries and the accessors `stack_slot(state, slot) ->
     /// StackEntry` and `stack_set(state, slot, entry)`, for stacks of `capacity` entries.
     fn wgsl(self, capacity: u32) -> String {
-        let (decl, entry) = match self {
-            StackMemory::Private => (String::new(), "(*state).entries[slot]"),
+        let (decl, entry, slope) = match self {
+            StackMemory::Private => (String::new(), "(*state).entries[slot]", "(*state).slope[slot]"),
             StackMemory::Workgroup => (
                 format!(
                     "// The stack entries of the workgroup's threads, slot-major: slot s of lane l at s * WORKGROUP_SIZE + l.\n\
@@ -156,16 +177,24 @@ impl StackMemory {
                     n = capacity * WORKGROUP_STACK_LANES
                 ),
                 "stack_entries[slot * WORKGROUP_SIZE + (*state).lane]",
+                "(*state).slope[slot]",
+            ),
+            // The thread-scratch arrays `stack_entries` and `stack_slopes` (declared by the
+            // generator).
+            StackMemory::Storage => (
+                String::new(),
+                "stack_entries[scratch_index((*state).thread, slot)]",
+                "stack_slopes[scratch_index((*state).thread, slot)]",
             ),
         };
         format!(
             "{decl}// Slot `slot` of the thread's stack array.\n\
              fn stack_slot(state: ptr<function, CondenserState>, slot: u32) -> StackEntry {{\n    \
-                 return StackEntry({entry}, (*state).slope[slot]);\n\
+                 return StackEntry({entry}, {slope});\n\
              }}\n\n\
              fn stack_set(state: ptr<function, CondenserState>, slot: u32, e: StackEntry) {{\n    \
                  {entry} = e.entry;\n    \
-                 (*state).slope[slot] = e.slope;\n\
+                 {slope} = e.slope;\n\
              }}\n"
         )
     }
@@ -727,6 +756,8 @@ impl Condenser for ObscuranceCondenser<'_> {
             StackMemory::Workgroup => StructDef::new("State")
                 .field("slope", WgslType::Array(Box::new(WgslType::F32), self.capacity))
                 .field("lane", WgslType::U32),
+            // The thread's index in the dispatch, its column of the thread-scratch arrays.
+            StackMemory::Storage => StructDef::new("State").field("thread", WgslType::U32),
         };
         let state = state
             .field("head", WgslType::VecU32(4))
@@ -757,6 +788,7 @@ impl Condenser for ObscuranceCondenser<'_> {
         let lane = match self.stack_memory {
             StackMemory::Private => "",
             StackMemory::Workgroup => "(*state).lane = ray.lane;\n",
+            StackMemory::Storage => "(*state).thread = ray.thread;\n",
         };
         let again = if self.tangents.is_some() { INIT_AGAIN } else { "" };
         format!("{lane}{again}")
@@ -801,6 +833,15 @@ impl Condenser for ObscuranceCondenser<'_> {
             bindings.push(Binding::read("normal_azimuth", "array<vec4<f32>>"));
         }
         bindings
+    }
+    fn thread_scratch(&self) -> Vec<ThreadScratch> {
+        match self.stack_memory {
+            StackMemory::Storage => vec![
+                ThreadScratch::new("stack_entries", WgslType::VecU32(4), self.capacity),
+                ThreadScratch::new("stack_slopes", WgslType::F32, self.capacity),
+            ],
+            StackMemory::Private | StackMemory::Workgroup => Vec::new(),
+        }
     }
     fn helpers(&self) -> String {
         format!(
@@ -1047,12 +1088,13 @@ impl CpuAccumulator for ObscuranceAccumulator<'_> {
 mod tests {
     use super::{StackMemory, depth_planes};
 
-    /// The stack's accessors in both memories (the rest of the AO kernel is validated by naga
-    /// whenever a test builds it, in either memory).
+    /// The stack's accessors in each memory (the rest of the AO kernel is validated by naga
+    /// whenever a test builds it, in each memory).
     #[test]
     fn stack_accessor_snapshots() {
         insta::assert_snapshot!("private_stack_accessors", StackMemory::Private.wgsl(256));
         insta::assert_snapshot!("workgroup_stack_accessors", StackMemory::Workgroup.wgsl(256));
+        insta::assert_snapshot!("storage_stack_accessors", StackMemory::Storage.wgsl(256));
     }
 
     #[test]
