@@ -131,7 +131,7 @@ zi) # what the stack arrays' zero-initialisation costs (naga gives every functio
   for i in 1 2; do for E in largest integral; do for v in base cap64 cap128 cap512; do one zi_${E}_${v}_$i LS_WGSL_OVERRIDE=/tmp/zi_$E/$v.wgsl -- --estimator $E --stack-memory private; done; done; done
   for E in largest integral; do one zi_${E}_trusted LS_TRUSTED=all -- --estimator $E --stack-memory private; one zi_${E}_nearest X=1 -- --estimator $E --nearest --stack-memory private; one zi_${E}_seg384 X=1 -- --estimator $E --segment 384 --stack-memory private; done ;;
 storage) # the stacks in storage buffers (the GPU default since they came) against the threads' own memory, both estimators, 16, 8, 32 and 64 directions, alternating
-  for D in 16 8 32 64; do for E in largest integral; do for i in 1 2 3; do
+  for D in 16 8 32 64; do for E in largest integral; do for i in 1 2; do
     one st_${E}_${D}_storage_$i X=1 -- --estimator $E --directions $D --stack-memory storage; one st_${E}_${D}_private_$i X=1 -- --estimator $E --directions $D --stack-memory private
   done; done; done ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
