@@ -126,9 +126,9 @@ pub enum StackMemory {
     /// `capacity` slots ([`linesweep_wgsl::ThreadScratch`]: slot s of dispatch thread t at
     /// `s * threads + t`, so that a warp's lanes at one slot touch neighbouring entries), which
     /// no thread zeroes: only the slots a stack reaches are ever written. On an H100 at
-    /// 1920x1080 with 16 directions, 9% faster than [`StackMemory::Private`] for both
-    /// estimators (0.15-0.2 ms); the buffers take `20 * capacity` bytes per thread (607 MB
-    /// there).
+    /// 1920x1080 with 16 directions `largest` takes 1.61 ms against 1.76 ms with
+    /// [`StackMemory::Private`], and at 1024x436 both estimators are 12-14% faster; the
+    /// buffers take `20 * capacity` bytes per thread (607 MB at 1080p).
     Storage,
     /// The entries in workgroup memory, for workgroups of [`WORKGROUP_STACK_LANES`] threads,
     /// slot-major (slot s of lane l at `s * WORKGROUP_SIZE + l`); their slope bounds stay in
