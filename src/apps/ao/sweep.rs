@@ -146,16 +146,26 @@ pub enum StackMemory {
 pub const WORKGROUP_STACK_LANES: u32 = 8;
 
 impl StackMemory {
+    /// The thread-scratch arrays of [`StackMemory::Storage`] for stacks of `capacity` entries:
+    /// the entries, then their slope bounds.
+    fn storage_arrays(capacity: u32) -> [ThreadScratch; 2] {
+        [
+            ThreadScratch::new("stack_entries", WgslType::VecU32(4), capacity),
+            ThreadScratch::new("stack_slopes", WgslType::F32, capacity),
+        ]
+    }
+
     /// Bytes of the entries' storage buffer that [`StackMemory::Storage`] takes for stacks of
     /// `capacity` entries and `threads` threads (16 per entry).
     pub fn storage_entry_bytes(capacity: u32, threads: u64) -> u64 {
-        16 * capacity as u64 * threads
+        let [entries, _] = Self::storage_arrays(capacity);
+        entries.bytes_per_thread() * threads
     }
 
     /// Bytes of device memory that [`StackMemory::Storage`] takes for stacks of `capacity`
     /// entries and `threads` threads: the entries and their 4-byte slope bounds.
     pub fn storage_bytes(capacity: u32, threads: u64) -> u64 {
-        20 * capacity as u64 * threads
+        Self::storage_arrays(capacity).iter().map(|a| a.bytes_per_thread() * threads).sum()
     }
 
     /// Bytes of workgroup memory that [`StackMemory::Workgroup`] takes for stacks of
@@ -836,10 +846,7 @@ impl Condenser for ObscuranceCondenser<'_> {
     }
     fn thread_scratch(&self) -> Vec<ThreadScratch> {
         match self.stack_memory {
-            StackMemory::Storage => vec![
-                ThreadScratch::new("stack_entries", WgslType::VecU32(4), self.capacity),
-                ThreadScratch::new("stack_slopes", WgslType::F32, self.capacity),
-            ],
+            StackMemory::Storage => StackMemory::storage_arrays(self.capacity).into(),
             StackMemory::Private | StackMemory::Workgroup => Vec::new(),
         }
     }
