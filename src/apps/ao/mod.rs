@@ -603,8 +603,19 @@ fn dispatch_threads(
     depth: &DepthMap,
     patterns: &[SweepPattern],
 ) -> u64 {
+    dispatch_threads_bound(patterns, segments_over(summary, params, depth, patterns))
+}
+
+/// The ray segments [`AoParams::segments_on`] picks on the adapter `summary` for `params` over
+/// `depth` and the samples of `patterns`.
+fn segments_over(
+    summary: &AdapterSummary,
+    params: &AoParams,
+    depth: &DepthMap,
+    patterns: &[SweepPattern],
+) -> u32 {
     let samples = patterns.iter().map(|p| p.samples()).sum();
-    dispatch_threads_bound(patterns, params.segments_on(summary, depth, samples))
+    params.segments_on(summary, depth, samples)
 }
 
 /// The smallest power-of-two stack capacity (at least 2) that holds `samples` entries, at most
@@ -668,9 +679,8 @@ fn kernel_options(
     patterns: &[SweepPattern],
     stack_memory: StackMemory,
 ) -> KernelOptions {
-    let samples = patterns.iter().map(|p| p.samples()).sum();
     let options = KernelOptions::new(2)
-        .with_segments(params.segments_on(&ctx.summary, depth, samples))
+        .with_segments(segments_over(&ctx.summary, params, depth, patterns))
         .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
     match stack_memory {
         StackMemory::Private | StackMemory::Storage => options,
