@@ -348,7 +348,8 @@ fn loop_limit_reached() -> bool {
 // One thread per ray segment (the whole ray when SEGMENT_STEPS is 0): scan the segment if the
 // condenser scans, sweep it, and sweep again the part the condenser asks for if it has a
 // second sweep, then report a loop limit reached (`report_loop_cut`). Segment s of every ray
-// of a part covers the ray steps segment_origin + s * SEGMENT_STEPS onwards, and consecutive
+// of a part covers the part's segment_steps (at most SEGMENT_STEPS) ray steps from
+// segment_origin + s * segment_steps on, and consecutive
 // threads take consecutive rays of one segment, so that a warp's lanes walk neighbouring
 // parallel rays in step.
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -366,8 +367,9 @@ fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     var first = 0u;
     var end = walk.ray.steps;
     if (SEGMENT_STEPS > 0u) {
-        let start = parts[p].segment_origin + i32((local / ray_count) * SEGMENT_STEPS) - walk.ray.first_step;
-        let stop = start + i32(SEGMENT_STEPS);
+        let length = parts[p].segment_steps;
+        let start = parts[p].segment_origin + i32((local / ray_count) * length) - walk.ray.first_step;
+        let stop = start + i32(length);
         if (stop <= 0 || start >= i32(end)) {
             return;
         }

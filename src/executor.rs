@@ -208,13 +208,14 @@ fn to_i32(x: i64, what: &str) -> Result<i32, RuntimeError> {
 }
 
 /// How the rays of one part are cut into segments: every ray gets `per_ray` segments of
-/// `segment_steps` ray steps from step `origin` (the part's first ray step) on, so that the
+/// `length` ray steps from step `origin` (the part's first ray step) on, so that the
 /// segments of all its rays begin at the same steps; a segment a ray does not reach is an
 /// idle thread.
 #[derive(Debug, Clone, Copy)]
 struct Segments {
     origin: i64,
     per_ray: u64,
+    length: u32,
 }
 
 /// The [`Segments`] of each part of `batch`: one per ray without `segment_steps`, else as
@@ -228,15 +229,22 @@ fn segments_of(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec
         .collect()
 }
 
-/// The [`Segments`] of a part of `rays` cut into segments of `steps` ray steps (0: whole rays).
+/// The [`Segments`] of a part of `rays` cut into segments of at most `steps` ray steps (0:
+/// whole rays): as few as cover the steps from the first ray's start to the last one's end,
+/// of equal length (the span over their count, rounded up).
 fn segments_over(rays: &[RayRecord], steps: u32) -> Segments {
     let origin = rays.iter().map(|r| r.first_step as i64).min().unwrap_or(0);
     let end = rays.iter().map(|r| r.first_step as i64 + r.steps as i64).max().unwrap_or(origin);
-    let per_ray = match steps {
-        0 => 1,
-        _ => ((end - origin) as u64).div_ceil(steps as u64).max(1),
-    };
-    Segments { origin, per_ray }
+    let span = (end - origin) as u64;
+    match steps {
+        0 => Segments { origin, per_ray: 1, length: 0 },
+        _ => {
+            let per_ray = span.div_ceil(steps as u64).max(1);
+            // At most `steps`, so it fits a u32.
+            let length = span.div_ceil(per_ray).max(1) as u32;
+            Segments { origin, per_ray, length }
+        }
+    }
 }
 
 /// At least as many threads as any batch's sweep dispatch over `patterns` has with segments of
@@ -290,6 +298,7 @@ pub(crate) fn batch_tables(
             .u32s("stride", &[pattern.stride()])
             .u32s("direction", &[part.direction as u32])
             .u32s("segment_base", &[to_u32(segment_base, "sweep threads")?])
+            .u32s("segment_steps", &[segments.length])
             .i32s("segment_origin", &[to_i32(segments.origin, "ray step")?])
             .f32s("step_length", &[pattern.step_length() as f32])
             .i32s(
@@ -609,4 +618,29 @@ pub(crate) fn finalize(
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     Ok(RunOutput { output: data, report })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ray(first_step: i32, steps: u32) -> RayRecord {
+        RayRecord { lattice_cell: 0, first_step, steps, offset: 0 }
+    }
+
+    #[test]
+    fn segments_split_a_span_evenly() {
+        // 1920 steps at most 507 each: four of 480, not three of 507 and one of 399.
+        let s = segments_over(&[ray(0, 1920)], 507);
+        assert_eq!((s.origin, s.per_ray, s.length), (0, 4, 480));
+        // The span runs from the first ray's start to the last one's end.
+        let s = segments_over(&[ray(-3, 10), ray(5, 1076)], 384);
+        assert_eq!((s.origin, s.per_ray, s.length), (-3, 3, 362));
+        assert!(s.per_ray * s.length as u64 >= 1084);
+        // A span the length covers whole is one segment; whole rays have no length.
+        let s = segments_over(&[ray(0, 100)], 384);
+        assert_eq!((s.per_ray, s.length), (1, 100));
+        let s = segments_over(&[ray(0, 100)], 0);
+        assert_eq!((s.per_ray, s.length), (1, 0));
+    }
 }

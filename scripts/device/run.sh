@@ -134,6 +134,19 @@ storage) # the stacks in storage buffers (the GPU default since they came) again
   for D in 16 8 32 64; do for E in largest integral; do for i in 1 2; do
     one st_${E}_${D}_storage_$i X=1 -- --estimator $E --directions $D --stack-memory storage; one st_${E}_${D}_private_$i X=1 -- --estimator $E --directions $D --stack-memory private
   done; done; done ;;
+evenseg) # segments of one length per part (lscli) against HEAD before them (lscli_uneven: every segment SEGMENT_STEPS long but a ray's last), both estimators, 1080p/16 at 256-507 samples (507: the automatic one), then the automatic and 384 at 8 and 32 directions and at 1024x436
+  for s in 507 384 448 320 256; do for E in largest integral; do for i in 1 2; do
+    one es_${E}_${s}_even_$i X=1 -- --estimator $E --segment $s; L=/tmp/b/lscli_uneven one es_${E}_${s}_uneven_$i X=1 -- --estimator $E --segment $s
+  done; done; done
+  for c in 1920x1080:8 1920x1080:32 1024x436:16; do for s in auto 384; do for E in largest integral; do
+    g=$([ $s = auto ] || echo "--segment $s"); a="--directions ${c#*:} --estimator $E $g"; t=${c/:/_}_${E}_$s
+    S="--scene ${c%:*} -q --json --out /tmp/o.npy" one es_${t}_even X=1 -- $a; S="--scene ${c%:*} -q --json --out /tmp/o.npy" L=/tmp/b/lscli_uneven one es_${t}_uneven X=1 -- $a
+  done; done; done ;;
+stride) # the thread-scratch stride kept in a private variable (variant stride_private) against the storage-stack kernel, both estimators, two runs each, alternating
+  for E in largest integral; do
+    one sd_${E}_base LS_DUMP_WGSL=$W/k_sd_$E.wgsl -- --estimator $E; mkdir -p /tmp/sd_$E; python3 .device/variants.py $W/k_sd_$E.wgsl /tmp/sd_$E stride_private
+    for i in 1 2; do one sd_${E}_stride_$i LS_WGSL_OVERRIDE=/tmp/sd_$E/stride_private.wgsl -- --estimator $E; one sd_${E}_base_$i X=1 -- --estimator $E; done
+  done ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)

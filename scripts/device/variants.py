@@ -451,6 +451,15 @@ variants = {
     # Each step reads its part's record from the parts buffer (one cached load per field it
     # uses) instead of a copy kept in the walk: fewer live registers if the copy stays in them.
     "norec": [("    let rec = (*w).rec;", "    let rec = parts[(*w).part];")],
+    # The thread-scratch stride read once per thread into a private variable, rather than
+    # from the params buffer at every stack access (a load a driver may not hoist past the
+    # stack's own stores to another storage buffer).
+    "stride_private": [
+        ("fn scratch_index(thread: u32, k: u32) -> u32 {\n    return k * params.thread_count + thread;",
+         "var<private> scratch_stride: u32;\nfn scratch_index(thread: u32, k: u32) -> u32 {\n    return k * scratch_stride + thread;"),
+        ("    if (thread >= params.thread_count) {\n        return;\n    }\n",
+         "    if (thread >= params.thread_count) {\n        return;\n    }\n    scratch_stride = params.thread_count;\n"),
+    ],
     "cap2": cap(2),
     "cap8": cap(8),
     "cap32": cap(32),

@@ -48,14 +48,16 @@ pub struct KernelOptions {
     /// SnapToGrid denominator q, a power of two (see
     /// `linesweep_core::pattern::SNAP_DENOMINATOR`).
     pub snap_denominator: u32,
-    /// Samples per ray segment, or 0 to walk every ray in one thread. With segments, one
-    /// thread walks each run of `segment_steps` ray steps of a ray, first warming its state up
-    /// over the condenser's [`RayMemory`] — more threads for the GPU at the price of the
-    /// warm-up. With unbounded memory each segment warms up from the ray's start, so a ray's
-    /// warm-ups grow with the square of its segment count: for devices that cannot run whole
-    /// rays (a loop limit), not for speed. Segments are cut at the
-    /// same ray steps on every ray of a direction and neighbouring threads take neighbouring
-    /// rays, so that a warp's lanes read neighbouring cells at each step.
+    /// Most samples per ray segment, or 0 to walk every ray in one thread. With segments, one
+    /// thread walks each segment of a ray, first warming its state up over the condenser's
+    /// [`RayMemory`] — more threads for the GPU at the price of the warm-up. The ray steps a
+    /// part's rays span are cut into as few segments of at most `segment_steps` as cover
+    /// them, all of one length (the span over their count, rounded up), so that no short
+    /// last segment leaves the others the longest chains. With unbounded memory each segment
+    /// warms up from the ray's start, so a ray's warm-ups grow with the square of its segment
+    /// count: for devices that cannot run whole rays (a loop limit), not for speed. Segments
+    /// are cut at the same ray steps on every ray of a part and neighbouring threads take
+    /// neighbouring rays, so that a warp's lanes read neighbouring cells at each step.
     pub segment_steps: u32,
     /// Whether the sweep entry ends with a probe of the device's loop limit, for devices that
     /// silently end every loop of an invocation once it has run a number of iterations
@@ -196,6 +198,7 @@ pub fn part_record(options: &KernelOptions) -> StructDef {
         "major",
         "forward",
         "segment_base",
+        "segment_steps",
     ] {
         s = s.field(name, WgslType::U32);
     }
