@@ -479,7 +479,9 @@ fn the_stack_memory_changes_no_result() {
                 stack_memory: Some(memory),
                 ..params(estimator, 8)
             };
-            let err = max_error(&sweep(&ctx, depth, &p).unwrap().ao, &sweep_cpu(depth, &p).unwrap());
+            let out = sweep(&ctx, depth, &p).unwrap();
+            assert_eq!(out.stack_memory, memory, "the output says where the stacks were");
+            let err = max_error(&out.ao, &sweep_cpu(depth, &p).unwrap());
             assert!(err <= 1e-5, "{memory:?} {estimator:?} {accumulation:?} {capacity:?}: {err}");
         }
     }

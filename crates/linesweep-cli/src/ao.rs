@@ -12,9 +12,9 @@ use linesweep::apps::ao::directional::EnvMap;
 use linesweep::apps::ao::frame_timing::time_frames;
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoError, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
+    AoAccumulation, AoError, AoOutput, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, NormalMap,
     StackMemory, directional_occlusion, directional_occlusion_cpu, normals_from_depth, sweep, sweep_cpu,
-    sweep_spread, sweep_stack_memory, sweep_uploaded, upload_depth,
+    sweep_spread, sweep_uploaded, upload_depth,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
 use serde::{Deserialize, Serialize};
@@ -491,34 +491,34 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         None => (None, None),
     };
     let ctx = if args.cpu { None } else { Some(session.gpu()?) };
-    let (ao, run_report, method_ms) = match (args.method, ctx) {
-        (MethodArg::Sweep, Some(_)) if spread.is_some() => {
-            let out = spread.expect("checked");
-            let ms = out.report.gpu_ms;
-            (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms)
-        }
-        (MethodArg::Sweep, Some(ctx)) => {
-            let out = match &upload {
-                Some(u) => sweep_uploaded(ctx, &depth, u, &p)?,
-                None => sweep(ctx, &depth, &p)?,
-            };
-            let ms = out.report.gpu_ms;
-            (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms)
-        }
-        (MethodArg::Sweep, None) => (sweep_cpu(&depth, &p)?, None, None),
+    // Obscurance, the run report and GPU time, and where the sweep kept its stacks.
+    let swept = |out: AoOutput| {
+        let ms = out.report.gpu_ms;
+        (out.ao, Some(serde_json::to_value(&out.report).unwrap_or_default()), ms, Some(out.stack_memory))
+    };
+    let (ao, run_report, method_ms, stack_memory) = match (args.method, ctx) {
+        (MethodArg::Sweep, Some(_)) if spread.is_some() => swept(spread.expect("checked")),
+        (MethodArg::Sweep, Some(ctx)) => swept(match &upload {
+            Some(u) => sweep_uploaded(ctx, &depth, u, &p)?,
+            None => sweep(ctx, &depth, &p)?,
+        }),
+        (MethodArg::Sweep, None) => (sweep_cpu(&depth, &p)?, None, None, None),
         (MethodArg::Brute, Some(ctx)) => {
             let out = brute(ctx, &depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?;
-            (out.ao, None, out.gpu_ms)
+            (out.ao, None, out.gpu_ms, None)
         }
         (MethodArg::Brute, None) => {
-            (brute_cpu(&depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?, None, None)
+            (brute_cpu(&depth, &p, &uniform_azimuths(args.brute_azimuths, 1.0))?, None, None, None)
         }
         (MethodArg::FixedStep, Some(ctx)) => {
             let out = fixed_step(ctx, &depth, &p, &fixed_sampler(args))?;
-            (out.ao, None, out.gpu_ms)
+            (out.ao, None, out.gpu_ms, None)
         }
-        (MethodArg::FixedStep, None) => (fixed_step_cpu(&depth, &p, &fixed_sampler(args))?, None, None),
+        (MethodArg::FixedStep, None) => (fixed_step_cpu(&depth, &p, &fixed_sampler(args))?, None, None, None),
     };
+    // The occluder stack the sweep ran with (its memory on the GPU, where it ran on one).
+    let stack = (args.method == MethodArg::Sweep)
+        .then(|| json!({ "capacity": p.capacity(&depth), "memory": stack_memory }));
     let frames = match (args.time_frames, ctx) {
         (None, _) => None,
         (Some(n), Some(ctx))
@@ -562,13 +562,6 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
     };
     let finite = ao.iter().filter(|v| v.is_finite());
     let mean = finite.clone().map(|&v| v as f64).sum::<f64>() / finite.count().max(1) as f64;
-    // The occluder stack the sweep ran with (its memory on the one device, where there was one).
-    let stack = (args.method == MethodArg::Sweep).then(|| {
-        let capacity = p.capacity(&depth);
-        let memory =
-            ctx.filter(|_| args.adapters.is_none()).and_then(|c| sweep_stack_memory(c, &depth, &p).ok());
-        json!({ "capacity": capacity, "memory": memory })
-    });
     Ok(json!({
         "app": "ao",
         "input": args.input.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| format!("built-in scene {}", args.scene)),

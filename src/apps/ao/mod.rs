@@ -509,6 +509,8 @@ pub struct AoOutput {
     pub ao: Vec<f32>,
     /// The run report.
     pub report: RunReport,
+    /// Where the kernel kept its occluder stacks ([`AoParams::stack_memory_on`]).
+    pub stack_memory: StackMemory,
 }
 
 fn parts<'a>(
@@ -543,17 +545,6 @@ fn parts<'a>(
             invalid_below: params.no_geometry_below(),
         },
     )
-}
-
-/// Where [`sweep()`] on `ctx` keeps the occluder stacks of `params` over `depth`
-/// ([`AoParams::stack_memory_on`] for the sweep's dispatch).
-pub fn sweep_stack_memory(
-    ctx: &GpuContext,
-    depth: &DepthMap,
-    params: &AoParams,
-) -> Result<StackMemory, AoError> {
-    let (_, patterns) = patterns(depth, params)?;
-    Ok(DeviceLayout::on(ctx, params, depth, &patterns, params.capacity(depth))?.stack_memory)
 }
 
 /// The most device memory the stacks take in storage buffers ([`StackMemory::Storage`]) where
@@ -777,11 +768,11 @@ fn sweep_on(
         inputs[0] = BindingInput::Uploaded(&u.binding);
     }
     with_segments_within_loop_limit(ctx, depth, params, &patterns, |params| {
-        let k = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
+        let (k, stack_memory) = sweep_kernel(ctx, depth, params, &patterns, tangents.as_ref())?;
         let plan = SweepPlan::new(&patterns, k.sweep_data_bytes, ctx.plan_limits())?;
         let shape = SweepShape { grid: &grid, patterns: &patterns, plan: &plan };
         let out = run_with(ctx, &k, &shape, &inputs)?;
-        Ok(AoOutput { ao: out.values_f32(), report: out.report })
+        Ok(AoOutput { ao: out.values_f32(), report: out.report, stack_memory })
     })
 }
 
@@ -819,13 +810,13 @@ pub fn sweep_spread(
     let planes = planes_of(depth, params.column_plane_on(&first.summary));
     let inputs = condenser_inputs(&planes, tangents.as_ref());
     with_segments_within_loop_limit(first, depth, params, &patterns, |params| {
-        let k = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
+        let (k, stack_memory) = sweep_kernel(first, depth, params, &patterns, tangents.as_ref())?;
         // One progressive step per device: at least as many batches as devices.
         let plan =
             SweepPlan::progressive(&patterns, k.sweep_data_bytes, first.plan_limits(), contexts.len())?;
         let job = SweepJob { grid: &grid, patterns: &patterns, plan: &plan, inputs: &inputs };
         let out = crate::spread::run_spread(contexts, &k, &job)?;
-        Ok(AoOutput { ao: out.values_f32(), report: out.report })
+        Ok(AoOutput { ao: out.values_f32(), report: out.report, stack_memory })
     })
 }
 
@@ -839,7 +830,7 @@ fn sweep_kernel(
     params: &AoParams,
     patterns: &[SweepPattern],
     tangents: Option<&Tangents>,
-) -> Result<linesweep_wgsl::Kernel, AoError> {
+) -> Result<(linesweep_wgsl::Kernel, StackMemory), AoError> {
     let capacity = params.capacity(depth);
     let layout = DeviceLayout::on(ctx, params, depth, patterns, capacity)?;
     let (condenser, accumulator) = parts(depth, params, patterns, tangents, capacity, layout);
@@ -852,7 +843,7 @@ fn sweep_kernel(
         AoAccumulation::Auto => params.pattern == (AoPattern::SnapToGrid { spacing: 1 }) && fits_one_binding,
     };
     let options = kernel_options(ctx, params, depth, patterns, layout.stack_memory);
-    Ok(match direct {
+    let kernel = match direct {
         false => kernel::two_pass(options, &condenser, &accumulator)?,
         true => {
             let store =
@@ -864,7 +855,8 @@ fn sweep_kernel(
             };
             kernel::direct_finished(options, &condenser, &store, &finish)?
         }
-    })
+    };
+    Ok((kernel, layout.stack_memory))
 }
 
 /// What both directional-occlusion executors share: the horizon estimator, the patterns, the

@@ -571,7 +571,7 @@ fn prepare(
     previous: Option<&Prepared>,
 ) -> Result<Prepared, AoError> {
     let (grid, patterns): (CellGrid, _) = patterns(proxy, params)?;
-    let kernel = sweep_kernel(ctx, proxy, params, &patterns, None)?;
+    let (kernel, _) = sweep_kernel(ctx, proxy, params, &patterns, None)?;
     if kernel.user_bindings.iter().map(|b| b.buffers()).sum::<u32>() != 1 {
         return Err(AoError::Input(format!(
             "a {}x{} depth map does not fit one binding of this device; the renderer takes one binding of depth",
