@@ -142,10 +142,11 @@ evenseg) # segments of one length per part (lscli) against HEAD before them (lsc
     g=$([ $s = auto ] || echo "--segment $s"); a="--directions ${c#*:} --estimator $E $g"; t=${c/:/_}_${E}_$s
     S="--scene ${c%:*} -q --json --out /tmp/o.npy" one es_${t}_even X=1 -- $a; S="--scene ${c%:*} -q --json --out /tmp/o.npy" L=/tmp/b/lscli_uneven one es_${t}_uneven X=1 -- $a
   done; done; done ;;
-stride) # the thread-scratch stride kept in a private variable (variant stride_private) against the storage-stack kernel, both estimators, two runs each, alternating
+stride) # the thread-scratch stride kept in a private variable (variant stride_private) and the pop loop's carried entry (pop_carry, largest only: the hull's chords) against the storage-stack kernel, two runs each, alternating
   for E in largest integral; do
-    one sd_${E}_base LS_DUMP_WGSL=$W/k_sd_$E.wgsl -- --estimator $E; mkdir -p /tmp/sd_$E; python3 .device/variants.py $W/k_sd_$E.wgsl /tmp/sd_$E stride_private
-    for i in 1 2; do one sd_${E}_stride_$i LS_WGSL_OVERRIDE=/tmp/sd_$E/stride_private.wgsl -- --estimator $E; one sd_${E}_base_$i X=1 -- --estimator $E; done
+    one sd_${E}_base LS_DUMP_WGSL=$W/k_sd_$E.wgsl -- --estimator $E; mkdir -p /tmp/sd_$E; python3 .device/variants.py $W/k_sd_$E.wgsl /tmp/sd_$E stride_private pop_carry
+    vs="stride_private"; [ $E = largest ] && vs="stride_private pop_carry"
+    for i in 1 2; do for v in $vs; do one sd_${E}_${v}_$i LS_WGSL_OVERRIDE=/tmp/sd_$E/$v.wgsl -- --estimator $E; done; one sd_${E}_base_$i X=1 -- --estimator $E; done
   done ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;

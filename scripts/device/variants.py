@@ -451,6 +451,28 @@ variants = {
     # Each step reads its part's record from the parts buffer (one cached load per field it
     # uses) instead of a copy kept in the walk: fewer live registers if the copy stays in them.
     "norec": [("    let rec = (*w).rec;", "    let rec = parts[(*w).part];")],
+    # The push's pop loop keeps the entry its chord test loaded (slot top - 2) for the next
+    # iteration, which loads slot top - 1 again otherwise (same results).
+    "pop_carry": [(
+        """        loop {
+            if (top == bottom) { break; }
+            below = stack_slot(state, top - 1u);
+            var pops = entry_covered(below, o, drop, sample);
+            if (HULL && !pops && top - 1u > bottom) {
+                pops = entry_under_chord(below, stack_slot(state, top - 2u), o, sample);
+            }""",
+        """        var carried = false;
+        var next = below;
+        loop {
+            if (top == bottom) { break; }
+            if (carried) { below = next; } else { below = stack_slot(state, top - 1u); }
+            var pops = entry_covered(below, o, drop, sample);
+            carried = false;
+            if (HULL && !pops && top - 1u > bottom) {
+                next = stack_slot(state, top - 2u);
+                carried = true;
+                pops = entry_under_chord(below, next, o, sample);
+            }""")],
     # The thread-scratch stride read once per thread into a private variable, rather than
     # from the params buffer at every stack access (a load a driver may not hoist past the
     # stack's own stores to another storage buffer).
