@@ -135,10 +135,10 @@ storage) # the stacks in storage buffers (the GPU default since they came) again
     one st_${E}_${D}_storage_$i X=1 -- --estimator $E --directions $D --stack-memory storage; one st_${E}_${D}_private_$i X=1 -- --estimator $E --directions $D --stack-memory private
   done; done; done ;;
 evenseg) # segments of one length per part (lscli) against HEAD before them (lscli_uneven: every segment SEGMENT_STEPS long but a ray's last), both estimators, 1080p/16 at 256-507 samples (507: the automatic one), then the automatic and 384 at 8 and 32 directions and at 1024x436
-  for s in 507 384 448 320 256; do for E in largest integral; do for i in 1 2; do
+  for s in ${SEGS:-507 384 448 320 256}; do for E in largest integral; do for i in 1 2; do
     one es_${E}_${s}_even_$i X=1 -- --estimator $E --segment $s; L=/tmp/b/lscli_uneven one es_${E}_${s}_uneven_$i X=1 -- --estimator $E --segment $s
   done; done; done
-  for c in 1920x1080:8 1920x1080:32 1024x436:16; do for s in auto 384; do for E in largest integral; do
+  for c in 1920x1080:8 1920x1080:32 1024x436:16; do for s in ${SEGS_MORE:-auto 384}; do for E in largest integral; do
     g=$([ $s = auto ] || echo "--segment $s"); a="--directions ${c#*:} --estimator $E $g"; t=${c/:/_}_${E}_$s
     S="--scene ${c%:*} -q --json --out /tmp/o.npy" one es_${t}_even X=1 -- $a; S="--scene ${c%:*} -q --json --out /tmp/o.npy" L=/tmp/b/lscli_uneven one es_${t}_uneven X=1 -- $a
   done; done; done ;;
