@@ -338,17 +338,17 @@ fn segments_keep_within_a_loop_iteration_limit() {
     // The map only sets the stack: rays of 256 samples hold the reach's 201 (256 entries).
     let (p, depth) = (AoParams::default(), builtin_scene(256, 4));
     let frame = 1920 * 1080;
-    assert_eq!(p.segments_on(&gpu, &depth, 16 * frame), 507, "2^16 threads at 16 directions");
-    assert_eq!(p.segments_on(&gpu, &depth, 64 * frame), 512, "at most MAX_SEGMENT");
+    assert_eq!(p.segments_on(&gpu, &depth, 12 * frame), 380, "2^16 threads at 12 directions");
+    assert_eq!(p.segments_on(&gpu, &depth, 16 * frame), 384, "at most MAX_SEGMENT");
     assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
     assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
     assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 279);
     // Rays shorter than the reach: a stack that holds a whole ray allows segments too.
-    assert_eq!(p.segments_on(&gpu, &builtin_scene(64, 64), 16 * frame), 507);
+    assert_eq!(p.segments_on(&gpu, &builtin_scene(64, 64), 16 * frame), 384);
     // A run tries whole rays first where the device ends long-running loops (its loop-limit
     // probe tells when they were cut), unless a length was asked for.
     assert_eq!(p.first_segments_on(&lavapipe, &depth, 16 * frame), 0);
-    assert_eq!(p.first_segments_on(&gpu, &depth, 16 * frame), 507);
+    assert_eq!(p.first_segments_on(&gpu, &depth, 16 * frame), 384);
     let asked = AoParams { segment_steps: Some(100), ..AoParams::default() };
     assert_eq!(asked.first_segments_on(&lavapipe, &depth, 16 * frame), 100);
     // Without a reach segments warm up from the ray's start: only for cut whole rays.

@@ -148,6 +148,10 @@ stride) # the thread-scratch stride kept in a private variable (variant stride_p
     vs="stride_private"; [ $E = largest ] && vs="stride_private pop_carry"
     for i in 1 2; do for v in $vs; do one sd_${E}_${v}_$i LS_WGSL_OVERRIDE=/tmp/sd_$E/$v.wgsl -- --estimator $E; done; one sd_${E}_base_$i X=1 -- --estimator $E; done
   done ;;
+segcap) # the automatic segments (507 at 1080p/16, 512 at 32 and 64 directions) against at most 384, both estimators, alternating
+  for D in 16 32 64; do n=$([ $D = 16 ] && echo "1 2 3" || echo "1 2"); [ $D = 64 ] && n=1; for i in $n; do for E in largest integral; do
+    one sc_${E}_${D}_auto_$i X=1 -- --estimator $E --directions $D; one sc_${E}_${D}_384_$i X=1 -- --estimator $E --directions $D --segment 384
+  done; done; done ;;
 seg) # segment lengths on lscli, both estimators (the automatic one is about 507 at 1080p, 16 directions)
   for s in 128 256 1024; do one seg${s}_int X=1 -- --segment $s; one seg${s}_lar X=1 -- --segment $s --estimator largest; done ;;
 bench)

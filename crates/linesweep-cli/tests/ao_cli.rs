@@ -46,7 +46,11 @@ fn the_report_names_the_stack_the_sweep_ran_with() {
     // Without falloff the stack holds the longest ray: 80 samples, so 128 entries.
     let gpu = report(&["--scene", "80x48", "--directions", "4", "--falloff", "inf", "--json"]);
     assert_eq!(gpu["stack"]["capacity"], 128);
-    assert!(["private", "workgroup", "storage"].contains(&gpu["stack"]["memory"].as_str().unwrap()), "{}", gpu["stack"]);
+    assert!(
+        ["private", "workgroup", "storage"].contains(&gpu["stack"]["memory"].as_str().unwrap()),
+        "{}",
+        gpu["stack"]
+    );
     let cpu = report(&["--scene", "80x48", "--directions", "4", "--cpu", "--json"]);
     assert_eq!(cpu["stack"]["capacity"], 128);
     assert!(cpu["stack"]["memory"].is_null());

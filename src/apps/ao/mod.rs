@@ -66,9 +66,12 @@ pub const SEGMENT_THREADS: u64 = 1 << 16;
 pub const MIN_SEGMENT: u32 = 64;
 /// Longest automatic ray segment on GPUs. On an H100 at 1920x1080 (commit c7678e3, fresh
 /// processes), 64 directions took 28.6 ms with the 2025-sample segments that make 2^16
-/// threads, 20.4-20.5 ms with 1024 and 18.0-21.2 ms with 256; at 16 directions 256-, 507- and
-/// 1024-sample segments took 3.8, 3.8-4.0 and 4.1 ms, 2048 5.7 ms.
-pub const MAX_SEGMENT: u32 = 512;
+/// threads, 20.4-20.5 ms with 1024 and 18.0-21.2 ms with 256. With the stacks in storage
+/// buffers and segments of one length per direction (an H200, fresh processes), 16 directions
+/// took 1.50-1.54 ms (`largest`) and 1.72-1.93 ms (`integral`) with 384-sample segments
+/// against 1.63 and 1.74-2.05 ms with the 507 that make 2^16 threads, and 32 directions
+/// 3.07-3.17 / 3.23-3.39 ms against 3.33-3.50 / 3.21-3.38 ms with 512.
+pub const MAX_SEGMENT: u32 = 384;
 
 /// Samples per ray segment where the reach is unbounded (`--falloff inf` or a zero cutoff) on a
 /// device that ends long-running loops, for runs whose whole rays its loop limit cut. Each such
