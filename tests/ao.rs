@@ -434,14 +434,14 @@ fn rays_cut_by_the_loop_limit_are_swept_again_in_segments() {
 fn stack_memory_follows_the_device() {
     let (gpu, cpu) = (adapter("DiscreteGpu", None), adapter("Cpu", None));
     let auto = AoParams::default();
-    // 1920x1080 with 16 directions: 118,504 threads, 607 MB of stacks.
-    let threads = 118_504;
+    // 1920x1080 with 16 directions: 133,802 threads, 685 MB of stacks.
+    let threads = 133_802;
     assert_eq!(auto.stack_memory_on(&cpu, 256, threads).unwrap(), StackMemory::Workgroup);
     assert_eq!(auto.stack_memory_on(&cpu, 512, threads).unwrap(), StackMemory::Private);
     assert_eq!(auto.stack_memory_on(&gpu, 256, threads).unwrap(), StackMemory::Storage);
     // Over the 1 GiB budget (64 directions) and over the test adapter's 1 GiB binding.
     assert_eq!(auto.stack_memory_on(&gpu, 256, 4 * threads).unwrap(), StackMemory::Private);
-    assert_eq!(StackMemory::storage_bytes(256, threads), 606_740_480);
+    assert_eq!(StackMemory::storage_bytes(256, threads), 685_066_240);
     let few_buffers = linesweep::AdapterSummary { max_storage_buffers_per_shader_stage: 8, ..gpu.clone() };
     assert_eq!(auto.stack_memory_on(&few_buffers, 256, threads).unwrap(), StackMemory::Private);
     let private = AoParams { stack_memory: Some(StackMemory::Private), ..AoParams::default() };
@@ -452,9 +452,12 @@ fn stack_memory_follows_the_device() {
     assert!(err.contains("65536 bytes") && err.contains("32768"), "{err}");
     let storage = AoParams { stack_memory: Some(StackMemory::Storage), ..AoParams::default() };
     assert_eq!(storage.stack_memory_on(&cpu, 256, threads).unwrap(), StackMemory::Storage);
-    assert_eq!(storage.stack_memory_on(&gpu, 256, 2 * threads).unwrap(), StackMemory::Storage);
-    let err = storage.stack_memory_on(&gpu, 512, 2 * threads).unwrap_err().to_string();
-    assert!(err.contains("1941569536 bytes") && err.contains("1073741824"), "{err}");
+    // Asked for, storage stacks may pass the budget (1.23 GB here) while their entries fit one
+    // binding (983 MB), but not the binding.
+    let over_budget = 240_000;
+    assert_eq!(storage.stack_memory_on(&gpu, 256, over_budget).unwrap(), StackMemory::Storage);
+    let err = storage.stack_memory_on(&gpu, 512, over_budget).unwrap_err().to_string();
+    assert!(err.contains("1966080000 bytes") && err.contains("1073741824"), "{err}");
 }
 
 /// Where the stack entries live changes no result: with each memory the GPU equals the CPU

@@ -551,8 +551,8 @@ fn parts<'a>(
 }
 
 /// The most device memory the stacks take in storage buffers ([`StackMemory::Storage`]) where
-/// the memory is not asked for: 1 GiB. A 1920x1080 sweep of 16 directions takes 607 MB; one of
-/// 64 directions would take 2.4 GB and keeps its stacks in the threads' own memory.
+/// the memory is not asked for: 1 GiB. A 1920x1080 sweep of 16 directions takes 685 MB (133,802 threads); one of
+/// 64 directions would take 2.8 GB and keeps its stacks in the threads' own memory.
 pub const STORAGE_STACK_BUDGET: u64 = 1 << 30;
 
 /// How an AO kernel lays its data out on a device.

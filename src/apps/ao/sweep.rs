@@ -128,7 +128,7 @@ pub enum StackMemory {
     /// no thread zeroes: only the slots a stack reaches are ever written. On an H100 at
     /// 1920x1080 with 16 directions `largest` takes 1.61 ms against 1.76 ms with
     /// [`StackMemory::Private`], and at 1024x436 both estimators are 12-14% faster; the
-    /// buffers take `20 * capacity` bytes per thread (607 MB at 1080p).
+    /// buffers take `20 * capacity` bytes per thread (685 MB at 1080p with 16 directions).
     Storage,
     /// The entries in workgroup memory, for workgroups of [`WORKGROUP_STACK_LANES`] threads,
     /// slot-major (slot s of lane l at `s * WORKGROUP_SIZE + l`); their slope bounds stay in
