@@ -349,9 +349,8 @@ fn loop_limit_reached() -> bool {
 // condenser scans, sweep it, and sweep again the part the condenser asks for if it has a
 // second sweep, then report a loop limit reached (`report_loop_cut`). Segment s of every ray
 // of a part covers the part's segment_steps (at most SEGMENT_STEPS) ray steps from
-// segment_origin + s * segment_steps on, and consecutive
-// threads take consecutive rays of one segment, so that a warp's lanes walk neighbouring
-// parallel rays in step.
+// segment_origin + s * segment_steps on, and consecutive threads take consecutive rays of
+// one segment, so that a warp's lanes walk neighbouring parallel rays in step.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
          @builtin(local_invocation_index) lane: u32) {

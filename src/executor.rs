@@ -161,7 +161,8 @@ pub struct RunReport {
     pub rays: u64,
     /// Samples over all directions.
     pub samples: u64,
-    /// Samples per ray segment of the sweep (0: one thread per whole ray).
+    /// Most samples per ray segment of the sweep (each part's segments are of one length up to
+    /// this; 0: one thread per whole ray).
     pub segment_steps: u32,
     /// Per-batch figures.
     pub batches: Vec<BatchReport>,
