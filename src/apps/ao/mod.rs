@@ -551,8 +551,9 @@ fn parts<'a>(
 }
 
 /// The most device memory the stacks take in storage buffers ([`StackMemory::Storage`]) where
-/// the memory is not asked for: 1 GiB. A 1920x1080 sweep of 16 directions takes 685 MB (133,802 threads); one of
-/// 64 directions would take 2.8 GB and keeps its stacks in the threads' own memory.
+/// the memory is not asked for: 1 GiB. A 1920x1080 sweep of 16 directions takes 685 MB
+/// (133,802 threads); one of 64 directions would take 2.8 GB and keeps its stacks in the
+/// threads' own memory.
 pub const STORAGE_STACK_BUDGET: u64 = 1 << 30;
 
 /// How an AO kernel lays its data out on a device.
@@ -597,12 +598,12 @@ fn dispatch_threads(
     depth: &DepthMap,
     patterns: &[SweepPattern],
 ) -> u64 {
-    dispatch_threads_bound(patterns, segments_over(summary, params, depth, patterns))
+    dispatch_threads_bound(patterns, segment_steps_on(summary, params, depth, patterns))
 }
 
 /// The ray segments [`AoParams::segments_on`] picks on the adapter `summary` for `params` over
 /// `depth` and the samples of `patterns`.
-fn segments_over(
+fn segment_steps_on(
     summary: &AdapterSummary,
     params: &AoParams,
     depth: &DepthMap,
@@ -674,7 +675,7 @@ fn kernel_options(
     stack_memory: StackMemory,
 ) -> KernelOptions {
     let options = KernelOptions::new(2)
-        .with_segments(segments_over(&ctx.summary, params, depth, patterns))
+        .with_segments(segment_steps_on(&ctx.summary, params, depth, patterns))
         .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
     match stack_memory {
         StackMemory::Private | StackMemory::Storage => options,
