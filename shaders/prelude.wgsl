@@ -350,11 +350,16 @@ fn loop_limit_reached() -> bool {
 // second sweep, then report a loop limit reached (`report_loop_cut`). Segment s of every ray
 // of a part covers the part's segment_steps (at most SEGMENT_STEPS) ray steps from
 // segment_origin + s * segment_steps on, and consecutive threads take consecutive rays of
-// one segment, so that a warp's lanes walk neighbouring parallel rays in step.
+// one segment, so that a warp's lanes walk neighbouring parallel rays in step. The dispatch's
+// workgroups take the threads of the workgroups `workgroup_order` names, the longest first.
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn sweep(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
+fn sweep(@builtin(workgroup_id) group: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
          @builtin(local_invocation_index) lane: u32) {
-    let thread = gid.x + gid.y * groups.x * WORKGROUP_SIZE;
+    let slot = group.x + group.y * groups.x;
+    if (slot * WORKGROUP_SIZE >= params.thread_count) {
+        return;
+    }
+    let thread = workgroup_order[slot] * WORKGROUP_SIZE + lane;
     if (thread >= params.thread_count) {
         return;
     }

@@ -16,6 +16,7 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::gpu::{read_back, scoped, storage_buffer, submit_timed};
 use crate::prepared::{SweepCore, SweepShape};
+use crate::workgroup_order::workgroup_order;
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
 /// (bind group 1, in the kernel's binding order, as raw bytes).
@@ -213,15 +214,18 @@ fn to_i32(x: i64, what: &str) -> Result<i32, RuntimeError> {
 /// segments of all its rays begin at the same steps; a segment a ray does not reach is an
 /// idle thread.
 #[derive(Debug, Clone, Copy)]
-struct Segments {
-    origin: i64,
-    per_ray: u64,
-    length: u32,
+pub(crate) struct Segments {
+    /// The part's first ray step.
+    pub(crate) origin: i64,
+    /// Segments per ray.
+    pub(crate) per_ray: u64,
+    /// Ray steps per segment; 0 for whole rays.
+    pub(crate) length: u32,
 }
 
 /// The [`Segments`] of each part of `batch`: one per ray without `segment_steps`, else as
 /// many as cover the steps of the part's rays from the first to the last.
-fn segments_of(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec<Segments> {
+pub(crate) fn segments_of(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec<Segments> {
     let steps = kernel.options.segment_steps;
     batch
         .parts
@@ -268,12 +272,13 @@ pub(crate) fn thread_scratch_bytes(kernel: &Kernel, patterns: &[SweepPattern], p
     kernel.thread_scratch.iter().map(|a| threads * a.bytes_per_thread()).collect()
 }
 
-/// Bytes of the batch's part records, ray records and lattice tables.
+/// Bytes of the batch's part records, ray records, lattice tables and workgroup order
+/// ([`workgroup_order`]).
 pub(crate) fn batch_tables(
     kernel: &Kernel,
     patterns: &[SweepPattern],
     batch: &Batch,
-) -> Result<[Vec<u8>; 3], RuntimeError> {
+) -> Result<[Vec<u8>; 4], RuntimeError> {
     let layout = part_record(&kernel.options).layout();
     let n = kernel.options.dim;
     let mut parts = Vec::new();
@@ -345,7 +350,16 @@ pub(crate) fn batch_tables(
     if table.is_empty() {
         table.push(u32::MAX);
     }
-    Ok([parts, bytemuck::cast_slice(&rays).to_vec(), bytemuck::cast_slice(&table).to_vec()])
+    let mut order = workgroup_order(kernel, patterns, batch);
+    if order.is_empty() {
+        order.push(0);
+    }
+    Ok([
+        parts,
+        bytemuck::cast_slice(&rays).to_vec(),
+        bytemuck::cast_slice(&table).to_vec(),
+        bytemuck::cast_slice(&order).to_vec(),
+    ])
 }
 
 /// Runs `job` with `kernel` on `ctx`; blocks until the output is read back.

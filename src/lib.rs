@@ -16,6 +16,7 @@ pub mod io;
 pub mod pointwise;
 pub mod prepared;
 pub mod spread;
+mod workgroup_order;
 
 pub use context::{AdapterSummary, BatchObserver, GpuContext, LLVMPIPE_LOOP_ITERATIONS};
 pub use error::RuntimeError;

@@ -11,7 +11,9 @@ use linesweep_core::pattern::SweepPattern;
 use linesweep_core::plan::SweepPlan;
 use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::sweep_params;
-use linesweep_wgsl::{Access, Kernel, LOOP_CUT_BINDING, Mode, StructWriter, THREAD_SCRATCH_BINDING};
+use linesweep_wgsl::{
+    Access, Kernel, LOOP_CUT_BINDING, Mode, StructWriter, THREAD_SCRATCH_BINDING, WORKGROUP_ORDER_BINDING,
+};
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
@@ -57,6 +59,7 @@ impl SweepPipelines {
         };
         let frame_entries: Vec<_> = (0..frame_bindings)
             .map(|b| storage_entry(b, b < 4))
+            .chain(std::iter::once(storage_entry(WORKGROUP_ORDER_BINDING, true)))
             .chain(kernel.options.loop_probe.then(|| storage_entry(LOOP_CUT_BINDING, false)))
             .chain(
                 (THREAD_SCRATCH_BINDING..).take(kernel.thread_scratch.len()).map(|b| storage_entry(b, false)),
@@ -278,13 +281,14 @@ impl SweepCore {
         directions_swept: u32,
     ) -> Result<BatchResources, RuntimeError> {
         let batch = &shape.plan.batches[index];
-        let [parts, rays, table] = batch_tables(kernel, shape.patterns, batch)?;
+        let [parts, rays, table, order] = batch_tables(kernel, shape.patterns, batch)?;
         let threads = sweep_threads(kernel, shape.patterns, batch);
         to_u32(threads, "sweep threads")?;
         let tables = [
             storage_buffer(ctx, "parts", &parts),
             storage_buffer(ctx, "rays", &rays),
             storage_buffer(ctx, "cell_ray", &table),
+            storage_buffer(ctx, "workgroup_order", &order),
         ];
         let groups = self
             .chunks
@@ -301,18 +305,19 @@ impl SweepCore {
                     .u32s("first_batch", &[first as u32])
                     .u32s("directions_swept", &[directions_swept]);
                 let params = storage_buffer(ctx, "params", &w.finish());
-                self.frame_group(ctx, [&params, &tables[0], &tables[1], &tables[2]], cells)
+                self.frame_group(ctx, [&params, &tables[0], &tables[1], &tables[2]], &tables[3], cells)
             })
             .collect();
         Ok(BatchResources { threads, groups })
     }
 
-    /// The frame bind group of one batch, with the accumulator state and output windowed to
-    /// `cells`.
+    /// The frame bind group of one batch (its params and tables, and its workgroup order), with
+    /// the accumulator state and output windowed to `cells`.
     fn frame_group(
         &self,
         ctx: &GpuContext,
         tables: [&wgpu::Buffer; 4],
+        order: &wgpu::Buffer,
         cells: &Range<u64>,
     ) -> wgpu::BindGroup {
         let b = &self.buffers;
@@ -338,6 +343,10 @@ impl SweepCore {
                 .enumerate()
                 .map(|(i, resource)| wgpu::BindGroupEntry { binding: 4 + i as u32, resource }),
         );
+        entries.push(wgpu::BindGroupEntry {
+            binding: WORKGROUP_ORDER_BINDING,
+            resource: order.as_entire_binding(),
+        });
         if let Some(cut) = &b.loop_cut {
             entries
                 .push(wgpu::BindGroupEntry { binding: LOOP_CUT_BINDING, resource: cut.as_entire_binding() });

@@ -76,6 +76,15 @@ pub const LOOP_CUT_BINDING: u32 = 7;
 /// in declaration order.
 pub const THREAD_SCRATCH_BINDING: u32 = 8;
 
+/// The most [`ThreadScratch`] arrays a condenser may declare: they take the bindings from
+/// [`THREAD_SCRATCH_BINDING`] up to [`WORKGROUP_ORDER_BINDING`].
+pub const MAX_THREAD_SCRATCH: usize = (WORKGROUP_ORDER_BINDING - THREAD_SCRATCH_BINDING) as usize;
+
+/// The binding (in group 0) of the sweep's workgroup order, `workgroup_order: array<u32>`: the
+/// dispatch's workgroup w runs the threads of workgroup `workgroup_order[w]`, so that the
+/// runtime can start the workgroups of the longest rays or segments first.
+pub const WORKGROUP_ORDER_BINDING: u32 = 16;
+
 impl KernelOptions {
     /// Options for dimension `dim` with the default workgroup size of 64.
     pub fn new(dim: usize) -> Self {
@@ -144,6 +153,9 @@ pub struct Kernel {
     /// The condenser's per-thread arrays ([`crate::Condenser::thread_scratch`]), bound from
     /// [`THREAD_SCRATCH_BINDING`] on: the runtime allocates each for every thread of a dispatch.
     pub thread_scratch: Vec<ThreadScratch>,
+    /// How much of a ray's past the condenser's state depends on ([`crate::Condenser::memory`]):
+    /// the warm-up a ray segment walks before its first sample.
+    pub memory: RayMemory,
 }
 
 #[derive(Debug, Clone)]
@@ -254,6 +266,7 @@ fn header(options: &KernelOptions) -> String {
          @group(0) @binding(1) var<storage, read> parts: array<PartRecord>;\n\
          @group(0) @binding(2) var<storage, read> rays: array<RayRecord>;\n\
          @group(0) @binding(3) var<storage, read> cell_ray: array<u32>;\n\
+         @group(0) @binding({WORKGROUP_ORDER_BINDING}) var<storage, read> workgroup_order: array<u32>;\n\
          {loop_cut}{to_vec}",
         dim = options.dim,
         ld = options.lattice_dim(),
@@ -458,7 +471,15 @@ fn thread_scratch(arrays: &[ThreadScratch]) -> String {
 }
 
 fn check_scratch(c: &dyn Condenser) -> Result<(), CodegenError> {
-    match c.thread_scratch().iter().find(|a| a.per_thread == 0) {
+    let arrays = c.thread_scratch();
+    if arrays.len() > MAX_THREAD_SCRATCH {
+        return Err(CodegenError::Options(format!(
+            "condenser {} declares {} thread-scratch arrays; at most {MAX_THREAD_SCRATCH} fit",
+            c.name(),
+            arrays.len()
+        )));
+    }
+    match arrays.iter().find(|a| a.per_thread == 0) {
         Some(a) => Err(CodegenError::Options(format!(
             "condenser {} declares the thread-scratch array {} with 0 elements per thread; it needs at least 1",
             c.name(),
@@ -535,6 +556,7 @@ fn finish(
         direct_finish,
         combine: None,
         thread_scratch: Vec::new(),
+        memory: RayMemory::Unbounded,
     })
 }
 
@@ -665,7 +687,12 @@ pub fn two_pass(
         crate::types::stride_of(&accumulator.output()) as u64,
     );
     let kernel = finish(asm, options, Mode::TwoPass, bindings, sizes, false, false)?;
-    Ok(Kernel { combine: accumulator.combine(), thread_scratch: condenser.thread_scratch(), ..kernel })
+    Ok(Kernel {
+        combine: accumulator.combine(),
+        thread_scratch: condenser.thread_scratch(),
+        memory: condenser.memory(),
+        ..kernel
+    })
 }
 
 /// A direct-mode kernel: `sweep` hands each sample's sweep data to the store's atomics.
@@ -743,5 +770,10 @@ fn direct_kernel(
         None => (0, 0, words),
     };
     let kernel = finish(asm, options, Mode::Direct, bindings, sizes, float_atomics, finisher.is_some())?;
-    Ok(Kernel { combine: store.combine(), thread_scratch: condenser.thread_scratch(), ..kernel })
+    Ok(Kernel {
+        combine: store.combine(),
+        thread_scratch: condenser.thread_scratch(),
+        memory: condenser.memory(),
+        ..kernel
+    })
 }

@@ -15,7 +15,10 @@ pub mod unroll;
 pub mod vector;
 
 pub use error::CodegenError;
-pub use kernel::{Kernel, KernelOptions, LOOP_CUT_BINDING, Mode, THREAD_SCRATCH_BINDING};
+pub use kernel::{
+    Kernel, KernelOptions, LOOP_CUT_BINDING, MAX_THREAD_SCRATCH, Mode, THREAD_SCRATCH_BINDING,
+    WORKGROUP_ORDER_BINDING,
+};
 pub use stores::{AtomicAddF32, AtomicAddU32};
 pub use traits::{
     Access, Accumulator, Binding, Chunking, Condenser, DirectFinish, DirectOutput, DirectStore, Fetch,
