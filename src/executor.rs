@@ -273,11 +273,12 @@ pub(crate) fn thread_scratch_bytes(kernel: &Kernel, patterns: &[SweepPattern], p
 }
 
 /// Bytes of the batch's part records, ray records, lattice tables and workgroup order
-/// ([`workgroup_order`]).
+/// ([`workgroup_order`], longest walk first with `longest_first`).
 pub(crate) fn batch_tables(
     kernel: &Kernel,
     patterns: &[SweepPattern],
     batch: &Batch,
+    longest_first: bool,
 ) -> Result<[Vec<u8>; 4], RuntimeError> {
     let layout = part_record(&kernel.options).layout();
     let n = kernel.options.dim;
@@ -350,7 +351,7 @@ pub(crate) fn batch_tables(
     if table.is_empty() {
         table.push(u32::MAX);
     }
-    let mut order = workgroup_order(kernel, patterns, batch);
+    let mut order = workgroup_order(kernel, patterns, batch, longest_first);
     if order.is_empty() {
         order.push(0);
     }

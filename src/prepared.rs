@@ -281,7 +281,7 @@ impl SweepCore {
         directions_swept: u32,
     ) -> Result<BatchResources, RuntimeError> {
         let batch = &shape.plan.batches[index];
-        let [parts, rays, table, order] = batch_tables(kernel, shape.patterns, batch)?;
+        let [parts, rays, table, order] = batch_tables(kernel, shape.patterns, batch, !ctx.summary.is_cpu())?;
         let threads = sweep_threads(kernel, shape.patterns, batch);
         to_u32(threads, "sweep threads")?;
         let tables = [

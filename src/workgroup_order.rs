@@ -12,19 +12,31 @@
 //! part's rays (whole rays: the part), so that within a block they keep their order and
 //! neighbouring rays run side by side. Ranked by each workgroup's own longest walk, the
 //! blocks' workgroups were scattered by differences of a few warm-up steps, and lavapipe took
-//! 1.4x as long at 1920x1080 with 16 directions.
+//! 1.4x as long at 1920x1080 with 16 directions. CPU devices keep thread order: lavapipe
+//! gained nothing from the ranking, which made it 5-10% slower with whole rays.
 
 use linesweep_core::pattern::{RayRecord, SweepPattern};
 use linesweep_core::plan::Batch;
 use linesweep_wgsl::{Kernel, RayMemory};
 
-use crate::executor::{Segments, segments_of};
+use crate::executor::{Segments, segments_of, sweep_threads};
 
 /// The workgroup order of the sweep dispatch of `batch`: entry w is the workgroup (of
-/// `kernel`'s workgroup size, in thread order) that the dispatch's workgroup w runs, those
-/// whose block has the longest walk ([`walk_steps`]) first, ties in thread order.
-pub(crate) fn workgroup_order(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec<u32> {
+/// `kernel`'s workgroup size, in thread order) that the dispatch's workgroup w runs. With
+/// `longest_first` those whose block has the longest walk ([`walk_steps`]) come first, ties in
+/// thread order; else (CPU devices, where the ranked order made lavapipe 5-10% slower at
+/// 1024x436 with whole rays) the workgroups keep thread order.
+pub(crate) fn workgroup_order(
+    kernel: &Kernel,
+    patterns: &[SweepPattern],
+    batch: &Batch,
+    longest_first: bool,
+) -> Vec<u32> {
     let size = kernel.options.workgroup_size as usize;
+    if !longest_first {
+        let threads = sweep_threads(kernel, patterns, batch);
+        return (0..threads.div_ceil(size as u64) as u32).collect();
+    }
     let mut steps = Vec::new();
     for (part, segments) in batch.parts.iter().zip(segments_of(kernel, patterns, batch)) {
         let pattern = &patterns[part.direction];
@@ -36,12 +48,12 @@ pub(crate) fn workgroup_order(kernel: &Kernel, patterns: &[SweepPattern], batch:
             steps.extend(std::iter::repeat_n(longest, rays.len()));
         }
     }
-    longest_first(&steps, size)
+    ranked_longest_first(&steps, size)
 }
 
 /// The workgroups of `size` consecutive threads, ranked `steps` each, in descending order of
 /// their threads' largest rank (ties in thread order).
-fn longest_first(steps: &[u32], size: usize) -> Vec<u32> {
+fn ranked_longest_first(steps: &[u32], size: usize) -> Vec<u32> {
     let longest: Vec<u32> = steps.chunks(size).map(|c| c.iter().copied().max().unwrap_or(0)).collect();
     let mut order: Vec<u32> = (0..longest.len() as u32).collect();
     order.sort_by_key(|&w| std::cmp::Reverse(longest[w as usize]));
@@ -88,8 +100,8 @@ mod tests {
         // Workgroups of 2 threads: longest walks 5, 9, 9, 1 (the last one's second thread
         // is past the dispatch's end).
         let steps = [5, 0, 2, 9, 9, 9, 1];
-        assert_eq!(longest_first(&steps, 2), [1, 2, 0, 3]);
-        assert!(longest_first(&[], 64).is_empty());
+        assert_eq!(ranked_longest_first(&steps, 2), [1, 2, 0, 3]);
+        assert!(ranked_longest_first(&[], 64).is_empty());
     }
 
     #[test]
