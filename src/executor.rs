@@ -637,10 +637,11 @@ pub(crate) fn finalize(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn ray(first_step: i32, steps: u32) -> RayRecord {
+    /// A ray record of `steps` samples from ray step `first_step` on.
+    pub(crate) fn ray(first_step: i32, steps: u32) -> RayRecord {
         RayRecord { lattice_cell: 0, first_step, steps, offset: 0 }
     }
 

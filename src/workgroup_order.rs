@@ -90,10 +90,7 @@ fn walk_steps(ray: &RayRecord, segments: &Segments, s: u64, memory: RayMemory, s
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn ray(first_step: i32, steps: u32) -> RayRecord {
-        RayRecord { lattice_cell: 0, first_step, steps, offset: 0 }
-    }
+    use crate::executor::tests::ray;
 
     #[test]
     fn workgroups_run_longest_walk_first() {
