@@ -351,7 +351,8 @@ fn loop_limit_reached() -> bool {
 // of a part covers the part's segment_steps (at most SEGMENT_STEPS) ray steps from
 // segment_origin + s * segment_steps on, and consecutive threads take consecutive rays of
 // one segment, so that a warp's lanes walk neighbouring parallel rays in step. The dispatch's
-// workgroups take the threads of the workgroups `workgroup_order` names, the longest first.
+// workgroups take the threads of the workgroups `workgroup_order` names (on GPUs the longest
+// walks first, src/workgroup_order.rs).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn sweep(@builtin(workgroup_id) group: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
          @builtin(local_invocation_index) lane: u32) {
