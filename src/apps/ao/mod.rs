@@ -392,7 +392,8 @@ impl AoParams {
             ))),
             Some(memory) => Ok(memory),
             None if summary.is_cpu() && fits => Ok(StackMemory::Workgroup),
-            // 16 storage buffers per stage leave room for the kernel's others (at most 12).
+            // 16 storage buffers per stage leave room for the kernel's others (at most 13, the
+            // workgroup order among them).
             None if !summary.is_cpu()
                 && summary.max_storage_buffers_per_shader_stage >= 16
                 && in_storage
