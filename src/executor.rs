@@ -261,7 +261,12 @@ pub(crate) fn dispatch_threads_bound(patterns: &[SweepPattern], segment_steps: u
 
 /// Threads of the sweep dispatch of `batch`.
 pub(crate) fn sweep_threads(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> u64 {
-    let segments = segments_of(kernel, patterns, batch);
+    segment_threads(batch, &segments_of(kernel, patterns, batch))
+}
+
+/// Threads of a dispatch of `batch` whose parts' rays are cut into `segments`: one per ray
+/// and segment.
+pub(crate) fn segment_threads(batch: &Batch, segments: &[Segments]) -> u64 {
     batch.parts.iter().zip(segments).map(|(p, s)| (p.rays.end - p.rays.start) as u64 * s.per_ray).sum()
 }
 
@@ -286,7 +291,8 @@ pub(crate) fn batch_tables(
     let mut rays: Vec<u32> = Vec::new();
     let mut table: Vec<u32> = Vec::new();
     let mut segment_base = 0u64;
-    for (part, segments) in batch.parts.iter().zip(segments_of(kernel, patterns, batch)) {
+    let cuts = segments_of(kernel, patterns, batch);
+    for (part, &segments) in batch.parts.iter().zip(&cuts) {
         let pattern = &patterns[part.direction];
         if table.len() as u64 == part.table_base {
             table.extend_from_slice(pattern.cell_ray());
@@ -351,7 +357,7 @@ pub(crate) fn batch_tables(
     if table.is_empty() {
         table.push(u32::MAX);
     }
-    let mut order = workgroup_order(kernel, patterns, batch, longest_first);
+    let mut order = workgroup_order(kernel, patterns, batch, &cuts, longest_first);
     if order.is_empty() {
         order.push(0);
     }

@@ -19,10 +19,11 @@ use linesweep_core::pattern::{RayRecord, SweepPattern};
 use linesweep_core::plan::Batch;
 use linesweep_wgsl::{Kernel, RayMemory};
 
-use crate::executor::{Segments, segments_of, sweep_threads};
+use crate::executor::{Segments, segment_threads};
 
-/// The workgroup order of the sweep dispatch of `batch`: entry w is the workgroup (of
-/// `kernel`'s workgroup size, in thread order) that the dispatch's workgroup w runs. With
+/// The workgroup order of the sweep dispatch of `batch`, whose parts' rays are cut into
+/// `segments` ([`crate::executor::segments_of`]): entry w is the workgroup (of `kernel`'s workgroup size, in
+/// thread order) that the dispatch's workgroup w runs. With
 /// `longest_first` those whose block has the longest walk ([`walk_steps`]) come first, ties in
 /// thread order; else (CPU devices, where the ranked order made lavapipe 5-10% slower at
 /// 1024x436 with whole rays) the workgroups keep thread order.
@@ -30,20 +31,19 @@ pub(crate) fn workgroup_order(
     kernel: &Kernel,
     patterns: &[SweepPattern],
     batch: &Batch,
+    segments: &[Segments],
     longest_first: bool,
 ) -> Vec<u32> {
     let size = kernel.options.workgroup_size as usize;
     if !longest_first {
-        let threads = sweep_threads(kernel, patterns, batch);
-        return (0..threads.div_ceil(size as u64) as u32).collect();
+        return (0..segment_threads(batch, segments).div_ceil(size as u64) as u32).collect();
     }
     let mut steps = Vec::new();
-    for (part, segments) in batch.parts.iter().zip(segments_of(kernel, patterns, batch)) {
+    for (part, segments) in batch.parts.iter().zip(segments) {
         let pattern = &patterns[part.direction];
         let rays = &pattern.rays()[part.rays.clone()];
         for s in 0..segments.per_ray {
-            let block =
-                rays.iter().map(|r| walk_steps(r, &segments, s, kernel.memory, pattern.step_length()));
+            let block = rays.iter().map(|r| walk_steps(r, segments, s, kernel.memory, pattern.step_length()));
             let longest = block.max().unwrap_or(0);
             steps.extend(std::iter::repeat_n(longest, rays.len()));
         }
