@@ -16,7 +16,7 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::gpu::{read_back, scoped, storage_buffer, submit_timed};
 use crate::prepared::{SweepCore, SweepShape};
-use crate::workgroup_order::workgroup_order;
+use crate::workgroup_order::{runs_longest_first, workgroup_order};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
 /// (bind group 1, in the kernel's binding order, as raw bytes).
@@ -165,6 +165,9 @@ pub struct RunReport {
     /// Most samples per ray segment of the sweep (each part's segments are of one length up to
     /// this; 0: one thread per whole ray).
     pub segment_steps: u32,
+    /// The order the sweep dispatches ran their workgroups in (on the first device of a
+    /// spread run): "thread" or "longest-first" ([`linesweep_wgsl::WorkgroupOrder`]).
+    pub workgroup_order: &'static str,
     /// Per-batch figures.
     pub batches: Vec<BatchReport>,
     /// Cell windows each gather and finish pass was split into (1 unless the accumulator
@@ -632,6 +635,7 @@ pub(crate) fn finalize(
         rays: shape.patterns.iter().map(|p| p.rays().len() as u64).sum(),
         samples: shape.patterns.iter().map(|p| p.samples()).sum(),
         segment_steps: kernel.options.segment_steps,
+        workgroup_order: if runs_longest_first(kernel, &ctx.summary) { "longest-first" } else { "thread" },
         batches,
         cell_chunks,
         finish_ms,

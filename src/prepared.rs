@@ -19,6 +19,7 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::executor::{batch_tables, sweep_threads, thread_scratch_bytes, to_u32, validate_shape};
 use crate::gpu::{Timer, dispatch_size, read_back, scoped, storage_buffer, storage_entry, zeroed_buffer};
+use crate::workgroup_order::runs_longest_first;
 
 /// What a sweep runs over: the grid of output cells, one pattern per direction and the plan.
 #[derive(Debug, Clone, Copy)]
@@ -281,7 +282,8 @@ impl SweepCore {
         directions_swept: u32,
     ) -> Result<BatchResources, RuntimeError> {
         let batch = &shape.plan.batches[index];
-        let [parts, rays, table, order] = batch_tables(kernel, shape.patterns, batch, !ctx.summary.is_cpu())?;
+        let [parts, rays, table, order] =
+            batch_tables(kernel, shape.patterns, batch, runs_longest_first(kernel, &ctx.summary))?;
         let threads = sweep_threads(kernel, shape.patterns, batch);
         to_u32(threads, "sweep threads")?;
         let tables = [

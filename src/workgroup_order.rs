@@ -17,9 +17,20 @@
 
 use linesweep_core::pattern::{RayRecord, SweepPattern};
 use linesweep_core::plan::Batch;
-use linesweep_wgsl::{Kernel, RayMemory};
+use linesweep_wgsl::{Kernel, RayMemory, WorkgroupOrder};
 
+use crate::context::AdapterSummary;
 use crate::executor::{Segments, segment_threads};
+
+/// Whether `kernel`'s sweep dispatch runs longest walk first on the device of `summary`
+/// ([`Kernel::options`]' [`WorkgroupOrder`]; `Auto`: on GPUs).
+pub(crate) fn runs_longest_first(kernel: &Kernel, summary: &AdapterSummary) -> bool {
+    match kernel.options.workgroup_order {
+        WorkgroupOrder::Auto => !summary.is_cpu(),
+        WorkgroupOrder::Thread => false,
+        WorkgroupOrder::LongestFirst => true,
+    }
+}
 
 /// The workgroup order of the sweep dispatch of `batch`, whose parts' rays are cut into
 /// `segments` ([`crate::executor::segments_of`]): entry w is the workgroup (of `kernel`'s workgroup size, in

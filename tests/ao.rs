@@ -15,6 +15,7 @@ use linesweep::apps::ao::{
     AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, StackMemory,
     UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep, sweep_cpu,
 };
+use linesweep::wgsl::WorkgroupOrder;
 
 /// A copyable buffer holding `depth`'s values, as an application hands the renderer its depth.
 fn depth_buffer(ctx: &linesweep::GpuContext, depth: &DepthMap) -> linesweep::wgpu::Buffer {
@@ -592,6 +593,39 @@ fn ray_segments_equal_whole_rays() {
             assert!(err <= 1e-5, "{estimator:?}, {steps}-sample segments vs CPU: {err}");
             assert!(max_error(&out.ao, &reference.ao) <= 1e-5);
         }
+    }
+}
+
+#[test]
+fn longest_first_workgroups_equal_thread_order() {
+    // CPU devices run thread order by default, so this is where CI runs the ranked order end
+    // to end: segments of unequal walks (warm-ups cut short at the rays' starts) reorder the
+    // workgroups, and a thread still computes what it computes in thread order.
+    let Some(ctx) = common::gpu() else { return };
+    let depth = builtin_scene(150, 100);
+    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    for (estimator, accumulation) in
+        [(Estimator::Integral, AoAccumulation::Direct), (Estimator::Largest, AoAccumulation::TwoPass)]
+    {
+        let thread = AoParams {
+            falloff,
+            accumulation,
+            segment_steps: Some(29),
+            workgroup_order: WorkgroupOrder::Thread,
+            ..params(estimator, 16)
+        };
+        let cpu = sweep_cpu(&depth, &thread).unwrap();
+        let in_order = sweep(&ctx, &depth, &thread).unwrap();
+        let ranked = AoParams { workgroup_order: WorkgroupOrder::LongestFirst, ..thread.clone() };
+        let out = sweep(&ctx, &depth, &ranked).unwrap();
+        assert_eq!(
+            (in_order.report.workgroup_order, out.report.workgroup_order),
+            ("thread", "longest-first")
+        );
+        // Direct accumulation sums the directions with atomics, in the order they arrive.
+        let err = max_error(&out.ao, &in_order.ao);
+        assert!(err <= 1e-6, "{estimator:?}: longest first vs thread order {err}");
+        assert!(max_error(&out.ao, &cpu) <= 1e-5, "{estimator:?}: longest first vs CPU");
     }
 }
 

@@ -17,6 +17,7 @@ use linesweep::apps::ao::{
     sweep_spread, sweep_uploaded, upload_depth,
 };
 use linesweep::io::{Raster, RasterFormat, WriteOptions, read_exr_channel, read_raster, write_raster};
+use linesweep::wgsl::WorkgroupOrder;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
@@ -88,6 +89,11 @@ pub(crate) struct AoArgs {
     /// buffers of every thread's slots (GPUs, up to 1 GiB: no per-thread zeroing), or by device.
     #[arg(long, value_enum, default_value_t = StackMemoryArg::Auto)]
     stack_memory: StackMemoryArg,
+    /// The order the sweep dispatch runs its workgroups in: thread order, longest walk
+    /// first, or by device (longest first on GPUs). Results differ only by the rounding of
+    /// atomic sums.
+    #[arg(long, value_enum, default_value_t = WorkgroupOrderArg::Auto)]
+    workgroup_order: WorkgroupOrderArg,
     /// Directional occlusion: a hemisphere environment map (EXR, PNG, ...; columns = azimuth
     /// 0..2pi, rows = elevation from the zenith down to the horizon); the output is RGB.
     #[arg(long)]
@@ -185,6 +191,14 @@ enum StackMemoryArg {
     Auto,
 }
 
+#[derive(Debug, Clone, Copy, ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+enum WorkgroupOrderArg {
+    Auto,
+    Thread,
+    LongestFirst,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, ValueEnum, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 enum MethodArg {
@@ -266,6 +280,11 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             StackMemoryArg::Workgroup => Some(StackMemory::Workgroup),
             StackMemoryArg::Storage => Some(StackMemory::Storage),
             StackMemoryArg::Auto => None,
+        },
+        workgroup_order: match args.workgroup_order {
+            WorkgroupOrderArg::Auto => WorkgroupOrder::Auto,
+            WorkgroupOrderArg::Thread => WorkgroupOrder::Thread,
+            WorkgroupOrderArg::LongestFirst => WorkgroupOrder::LongestFirst,
         },
         ..Default::default()
     };

@@ -66,6 +66,25 @@ pub struct KernelOptions {
     /// and where it was reached sets the word `loop_cut` (group 0, binding
     /// [`LOOP_CUT_BINDING`]): the run's results may then be cut short.
     pub loop_probe: bool,
+    /// The order in which the sweep dispatch runs its workgroups.
+    pub workgroup_order: WorkgroupOrder,
+}
+
+/// The order in which a sweep dispatch runs its workgroups (the runtime writes it to the
+/// binding [`WORKGROUP_ORDER_BINDING`]). The order changes which workgroup runs when, never
+/// what a thread computes; only results summed by atomics in another order can differ, by
+/// rounding.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum WorkgroupOrder {
+    /// Longest walk first on GPUs, thread order on CPU devices (where ranking made lavapipe
+    /// 5-10% slower).
+    #[default]
+    Auto,
+    /// Thread order: the dispatch's workgroup w runs threads [w * size, (w + 1) * size).
+    Thread,
+    /// The workgroups whose longest walk (ray or segment steps and their warm-up) is longest
+    /// run first, on every device.
+    LongestFirst,
 }
 
 /// The binding (in group 0) of the word a [`KernelOptions::loop_probe`] kernel sets where a
@@ -94,12 +113,18 @@ impl KernelOptions {
             snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32,
             segment_steps: 0,
             loop_probe: false,
+            workgroup_order: WorkgroupOrder::Auto,
         }
     }
 
     /// These options with the sweep's loop-limit probe on or off ([`Self::loop_probe`]).
     pub fn with_loop_probe(self, on: bool) -> Self {
         Self { loop_probe: on, ..self }
+    }
+
+    /// These options with the sweep dispatch's workgroups run in `order`.
+    pub fn with_workgroup_order(self, order: WorkgroupOrder) -> Self {
+        Self { workgroup_order: order, ..self }
     }
 
     /// These options with rays split into segments of `steps` samples (0: whole rays).

@@ -34,8 +34,8 @@ use std::sync::Arc;
 use linesweep_core::pattern::{PatternKind, StorageLayout, SweepPattern, build_patterns};
 use linesweep_core::plan::{PlanLimits, SweepPlan};
 use linesweep_core::{CellGrid, DirectionSet, SpreadOptions, SweepError};
-use linesweep_wgsl::CodegenError;
 use linesweep_wgsl::kernel::{self, KernelOptions};
+use linesweep_wgsl::{CodegenError, WorkgroupOrder};
 use serde::Serialize;
 use thiserror::Error;
 
@@ -238,6 +238,19 @@ pub struct AoParams {
     /// Where the GPU kernels keep each thread's occluder stack. `None` picks by device (see
     /// [`AoParams::stack_memory_on`]).
     pub stack_memory: Option<StackMemory>,
+    /// The order the sweep dispatch runs its workgroups in (by device unless set; the run
+    /// report says which ran). Reported in kebab case.
+    #[serde(serialize_with = "serialize_workgroup_order")]
+    pub workgroup_order: WorkgroupOrder,
+}
+
+/// Writes a workgroup order as "auto", "thread" or "longest-first".
+fn serialize_workgroup_order<S: serde::Serializer>(order: &WorkgroupOrder, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(match order {
+        WorkgroupOrder::Auto => "auto",
+        WorkgroupOrder::Thread => "thread",
+        WorkgroupOrder::LongestFirst => "longest-first",
+    })
 }
 
 /// Writes a normal map as its `[width, height]` (or null): reports name the map, not its data.
@@ -265,6 +278,7 @@ impl Default for AoParams {
             normals: None,
             column_plane: None,
             stack_memory: None,
+            workgroup_order: WorkgroupOrder::Auto,
         }
     }
 }
@@ -677,7 +691,8 @@ fn kernel_options(
 ) -> KernelOptions {
     let options = KernelOptions::new(2)
         .with_segments(segment_steps_on(&ctx.summary, params, depth, patterns))
-        .with_loop_probe(ctx.summary.loop_iteration_limit.is_some());
+        .with_loop_probe(ctx.summary.loop_iteration_limit.is_some())
+        .with_workgroup_order(params.workgroup_order);
     match stack_memory {
         StackMemory::Private | StackMemory::Storage => options,
         StackMemory::Workgroup => options.with_workgroup_size(WORKGROUP_STACK_LANES),

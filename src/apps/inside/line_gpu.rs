@@ -499,6 +499,7 @@ fn run_batches(
         rays: reports.iter().map(|r| r.rays).sum(),
         samples: voxels * sweep.frames.len() as u64,
         segment_steps: 0,
+        workgroup_order: "thread",
         batches: reports,
         cell_chunks: 1,
         finish_ms: times.finish_ms,
