@@ -10,8 +10,8 @@
 // SHARED_STACK (the stack in shared memory, for a small STACK_CAP), MINBLOCKS (launch bounds:
 // 16 caps registers at 64), CHAINS (walks a thread advances in turn); the third argument
 // `lpt` / `blk` dispatches the workgroups longest walk first, ranked by their own walk or by
-// their block's (src/workgroup_order.rs). Staged, never run: the device lent no machine in the
-// session that wrote it.
+// their block's (src/workgroup_order.rs). Its timings and Nsight Compute's reading on an H200
+// are in docs/ao_h100_history.md (2026-12-24, second session).
 #include <cstdio>
 #include <cstdlib>
 #include <cstdint>
