@@ -162,30 +162,51 @@ fn entry_offset(word: u32) -> f32 {
     return f32(i32(word >> 20u) - 2048) / 4096.0;
 }
 
+// An occluder with its heights at the ends of the receivers' offsets, -1/2 (`lo`) and 1/2
+// (`hi`), which the dominance and chord tests and `upper_height` read at every step: the head
+// and the entry below it keep theirs in the condenser's state, so that a push computes them
+// once per occluder rather than at every test. Its height at its own kink `o.res` is `o.h`.
+struct Spanned {
+    o: Occluder,
+    lo: f32,
+    hi: f32,
+}
+
+fn spanned(o: Occluder) -> Spanned {
+    return Spanned(o, occluder_height(o, -0.5), occluder_height(o, 0.5));
+}
+
+// The highest an occluder is on the exact line through any receiver (offsets in [-1/2, 1/2]):
+// at an end of the interval or at its kink.
+fn upper_height(s: Spanned) -> f32 {
+    return max(max(s.lo, s.hi), s.o.h);
+}
+
 // Whether older occluder a is nowhere higher than newer b for any receiver offset in
 // [-1/2, 1/2] (checked at the interval's ends and both kinks, where the piecewise-linear
 // difference peaks).
-fn dominated_by(a: Occluder, b: Occluder) -> bool {
-    return occluder_height(a, -0.5) <= occluder_height(b, -0.5)
-        && occluder_height(a, 0.5) <= occluder_height(b, 0.5)
-        && occluder_height(a, a.res) <= occluder_height(b, a.res)
-        && occluder_height(a, b.res) <= occluder_height(b, b.res);
+fn dominated_by(a: Spanned, b: Spanned) -> bool {
+    return a.lo <= b.lo && a.hi <= b.hi && a.o.h <= occluder_height(b.o, a.o.res)
+        && occluder_height(a.o, b.o.res) <= b.o.h;
 }
 
 // Whether occluder x, `steps` ray steps behind the newer occluder n, lies on or under the
 // chord from n to the farther occluder f (`farther_steps` behind n) for every receiver offset
 // in [-1/2, 1/2] (checked at the interval's ends and the three kinks).
-fn under_chord(x: Occluder, n: Occluder, f: Occluder, steps: f32, farther_steps: f32) -> bool {
-    return under_chord_at(x, n, f, steps, farther_steps, -0.5)
-        && under_chord_at(x, n, f, steps, farther_steps, 0.5)
-        && under_chord_at(x, n, f, steps, farther_steps, x.res)
-        && under_chord_at(x, n, f, steps, farther_steps, f.res)
-        && under_chord_at(x, n, f, steps, farther_steps, n.res);
+fn under_chord(x: Spanned, n: Spanned, f: Spanned, steps: f32, farther_steps: f32) -> bool {
+    return under_chord_at(x.lo, n.lo, f.lo, steps, farther_steps)
+        && under_chord_at(x.hi, n.hi, f.hi, steps, farther_steps)
+        && under_chord_at(x.o.h, occluder_height(n.o, x.o.res), occluder_height(f.o, x.o.res), steps,
+                          farther_steps)
+        && under_chord_at(occluder_height(x.o, f.o.res), occluder_height(n.o, f.o.res), f.o.h, steps,
+                          farther_steps)
+        && under_chord_at(occluder_height(x.o, n.o.res), n.o.h, occluder_height(f.o, n.o.res), steps,
+                          farther_steps);
 }
 
-fn under_chord_at(x: Occluder, n: Occluder, f: Occluder, steps: f32, farther_steps: f32, rho: f32) -> bool {
-    let h = occluder_height(n, rho);
-    return (occluder_height(x, rho) - h) * farther_steps <= (occluder_height(f, rho) - h) * steps;
+// The chord test at one receiver offset, from the three occluders' heights there.
+fn under_chord_at(x: f32, n: f32, f: f32, steps: f32, farther_steps: f32) -> bool {
+    return (x - n) * farther_steps <= (f - n) * steps;
 }
 "#;
 

@@ -405,6 +405,30 @@ fn stack_second(state: ptr<function, CondenserState>) -> StackEntry {
     return StackEntry((*state).second, (*state).second_slope);
 }
 
+// A stack entry with its occluder spanned (`spanned`): the head's and the second's come from
+// the state, a slot's from its entry.
+struct LiveEntry {
+    e: StackEntry,
+    s: Spanned,
+}
+
+fn live_head(state: ptr<function, CondenserState>) -> LiveEntry {
+    let head = (*state).head;
+    return LiveEntry(StackEntry(head, (*state).head_slope),
+                     Spanned(entry_occluder(head), (*state).head_lo, (*state).head_hi));
+}
+
+fn live_second(state: ptr<function, CondenserState>) -> LiveEntry {
+    let second = (*state).second;
+    return LiveEntry(StackEntry(second, (*state).second_slope),
+                     Spanned(entry_occluder(second), (*state).second_lo, (*state).second_hi));
+}
+
+fn live_slot(state: ptr<function, CondenserState>, slot: u32) -> LiveEntry {
+    let e = stack_slot(state, slot);
+    return LiveEntry(e, spanned(entry_occluder(e.entry)));
+}
+
 // The live entry in slot `slot` (below `top`): the head for the top one, the state's copy of
 // the second for the one below it, else the slot itself.
 fn stack_entry(state: ptr<function, CondenserState>, slot: u32) -> StackEntry {
@@ -422,17 +446,15 @@ fn entry_occluder(e: vec4<u32>) -> Occluder {
     return Occluder(bitcast<f32>(e.x), bitcast<f32>(e.y), bitcast<f32>(e.z), entry_offset(e.w));
 }
 
-// The highest an occluder is on the exact line through any receiver (offsets in [-1/2, 1/2]):
-// at an end of the interval or at its kink.
-fn upper_height(o: Occluder) -> f32 {
-    return max(max(occluder_height(o, -0.5), occluder_height(o, 0.5)), occluder_height(o, o.res));
-}
-
-// Whether the occluder of entry `e`, lowered by the tangent margin `drop` per pixel of
+// Whether the occluder of entry `x`, lowered by the tangent margin `drop` per pixel of
 // distance to `sample`, is nowhere higher than `o`: it can never occlude a later pixel.
-fn entry_covered(e: StackEntry, o: Occluder, drop: f32, sample: Sample) -> bool {
-    var older = entry_occluder(e.entry);
-    older.h += drop * f32(sample.step - entry_step(e.entry.w)) * sample.step_length;
+fn entry_covered(x: LiveEntry, o: Spanned, drop: f32, sample: Sample) -> bool {
+    var older = x.s;
+    if (drop != 0.0) {
+        var lifted = older.o;
+        lifted.h += drop * f32(sample.step - entry_step(x.e.entry.w)) * sample.step_length;
+        older = spanned(lifted);
+    }
     return dominated_by(older, o);
 }
 
@@ -440,15 +462,14 @@ fn entry_covered(e: StackEntry, o: Occluder, drop: f32, sample: Sample) -> bool 
 // the chord from `o` to the entry `b` below it for every receiver offset, `b` in the same block
 // of HULL_BLOCK_STEPS ray steps as `x` and within the reach of `sample` (Timonen's hull, see
 // the module's doc in src/apps/ao/sweep.rs).
-fn entry_under_chord(x: StackEntry, b: StackEntry, o: Occluder, sample: Sample) -> bool {
-    let step_x = entry_step(x.entry.w);
-    let step_b = entry_step(b.entry.w);
+fn entry_under_chord(x: LiveEntry, b: LiveEntry, o: Spanned, sample: Sample) -> bool {
+    let step_x = entry_step(x.e.entry.w);
+    let step_b = entry_step(b.e.entry.w);
     if (step_x / HULL_BLOCK_STEPS != step_b / HULL_BLOCK_STEPS
         || f32(sample.step - step_b) * sample.step_length > MAX_REACH_CELLS) {
         return false;
     }
-    return under_chord(entry_occluder(x.entry), o, entry_occluder(b.entry), f32(sample.step - step_x),
-                       f32(sample.step - step_b));
+    return under_chord(x.s, o, b.s, f32(sample.step - step_x), f32(sample.step - step_b));
 }
 
 // What the walk needs of one stack entry for a receiver at height `hp` and line offset `rho`
@@ -461,20 +482,19 @@ struct WalkVisit {
     bound: f32,
 }
 
-fn walk_visit(live: StackEntry, step: u32, step_world: f32, step_world_sq: f32, hp: f32, rho: f32) -> WalkVisit {
-    let e = live.entry;
-    let d = f32(step - entry_step(e.w)) * step_world;
+fn walk_visit(live: LiveEntry, step: u32, step_world: f32, step_world_sq: f32, hp: f32, rho: f32) -> WalkVisit {
+    let d = f32(step - entry_step(live.e.entry.w)) * step_world;
     let d_sq = d * d;
-    let o = entry_occluder(e);
-    let sin_phi = elevation_sin(occluder_height(o, rho) - hp, d_sq);
+    let sin_phi = elevation_sin(occluder_height(live.s.o, rho) - hp, d_sq);
     // A farther entry k steps on is at most k * slope higher than this one's highest point and
     // lies within the reach, so its elevation is at most the larger of this entry's and that
     // of the rise at the reach's end (the elevation is monotone in k); without a finite reach,
     // the slope's own elevation.
-    let upper = upper_height(o) - hp;
+    let upper = upper_height(live.s) - hp;
     let reach = min(MAX_DISTANCE, 1e15);
-    let far = select(elevation_sin(live.slope, step_world_sq),
-                     elevation_sin(upper + live.slope * (max(reach - d, 0.0) / step_world), reach * reach),
+    let slope = live.e.slope;
+    let far = select(elevation_sin(slope, step_world_sq),
+                     elevation_sin(upper + slope * (max(reach - d, 0.0) / step_world), reach * reach),
                      MAX_DISTANCE < 1e15);
     let bound = max(elevation_sin(upper, d_sq), far);
     return WalkVisit(d, sin_phi, bound);
@@ -525,8 +545,9 @@ fn visit_stops(v: WalkVisit, sin_t: f32, sin_star: ptr<function, f32>, occlusion
 // (`second`): it is the one the pops stop at, so the push knows it without a load, and the
 // next sample's walk and push start from two entries in registers.
 fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>) {
-    let o = occluder_at(sample, depths);
-    let second = stack_second(state);
+    let o = spanned(occluder_at(sample, depths));
+    let head = live_head(state);
+    let second = live_second(state);
     let drop = tangent_drop(state);
     let old_top = (*state).top;
     var top = old_top;
@@ -535,8 +556,7 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     // top > bottom. The head and the slot below it are tested side by side, before either
     // pop is decided, so that a GPU waits on one chain of latencies for both; only a third
     // pop on takes the loop.
-    var below = StackEntry(vec4<u32>(0u), NO_SLOPE);
-    let head = StackEntry((*state).head, (*state).head_slope);
+    var below = LiveEntry(StackEntry(vec4<u32>(0u), NO_SLOPE), Spanned(Occluder(0.0, 0.0, 0.0, 0.0), 0.0, 0.0));
     let live = top - bottom;
     var head_pops = entry_covered(head, o, drop, sample);
     let second_covered = entry_covered(second, o, drop, sample);
@@ -553,7 +573,7 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         below = second;
         popping = second_covered;
         if (HULL && !popping && live >= 3u) {
-            popping = entry_under_chord(second, stack_slot(state, top - 2u), o, sample);
+            popping = entry_under_chord(second, live_slot(state, top - 2u), o, sample);
         }
         if (popping) { top -= 1u; }
     } else {
@@ -562,10 +582,10 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     if (popping) {
         loop {
             if (top == bottom) { break; }
-            below = stack_slot(state, top - 1u);
+            below = live_slot(state, top - 1u);
             var pops = entry_covered(below, o, drop, sample);
             if (HULL && !pops && top - 1u > bottom) {
-                pops = entry_under_chord(below, stack_slot(state, top - 2u), o, sample);
+                pops = entry_under_chord(below, live_slot(state, top - 2u), o, sample);
             }
             if (!pops) { break; }
             top -= 1u;
@@ -576,7 +596,7 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         bottom = 0u;
         (*state).far_step = sample.step;
     } else if (top == old_top) {
-        stack_set(state, top - 1u, below);
+        stack_set(state, top - 1u, below.e);
     }
     if (top == STACK_CAPACITY) {
         let first = select(bottom, 1u, bottom == 0u);
@@ -589,14 +609,18 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     }
     var slope = NO_SLOPE;
     if (top > bottom) {
-        let rise = upper_height(entry_occluder(below.entry)) - upper_height(o);
-        slope = max(rise / f32(sample.step - entry_step(below.entry.w)), below.slope);
+        let rise = upper_height(below.s) - upper_height(o);
+        slope = max(rise / f32(sample.step - entry_step(below.e.entry.w)), below.e.slope);
     }
-    (*state).head = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd),
-                              pack_entry(sample.step, o.res));
+    (*state).head = vec4<u32>(bitcast<u32>(o.o.h), bitcast<u32>(o.o.fwd), bitcast<u32>(o.o.bwd),
+                              pack_entry(sample.step, o.o.res));
     (*state).head_slope = slope;
-    (*state).second = below.entry;
-    (*state).second_slope = below.slope;
+    (*state).head_lo = o.lo;
+    (*state).head_hi = o.hi;
+    (*state).second = below.e.entry;
+    (*state).second_slope = below.e.slope;
+    (*state).second_lo = below.s.lo;
+    (*state).second_hi = below.s.hi;
     (*state).top = top + 1u;
     (*state).bottom = bottom;
 }
@@ -681,9 +705,8 @@ var occlusion = 0.0;
 // latencies for both. Only a third visit on reads the stack's array.
 let top = (*state).top;
 let live = top - (*state).bottom;
-let head_visit = walk_visit(StackEntry((*state).head, (*state).head_slope), sample.step, step_world,
-                            step_world_sq, hp, rho);
-let second_visit = walk_visit(stack_second(state), sample.step, step_world, step_world_sq, hp, rho);
+let head_visit = walk_visit(live_head(state), sample.step, step_world, step_world_sq, hp, rho);
+let second_visit = walk_visit(live_second(state), sample.step, step_world, step_world_sq, hp, rho);
 var walking = live >= 1u;
 if (walking) {
     walking = !visit_stops(head_visit, sin_t, &sin_star, &occlusion);
@@ -702,10 +725,10 @@ if (walking) {
     loop {
         if (slot <= bottom) { break; }
         let s = slot - 1u;
-        let e0 = stack_slot(state, s);
-        let e1 = stack_slot(state, max(s, bottom + 1u) - 1u);
-        let e2 = stack_slot(state, max(s, bottom + 2u) - 2u);
-        let e3 = stack_slot(state, max(s, bottom + 3u) - 3u);
+        let e0 = live_slot(state, s);
+        let e1 = live_slot(state, max(s, bottom + 1u) - 1u);
+        let e2 = live_slot(state, max(s, bottom + 2u) - 2u);
+        let e3 = live_slot(state, max(s, bottom + 3u) - 3u);
         if (visit_stops(walk_visit(e0, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
                         &occlusion) || s == bottom) { break; }
         if (visit_stops(walk_visit(e1, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
@@ -756,8 +779,9 @@ impl Condenser for ObscuranceCondenser<'_> {
     fn state(&self) -> StructDef {
         // Each entry: the occluder's h, fwd and bwd as f32 bits and its `pack_entry` word, and
         // its slope bound (see `stack_push`); the top one is `head` and `head_slope`, not its
-        // slot, and the one below it is also copied in `second` and `second_slope`. `far_step`
-        // is the ray step of the bottom entry.
+        // slot, and the one below it is also copied in `second` and `second_slope`; `head_lo`,
+        // `head_hi`, `second_lo` and `second_hi` are their occluders' heights at the receiver
+        // offsets -1/2 and 1/2 (`Spanned`). `far_step` is the ray step of the bottom entry.
         let state = match self.stack_memory {
             StackMemory::Private => StructDef::new("State")
                 .field("entries", WgslType::Array(Box::new(WgslType::VecU32(4)), self.capacity))
@@ -772,8 +796,12 @@ impl Condenser for ObscuranceCondenser<'_> {
         let state = state
             .field("head", WgslType::VecU32(4))
             .field("head_slope", WgslType::F32)
+            .field("head_lo", WgslType::F32)
+            .field("head_hi", WgslType::F32)
             .field("second", WgslType::VecU32(4))
             .field("second_slope", WgslType::F32)
+            .field("second_lo", WgslType::F32)
+            .field("second_hi", WgslType::F32)
             .field("bottom", WgslType::U32)
             .field("far_step", WgslType::U32)
             .field("top", WgslType::U32)
