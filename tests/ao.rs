@@ -341,6 +341,9 @@ fn segments_keep_within_a_loop_iteration_limit() {
     let frame = 1920 * 1080;
     assert_eq!(p.segments_on(&gpu, &depth, 12 * frame), 380, "2^16 threads at 12 directions");
     assert_eq!(p.segments_on(&gpu, &depth, 16 * frame), 384, "at most MAX_SEGMENT");
+    let hull = AoParams { estimator: Estimator::Largest, ..p.clone() };
+    assert_eq!(hull.segments_on(&gpu, &depth, 16 * frame), 320, "at most MAX_HULL_SEGMENT");
+    assert_eq!(hull.segments_on(&gpu, &depth, 4 * frame), 127, "below the cap, as integral");
     assert_eq!(p.segments_on(&gpu, &depth, 1000), 64, "at least MIN_SEGMENT");
     assert_eq!(p.segments_on(&cpu, &depth, 16 * frame), 0, "whole rays on a CPU without a limit");
     assert_eq!(p.segments_on(&lavapipe, &depth, 16 * frame), 279);

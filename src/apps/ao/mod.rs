@@ -72,6 +72,12 @@ pub const MIN_SEGMENT: u32 = 64;
 /// against 1.63 and 1.74-2.05 ms with the 507 that make 2^16 threads, and 32 directions
 /// 3.07-3.17 / 3.23-3.39 ms against 3.33-3.50 / 3.21-3.38 ms with 512.
 pub const MAX_SEGMENT: u32 = 384;
+/// Longest automatic ray segment on GPUs for `largest`'s hull, whose warm-ups start at a
+/// multiple of [`sweep::HULL_BLOCK_STEPS`] and so reach up to 63 steps further back. With the
+/// longest walks first (an H200 at 1920x1080, 16 directions, fresh processes), 320-sample
+/// segments took 1.26-1.31 ms against 1.43-1.54 ms with 384 and 1.43 ms with 416; `integral`
+/// took 1.61 ms with 320 against 1.51-1.56 ms with 384, so it keeps [`MAX_SEGMENT`].
+pub const MAX_HULL_SEGMENT: u32 = 320;
 
 /// Samples per ray segment where the reach is unbounded (`--falloff inf` or a zero cutoff) on a
 /// device that ends long-running loops, for runs whose whole rays its loop limit cut. Each such
@@ -331,7 +337,8 @@ impl AoParams {
     /// rays where the stack is shorter than [`Self::stack_samples`]; else on a device that
     /// ends long-running loops the longest segment within its limit ([`segment_within`]); else
     /// whole rays on other CPU devices; else segments of [`MIN_SEGMENT`] to [`MAX_SEGMENT`]
-    /// samples that give the GPU about [`SEGMENT_THREADS`] threads.
+    /// ([`MAX_HULL_SEGMENT`] for `largest`'s hull) samples that give the GPU about
+    /// [`SEGMENT_THREADS`] threads.
     pub fn segments_on(&self, summary: &AdapterSummary, depth: &DepthMap, samples: u64) -> u32 {
         if let Some(s) = self.segment_steps {
             return s;
@@ -352,7 +359,11 @@ impl AoParams {
                 sweep::warm_up_align(sweep::uses_hull(self.estimator, self.normals.is_some())),
             ),
             None if summary.is_cpu() => 0,
-            None => samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, MAX_SEGMENT as u64) as u32,
+            None => {
+                let hull = sweep::uses_hull(self.estimator, self.normals.is_some());
+                let most = if hull { MAX_HULL_SEGMENT } else { MAX_SEGMENT };
+                samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, most as u64) as u32
+            }
         }
     }
 
