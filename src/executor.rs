@@ -280,14 +280,28 @@ pub(crate) fn thread_scratch_bytes(kernel: &Kernel, patterns: &[SweepPattern], p
     kernel.thread_scratch.iter().map(|a| threads * a.bytes_per_thread()).collect()
 }
 
-/// Bytes of the batch's part records, ray records, lattice tables and workgroup order
-/// ([`workgroup_order`], longest walk first with `longest_first`).
+/// The tables a batch's sweep dispatch reads, as bytes to upload, and its thread count.
+pub(crate) struct BatchTables {
+    /// Part records ([`part_record`]).
+    pub(crate) parts: Vec<u8>,
+    /// Ray records: lattice cell, first step, steps and offset of each ray, 4 `u32` each.
+    pub(crate) rays: Vec<u8>,
+    /// The lattice tables (`cell_ray`) of the batch's directions, `u32` each.
+    pub(crate) cell_ray: Vec<u8>,
+    /// Workgroup order ([`workgroup_order`]), `u32` each.
+    pub(crate) order: Vec<u8>,
+    /// Threads of the sweep dispatch: one per ray and segment.
+    pub(crate) threads: u64,
+}
+
+/// The [`BatchTables`] of `batch`, the workgroup order longest walk first with
+/// `longest_first`.
 pub(crate) fn batch_tables(
     kernel: &Kernel,
     patterns: &[SweepPattern],
     batch: &Batch,
     longest_first: bool,
-) -> Result<[Vec<u8>; 4], RuntimeError> {
+) -> Result<BatchTables, RuntimeError> {
     let layout = part_record(&kernel.options).layout();
     let n = kernel.options.dim;
     let mut parts = Vec::new();
@@ -364,12 +378,13 @@ pub(crate) fn batch_tables(
     if order.is_empty() {
         order.push(0);
     }
-    Ok([
+    Ok(BatchTables {
         parts,
-        bytemuck::cast_slice(&rays).to_vec(),
-        bytemuck::cast_slice(&table).to_vec(),
-        bytemuck::cast_slice(&order).to_vec(),
-    ])
+        rays: bytemuck::cast_slice(&rays).to_vec(),
+        cell_ray: bytemuck::cast_slice(&table).to_vec(),
+        order: bytemuck::cast_slice(&order).to_vec(),
+        threads: segment_base,
+    })
 }
 
 /// Runs `job` with `kernel` on `ctx`; blocks until the output is read back.

@@ -17,7 +17,7 @@ use linesweep_wgsl::{
 
 use crate::context::GpuContext;
 use crate::error::RuntimeError;
-use crate::executor::{batch_tables, sweep_threads, thread_scratch_bytes, to_u32, validate_shape};
+use crate::executor::{batch_tables, thread_scratch_bytes, to_u32, validate_shape};
 use crate::gpu::{Timer, dispatch_size, read_back, scoped, storage_buffer, storage_entry, zeroed_buffer};
 use crate::workgroup_order::runs_longest_first;
 
@@ -282,15 +282,15 @@ impl SweepCore {
         directions_swept: u32,
     ) -> Result<BatchResources, RuntimeError> {
         let batch = &shape.plan.batches[index];
-        let [parts, rays, table, order] =
+        let batch_tables =
             batch_tables(kernel, shape.patterns, batch, runs_longest_first(kernel, &ctx.summary))?;
-        let threads = sweep_threads(kernel, shape.patterns, batch);
+        let threads = batch_tables.threads;
         to_u32(threads, "sweep threads")?;
         let tables = [
-            storage_buffer(ctx, "parts", &parts),
-            storage_buffer(ctx, "rays", &rays),
-            storage_buffer(ctx, "cell_ray", &table),
-            storage_buffer(ctx, "workgroup_order", &order),
+            storage_buffer(ctx, "parts", &batch_tables.parts),
+            storage_buffer(ctx, "rays", &batch_tables.rays),
+            storage_buffer(ctx, "cell_ray", &batch_tables.cell_ray),
+            storage_buffer(ctx, "workgroup_order", &batch_tables.order),
         ];
         let groups = self
             .chunks
