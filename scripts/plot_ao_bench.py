@@ -21,7 +21,9 @@ def main() -> None:
     with open(source) as f:
         report = json.load(f)
     sizes = sorted({r["size"] for r in report["rows"]})
-    fig, axes = plt.subplots(1, len(sizes), figsize=(6.5 * len(sizes), 4.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(sizes), figsize=(6.5 * len(sizes), 7.0), squeeze=False)
+    # More series than tab10 has colours: tab20, so that no two lines of a panel share one.
+    colours = plt.get_cmap("tab20").colors
     for ax, size in zip(axes[0], sizes):
         rows = [r for r in report["rows"] if r["size"] == size]
         series = {}
@@ -37,9 +39,10 @@ def main() -> None:
             if not r.get("interpolate", True):
                 key += ", nearest"
             series.setdefault(key, []).append(r)
-        for key, points in sorted(series.items()):
+        for i, (key, points) in enumerate(sorted(series.items())):
             points.sort(key=lambda r: r["directions"])
-            ax.plot([p["gpu_ms"] for p in points], [p["rmse"] for p in points], marker="o", label=key)
+            ax.plot([p["gpu_ms"] for p in points], [p["rmse"] for p in points], marker="o", label=key,
+                    color=colours[i % len(colours)])
             for p in points:
                 ax.annotate(str(p["directions"]), (p["gpu_ms"], p["rmse"]), fontsize=7,
                             textcoords="offset points", xytext=(3, 3))
@@ -49,7 +52,8 @@ def main() -> None:
         ax.set_ylabel(f'RMSE vs {report["reference"]}')
         ax.set_title(f'{size} on {report["device"]}')
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        # Below the panel, where it hides no point.
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.suptitle("Ambient obscurance: error vs time (numbers: directions or azimuths)")
     fig.tight_layout()
     fig.savefig(target, dpi=110)
