@@ -5,6 +5,7 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use linesweep::io::{PngDepth, Raster, WriteOptions, write_raster};
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
@@ -13,8 +14,9 @@ use crate::Failure;
 /// Chart size, pixels.
 const SIZE: (u32, u32) = (1100, 700);
 
-/// Line colours (matplotlib's tab10), reused in turn.
-const COLOURS: [RGBColor; 10] = [
+/// Line colours, reused in turn: matplotlib's tab10, then the lighter halves of tab20's pairs,
+/// so that up to 20 lines differ.
+const COLOURS: [RGBColor; 20] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -25,14 +27,30 @@ const COLOURS: [RGBColor; 10] = [
     RGBColor(127, 127, 127),
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(174, 199, 232),
+    RGBColor(255, 187, 120),
+    RGBColor(152, 223, 138),
+    RGBColor(255, 152, 150),
+    RGBColor(197, 176, 213),
+    RGBColor(196, 156, 148),
+    RGBColor(247, 182, 210),
+    RGBColor(199, 199, 199),
+    RGBColor(219, 219, 141),
+    RGBColor(158, 218, 229),
 ];
 
-/// A tick label: few digits, no trailing zeros.
+/// A tick label: two significant digits at most, no trailing zeros (0.002, 0.015, 3.5, 120);
+/// below 1e-4 in exponent form.
 fn tick(v: &f64) -> String {
-    match v.abs() {
-        a if a >= 100.0 => format!("{v:.0}"),
-        a if a >= 1.0 => format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_string(),
-        _ => format!("{v:.1e}"),
+    let a = v.abs();
+    if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 1e-4 || a == 0.0 {
+        let decimals = if a == 0.0 { 0 } else { (1.0 - a.log10().floor()).max(0.0) as usize };
+        let text = format!("{v:.decimals$}");
+        if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+    } else {
+        format!("{v:.1e}")
     }
 }
 
@@ -85,7 +103,39 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() { (0.1, 10.0) } else { (lo / 1.5, hi * 1.5) }
 }
 
-/// Draws `chart` and writes it to `path` as an 8-bit RGB PNG.
+/// Ticks of a log axis over `[lo, hi]` (0 < lo < hi): the labelled ones at 1, 2 and 5 x 10^k
+/// (every 1..9 x 10^k within about a decade, only 10^k beyond three), and the grid's light
+/// lines at every 1..9 x 10^k.
+fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    let decades = (hi / lo).log10();
+    let labelled: &[f64] = match decades {
+        d if d <= 1.2 => &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+        d if d <= 3.0 => &[1.0, 2.0, 5.0],
+        _ => &[1.0],
+    };
+    let at = |multiples: &[f64]| -> Vec<f64> {
+        (lo.log10().floor() as i32..=hi.log10().ceil() as i32)
+            .flat_map(|k| multiples.iter().map(move |m| m * 10f64.powi(k)))
+            .filter(|v| (lo..=hi).contains(v))
+            .collect()
+    };
+    (at(labelled), at(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]))
+}
+
+/// A log axis over `[lo, hi]` with the ticks of [`log_ticks`].
+fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+    let (labelled, light) = log_ticks(lo, hi);
+    (lo..hi).log_scale().with_key_points(labelled).with_light_points(light)
+}
+
+/// Legend row height, pixels.
+const LEGEND_ROW: i32 = 17;
+
+/// Legend text size, pixels.
+const LEGEND_FONT: u32 = 13;
+
+/// Draws `chart` and writes it to `path` as an 8-bit RGB PNG: the plot on the left, its axes
+/// fitted to the data, and the legend in a column to its right, where it hides no point.
 pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
     font().map_err(|e| chart_error(path, e))?;
     let points: Vec<(f64, f64)> =
@@ -93,27 +143,42 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
     let (x0, x1) =
         range(points.iter().map(|p| p.0).chain(chart.markers.iter().map(|m| m.1).filter(|x| *x > 0.0)));
     let (y0, y1) = range(points.iter().map(|p| p.1));
-    // Headroom above the data for the legend (about 17 px per entry of a 560 px plot).
-    let entries = (chart.series.len() + chart.markers.len()) as f64;
-    let legend = ((entries * 17.0 + 16.0) / 560.0).min(0.6);
-    let y1 = y0 * (y1 / y0).powf(1.0 / (1.0 - legend));
     let mut pixels = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| chart_error(path, e))?;
-        let mut c = ChartBuilder::on(&root)
-            .caption(&chart.title, ("sans-serif", 22))
+        let root = root.titled(&chart.title, ("sans-serif", 22)).map_err(|e| chart_error(path, e))?;
+        let legend_font = TextStyle::from(("sans-serif", LEGEND_FONT).into_font());
+        let entries: Vec<(&str, RGBAColor, u32)> = chart
+            .series
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.label.as_str(), COLOURS[i % COLOURS.len()].mix(1.0), 2))
+            .chain(chart.markers.iter().enumerate().map(|(i, (label, _))| {
+                let colour = if i == 0 { BLACK.mix(1.0) } else { RGBColor(120, 120, 120).mix(1.0) };
+                (label.as_str(), colour, 1)
+            }))
+            .collect();
+        let text_width = entries
+            .iter()
+            .map(|e| root.estimate_text_size(e.0, &legend_font).map_or(0, |(w, _)| w))
+            .max()
+            .unwrap_or(0);
+        // At most 45% of the width for the legend: a longer label runs out of the picture.
+        let legend_width = (text_width + 48).min(SIZE.0 * 45 / 100);
+        let (plot_area, legend_area) = root.split_horizontally(SIZE.0 - legend_width);
+        let mut c = ChartBuilder::on(&plot_area)
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(80)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
             .map_err(|e| chart_error(path, e))?;
         c.configure_mesh()
             .x_desc(chart.x_label.as_str())
             .y_desc(chart.y_label.as_str())
-            // Enough label slots that a range within one decade is labelled at 1..9 x 10^k.
-            .x_labels(12)
-            .y_labels(20)
+            // Room for every tick of `log_ticks`.
+            .x_labels(64)
+            .y_labels(64)
             .x_label_formatter(&tick)
             .y_label_formatter(&tick)
             .light_line_style(RGBColor(235, 235, 235))
@@ -125,30 +190,56 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
             let colour = COLOURS[i % COLOURS.len()].mix(1.0);
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(usable).collect();
             c.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                .map_err(|e| chart_error(path, e))?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                .map_err(|e| chart_error(path, e))?;
             c.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
                 .map_err(|e| chart_error(path, e))?;
         }
-        for (i, (label, x)) in chart.markers.iter().enumerate() {
+        for (i, (_, x)) in chart.markers.iter().enumerate() {
             let colour = if i == 0 { BLACK.mix(1.0) } else { RGBColor(120, 120, 120).mix(1.0) };
             c.draw_series(LineSeries::new(vec![(*x, y0), (*x, y1)], colour.stroke_width(1)))
-                .map_err(|e| chart_error(path, e))?
-                .label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(1)));
+                .map_err(|e| chart_error(path, e))?;
         }
-        c.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| chart_error(path, e))?;
+        for (row, (label, colour, width)) in entries.into_iter().enumerate() {
+            let y = 24 + row as i32 * LEGEND_ROW;
+            legend_area
+                .draw(&PathElement::new(vec![(4, y), (26, y)], colour.stroke_width(width)))
+                .map_err(|e| chart_error(path, e))?;
+            legend_area
+                .draw(&Text::new(label, (32, y - LEGEND_ROW / 2), legend_font.clone()))
+                .map_err(|e| chart_error(path, e))?;
+        }
         root.present().map_err(|e| chart_error(path, e))?;
     }
     let data = pixels.iter().map(|&b| b as f32 / 255.0).collect();
     let raster = Raster::new(SIZE.0, SIZE.1, 3, data).map_err(|e| chart_error(path, e))?;
     write_raster(path, &raster, &WriteOptions { png_depth: PngDepth::Eight })
         .map_err(|e| chart_error(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_keep_two_significant_digits() {
+        let labels: Vec<String> =
+            [0.002, 0.015, 0.1, 0.25, 1.0, 3.5, 12.0, 150.0, 5e-5].iter().map(tick).collect();
+        assert_eq!(labels, ["0.002", "0.015", "0.1", "0.25", "1", "3.5", "12", "150", "5.0e-5"]);
+    }
+
+    #[test]
+    fn log_ticks_fit_the_range_and_thin_out_over_decades() {
+        // Within a decade: every 1..9 x 10^k.
+        let (labelled, light) = log_ticks(2.5, 18.0);
+        assert_eq!(labelled, [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]);
+        assert_eq!(light, labelled);
+        // Two decades: 1, 2 and 5 x 10^k labelled, the rest light.
+        let (labelled, light) = log_ticks(0.0015, 0.09);
+        assert_eq!(labelled.len(), 5);
+        assert!(labelled.iter().all(|v| (0.0015..=0.09).contains(v)));
+        assert_eq!(light.len(), 17);
+        // Five decades: only the powers of ten.
+        let (labelled, _) = log_ticks(0.2, 25_000.0);
+        assert_eq!(labelled.len(), 5);
+    }
 }
