@@ -76,6 +76,16 @@ peel) # the walk's and the push's first two visits side by side (variants peel, 
   for i in 1 2; do for v in base peel peel_push push_peel peel_all norec; do one ov_${v}_p$i LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done; done
   for v in nodigest_nofetch nowarm; do one ov_${v}_p LS_WGSL_OVERRIDE=/tmp/var/$v.wgsl -- ; done
   one ov_peel_all_trusted LS_TRUSTED=loops LS_WGSL_OVERRIDE=/tmp/var/peel_all.wgsl -- ; one trusted_loops_p LS_TRUSTED=loops -- ;;
+cand) # the candidates staged on 2026-12-24: select_visit (a WGSL variant) against the base kernel, and .device/lscli_s2 (second_heights_recomputed.patch) against lscli, both estimators, 1080p and 1024x436 at 16 directions, three rounds alternating; then the driver's statistics (registers) of each kernel
+  for sz in 1920x1080 1024x436; do for e in integral largest; do
+    S="--scene $sz -q --json --out /tmp/o.npy" one cd_${e}_$sz LS_DUMP_WGSL=$W/k_cand_${e}_$sz.wgsl -- --estimator $e
+    L=/tmp/b/lscli_s2 S="--scene $sz -q --json --out /tmp/o.npy" one cd_s2_${e}_$sz LS_DUMP_WGSL=$W/k_s2_${e}_$sz.wgsl -- --estimator $e
+    mkdir -p /tmp/var_${e}_$sz; python3 .device/variants.py $W/k_cand_${e}_$sz.wgsl /tmp/var_${e}_$sz select_visit > /dev/null; done; done
+  for i in 1 2 3; do for sz in 1920x1080 1024x436; do for e in integral largest; do
+    S="--scene $sz -q --json --out /tmp/o.npy" one c_base_${e}_${sz}_$i X=1 -- --estimator $e
+    S="--scene $sz -q --json --out /tmp/o.npy" one c_sv_${e}_${sz}_$i LS_WGSL_OVERRIDE=/tmp/var_${e}_$sz/select_visit.wgsl -- --estimator $e
+    L=/tmp/b/lscli_s2 S="--scene $sz -q --json --out /tmp/o.npy" one c_s2_${e}_${sz}_$i X=1 -- --estimator $e; done; done; done
+  (timeout 40 /tmp/b/pipeline-stats $W/k_cand_*.wgsl $W/k_s2_*.wgsl /tmp/var_*/select_visit.wgsl) > $W/pstats_cand.txt 2>&1; cut -c1-700 $W/pstats_cand.txt | grep -v '^$' | head -24 ;;
 headline) # the shortest call: the two figures (1080p, 16 directions, both estimators), twice, and the driver's statistics of the default kernel
   one hl_int1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one hl_lar1 X=1 -- --estimator largest
   (timeout 30 /tmp/b/pipeline-stats $W/k1080.wgsl) > $W/pstats_hl.txt 2>&1; cut -c1-700 $W/pstats_hl.txt | grep -v '^$' | head -12

@@ -421,8 +421,35 @@ def walk_batched(k):
     return [(WALK_LOOP, body)]
 
 
+# `visit_stops` without its inner branches: the integral adds max(rise, 0) times the weight
+# (computed at every visit), `largest` takes the max of its candidate at every visit (where the
+# weight cannot beat the occlusion the candidate is no larger, so the value is the same), for
+# a GPU that waits on branch resolution (15.7% of the CUDA twin's instructions are branches
+# and reconvergence). Same results.
+select_visit = [
+    ("""        if (v.sin_phi > *sin_star) {
+            *occlusion += (v.sin_phi - *sin_star) * falloff_weight(v.d);
+            *sin_star = v.sin_phi;
+        }
+        return v.bound <= *sin_star + SKIP_BELOW;""",
+     """        *occlusion += max(v.sin_phi - *sin_star, 0.0) * falloff_weight(v.d);
+        *sin_star = max(*sin_star, v.sin_phi);
+        return v.bound <= *sin_star + SKIP_BELOW;"""),
+    ("""        if ((1.0 - sin_t) * w <= *occlusion) {
+            return true;
+        }
+        if (v.sin_phi > sin_t) {
+            *occlusion = max(*occlusion, (v.sin_phi - sin_t) * w);
+        }
+        return (v.bound - sin_t) * w <= *occlusion;""",
+     """        let spent = (1.0 - sin_t) * w <= *occlusion;
+        *occlusion = max(*occlusion, max(v.sin_phi - sin_t, 0.0) * w);
+        return spent || (v.bound - sin_t) * w <= *occlusion;"""),
+]
+
 variants = {
     "base": [],
+    "select_visit": select_visit,
     "walk2": walk_batched(2),
     "walk4": walk_batched(4),
     "walk8": walk_batched(8),
