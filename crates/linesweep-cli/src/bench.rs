@@ -14,6 +14,7 @@ use linesweep::apps::inside::bench::{
 };
 use linesweep::apps::inside::shapes::Builtin;
 use serde::Serialize;
+use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 
 use crate::Failure;
@@ -32,6 +33,17 @@ enum BenchApp {
     Inpaint,
     /// Inside-outside: sweep on built-in meshes, agreement with the winding number.
     Inside,
+}
+
+impl BenchApp {
+    /// The app's name in file names and in the JSON printed by `--json`.
+    fn name(self) -> &'static str {
+        match self {
+            Self::Ao => "ao",
+            Self::Inpaint => "inpaint",
+            Self::Inside => "inside",
+        }
+    }
 }
 
 /// Speed-vs-accuracy benchmarks on the current adapter (`LINESWEEP_ADAPTER` picks it): for
@@ -86,6 +98,10 @@ pub(crate) struct BenchArgs {
     /// Print the reports as JSON (one object keyed by app) instead of tables.
     #[arg(long)]
     json: bool,
+    /// Instead of measuring, draw APP's chart again from REPORT, the `APP_bench.json` of an
+    /// earlier run (of any device), into --out/APP_bench.png; needs APP, not a GPU.
+    #[arg(long, value_name = "REPORT")]
+    chart_from: Option<PathBuf>,
 }
 
 fn usage(message: String) -> Failure {
@@ -365,8 +381,40 @@ fn save<R: Serialize>(
     Ok(value)
 }
 
+/// Reads `path` as a report of one app's bench.
+fn read_report<R: DeserializeOwned>(app: BenchApp, path: &Path) -> Result<R, Failure> {
+    let fail = |message| Failure { code: 1, message };
+    let text =
+        std::fs::read_to_string(path).map_err(|e| fail(format!("cannot read {}: {e}", path.display())))?;
+    serde_json::from_str(&text)
+        .map_err(|e| fail(format!("{} is not a report of `lscli bench {}`: {e}", path.display(), app.name())))
+}
+
+/// Draws `app`'s chart from the report at `report` into `out/APP_bench.png`.
+fn redraw(app: BenchApp, report: &Path, out: &Path, verbosity: Verbosity) -> Result<(), Failure> {
+    let chart = match app {
+        BenchApp::Ao => ao_chart(&read_report(app, report)?),
+        BenchApp::Inpaint => inpaint_chart(&read_report(app, report)?),
+        BenchApp::Inside => inside_chart(&read_report(app, report)?),
+    };
+    std::fs::create_dir_all(out)
+        .map_err(|e| Failure { code: 1, message: format!("cannot write {}: {e}", out.display()) })?;
+    let png = out.join(format!("{}_bench.png", app.name()));
+    draw(&png, &chart)?;
+    if verbosity.text() {
+        println!("wrote {}", png.display());
+    }
+    Ok(())
+}
+
 /// Runs `lscli bench`.
 pub(crate) fn run(args: &BenchArgs, verbosity: Verbosity) -> Result<(), Failure> {
+    if let Some(report) = &args.chart_from {
+        let app = args.app.ok_or_else(|| {
+            usage("--chart-from needs the APP whose report it reads (ao, inpaint or inside)".into())
+        })?;
+        return redraw(app, report, &args.out, verbosity);
+    }
     if args.runs == 0 {
         return Err(usage("--runs must be at least 1".into()));
     }
@@ -389,18 +437,19 @@ pub(crate) fn run(args: &BenchArgs, verbosity: Verbosity) -> Result<(), Failure>
     };
     let mut reports = Map::new();
     for app in apps {
-        let (name, value) = match app {
+        let name = app.name();
+        let value = match app {
             BenchApp::Ao => {
                 let r = ao(&ctx, args, &progress)?;
-                ("ao", save(&args.out, "ao", &r, &ao_chart(&r), &progress)?)
+                save(&args.out, name, &r, &ao_chart(&r), &progress)?
             }
             BenchApp::Inpaint => {
                 let r = inpaint(&ctx, args, &progress)?;
-                ("inpaint", save(&args.out, "inpaint", &r, &inpaint_chart(&r), &progress)?)
+                save(&args.out, name, &r, &inpaint_chart(&r), &progress)?
             }
             BenchApp::Inside => {
                 let r = inside(&ctx, args, &progress)?;
-                ("inside", save(&args.out, "inside", &r, &inside_chart(&r), &progress)?)
+                save(&args.out, name, &r, &inside_chart(&r), &progress)?
             }
         };
         reports.insert(name.into(), value);

@@ -1,5 +1,6 @@
 //! `lscli bench` as the lead runs it on a device: JSON and PNG chart per app in --out, the
-//! adapter named, and exit 2 for bad flags before anything is measured.
+//! adapter named, the chart drawn again from the JSON alone (`--chart-from`), and exit 2 for
+//! bad flags before anything is measured.
 
 use std::path::Path;
 use std::process::Command;
@@ -57,7 +58,23 @@ fn every_app_writes_json_and_a_chart_naming_the_device() {
         let chart = read_raster(out.join(format!("{app}_bench.png"))).unwrap();
         assert_eq!((chart.width, chart.height, chart.channels), (1100, 700, 3));
         assert!(chart.data.iter().any(|&v| v < 0.5), "{app}: something is drawn");
+        // The chart drawn again from the saved report is the same picture.
+        let again = out.join("again");
+        let json = out.join(format!("{app}_bench.json"));
+        let redraw = lscli(&[app, "--chart-from", json.to_str().unwrap(), "--out", again.to_str().unwrap()]);
+        assert!(redraw.status.success(), "{app}: {}", String::from_utf8_lossy(&redraw.stderr));
+        let png = |dir: &Path| std::fs::read(dir.join(format!("{app}_bench.png"))).unwrap();
+        assert!(png(&out) == png(&again), "{app}: the redrawn chart differs");
     }
+    // A report of another app is refused in one line.
+    let ao_json = out.join("ao_bench.json");
+    let wrong = lscli(&["inside", "--chart-from", ao_json.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&wrong.stderr);
+    assert_eq!(wrong.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("is not a report of `lscli bench inside`") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
     let inpaint = &all["inpaint"]["rows"];
     assert_eq!(inpaint[0]["method"], "laplace");
     assert_eq!(inpaint.as_array().unwrap().len(), 1 + 2 * 3, "solve + 2 direction counts x 3 weights");
@@ -71,6 +88,7 @@ fn bad_flags_exit_2_before_measuring() {
         (vec!["inpaint", "--inpaint-directions", "0"], "--inpaint-directions"),
         (vec!["inside", "--inside-meshes", "teapot"], "teapot"),
         (vec!["--runs", "0"], "--runs"),
+        (vec!["--chart-from", "ao_bench.json"], "--chart-from needs the APP"),
     ] {
         let run = lscli(&args);
         let stderr = String::from_utf8_lossy(&run.stderr);

@@ -8,7 +8,7 @@
 //! RMSE with the brute-force `integral` at [`AoBenchConfig::reference_azimuths`] azimuths on
 //! the same device.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::brute::{BruteOutput, FixedStepSampler, brute, fixed_step, uniform_azimuths};
 use super::frame_timing::time_frames;
@@ -17,7 +17,7 @@ use super::{AoAccumulation, AoError, AoParams, AoPattern, DepthMap, Estimator, s
 use crate::context::GpuContext;
 
 /// What to measure.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AoBenchConfig {
     /// Image sizes (width, height) of the built-in scene, pixels.
     pub sizes: Vec<(u32, u32)>,
@@ -47,7 +47,7 @@ impl Default for AoBenchConfig {
 }
 
 /// One measured configuration.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AoBenchRow {
     /// Image size, `WIDTHxHEIGHT`.
     pub size: String,
@@ -80,7 +80,7 @@ pub struct AoBenchRow {
 }
 
 /// The benchmark's result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AoBenchReport {
     /// Adapter name.
     pub device: String,

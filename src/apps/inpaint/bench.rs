@@ -13,7 +13,7 @@
 
 use std::path::PathBuf;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::laplace::{LaplaceOptions, solve};
 use super::scene::builtin_scene;
@@ -28,7 +28,7 @@ const WEIGHTS: [Weight; 3] = [Weight::Uniform, Weight::Inverse, Weight::TwoSided
 const THESIS_SIZE: (u32, u32) = (1155, 866);
 
 /// What to measure.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InpaintBenchConfig {
     /// Image sizes (width, height) of the built-in scene, pixels.
     pub sizes: Vec<(u32, u32)>,
@@ -52,7 +52,7 @@ impl Default for InpaintBenchConfig {
 }
 
 /// One measured configuration: a line sweep, or the Laplace solve it is compared with.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InpaintBenchRow {
     /// Image size, `WIDTHxHEIGHT`.
     pub size: String,
@@ -97,7 +97,7 @@ pub struct InpaintBenchRow {
 }
 
 /// The benchmark's result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InpaintBenchReport {
     /// Adapter name.
     pub device: String,

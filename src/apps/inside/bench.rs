@@ -14,7 +14,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::line_gpu::LinePassTimes;
 use super::shapes::Builtin;
@@ -38,8 +38,17 @@ impl Serialize for InsideBenchCase {
     }
 }
 
+impl<'de> Deserialize<'de> for InsideBenchCase {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let (name, resolution) = <(String, u32)>::deserialize(d)?;
+        let mesh = Builtin::from_name(&name)
+            .ok_or_else(|| serde::de::Error::custom(format!("unknown built-in mesh {name:?}")))?;
+        Ok(Self { mesh, resolution })
+    }
+}
+
 /// What to measure.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InsideBenchConfig {
     /// The meshes and grids.
     pub cases: Vec<InsideBenchCase>,
@@ -69,7 +78,7 @@ impl Default for InsideBenchConfig {
 }
 
 /// One grid of the benchmark and its reference.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InsideBenchGrid {
     /// Built-in mesh name.
     pub mesh: String,
@@ -94,7 +103,7 @@ pub struct InsideBenchGrid {
 }
 
 /// One measured configuration.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InsideBenchRow {
     /// Always `linesweep`.
     pub method: String,
@@ -139,7 +148,7 @@ pub struct InsideBenchRow {
 }
 
 /// The benchmark's result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InsideBenchReport {
     /// Adapter name.
     pub device: String,

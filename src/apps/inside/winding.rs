@@ -14,7 +14,7 @@ use super::grid::VoxelGrid;
 use super::mesh::{Mesh, cross, dot, sub};
 
 /// Which evaluation [`reference()`] used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum WindingMethod {
     /// Solid angles of all triangles summed at each voxel.
     SolidAngles,
