@@ -16,7 +16,7 @@ use crate::context::GpuContext;
 use crate::error::RuntimeError;
 use crate::gpu::{read_back, scoped, storage_buffer, submit_timed};
 use crate::prepared::{SweepCore, SweepShape};
-use crate::workgroup_order::{runs_longest_first, workgroup_order};
+use crate::workgroup_order::{order_on, workgroup_order};
 
 /// A sweep to run: the grid, one pattern per direction, the plan and the user's inputs
 /// (bind group 1, in the kernel's binding order, as raw bytes).
@@ -650,7 +650,7 @@ pub(crate) fn finalize(
         rays: shape.patterns.iter().map(|p| p.rays().len() as u64).sum(),
         samples: shape.patterns.iter().map(|p| p.samples()).sum(),
         segment_steps: kernel.options.segment_steps,
-        workgroup_order: if runs_longest_first(kernel, &ctx.summary) { "longest-first" } else { "thread" },
+        workgroup_order: order_on(kernel, &ctx.summary).name(),
         batches,
         cell_chunks,
         finish_ms,

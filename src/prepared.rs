@@ -282,15 +282,14 @@ impl SweepCore {
         directions_swept: u32,
     ) -> Result<BatchResources, RuntimeError> {
         let batch = &shape.plan.batches[index];
-        let batch_tables =
-            batch_tables(kernel, shape.patterns, batch, runs_longest_first(kernel, &ctx.summary))?;
-        let threads = batch_tables.threads;
+        let bytes = batch_tables(kernel, shape.patterns, batch, runs_longest_first(kernel, &ctx.summary))?;
+        let threads = bytes.threads;
         to_u32(threads, "sweep threads")?;
         let tables = [
-            storage_buffer(ctx, "parts", &batch_tables.parts),
-            storage_buffer(ctx, "rays", &batch_tables.rays),
-            storage_buffer(ctx, "cell_ray", &batch_tables.cell_ray),
-            storage_buffer(ctx, "workgroup_order", &batch_tables.order),
+            storage_buffer(ctx, "parts", &bytes.parts),
+            storage_buffer(ctx, "rays", &bytes.rays),
+            storage_buffer(ctx, "cell_ray", &bytes.cell_ray),
+            storage_buffer(ctx, "workgroup_order", &bytes.order),
         ];
         let groups = self
             .chunks

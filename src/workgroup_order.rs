@@ -22,14 +22,20 @@ use linesweep_wgsl::{Kernel, RayMemory, WorkgroupOrder};
 use crate::context::AdapterSummary;
 use crate::executor::{Segments, segment_threads};
 
-/// Whether `kernel`'s sweep dispatch runs longest walk first on the device of `summary`
-/// ([`Kernel::options`]' [`WorkgroupOrder`]; `Auto`: on GPUs).
-pub(crate) fn runs_longest_first(kernel: &Kernel, summary: &AdapterSummary) -> bool {
+/// The order `kernel`'s sweep dispatch runs in on the device of `summary`, `Thread` or
+/// `LongestFirst` ([`Kernel::options`]' [`WorkgroupOrder`]; `Auto`: longest first on GPUs).
+pub(crate) fn order_on(kernel: &Kernel, summary: &AdapterSummary) -> WorkgroupOrder {
     match kernel.options.workgroup_order {
-        WorkgroupOrder::Auto => !summary.is_cpu(),
-        WorkgroupOrder::Thread => false,
-        WorkgroupOrder::LongestFirst => true,
+        WorkgroupOrder::Auto if summary.is_cpu() => WorkgroupOrder::Thread,
+        WorkgroupOrder::Auto => WorkgroupOrder::LongestFirst,
+        order => order,
     }
+}
+
+/// Whether `kernel`'s sweep dispatch runs longest walk first on the device of `summary`
+/// ([`order_on`]).
+pub(crate) fn runs_longest_first(kernel: &Kernel, summary: &AdapterSummary) -> bool {
+    order_on(kernel, summary) == WorkgroupOrder::LongestFirst
 }
 
 /// The workgroup order of the sweep dispatch of `batch`, whose parts' rays are cut into

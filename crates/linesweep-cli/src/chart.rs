@@ -103,13 +103,16 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() { (0.1, 10.0) } else { (lo / 1.5, hi * 1.5) }
 }
 
+/// Every multiple 1..9 of a power of ten.
+const EVERY_MULTIPLE: [f64; 9] = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0];
+
 /// Ticks of a log axis over `[lo, hi]` (0 < lo < hi): the labelled ones at 1, 2 and 5 x 10^k
 /// (every 1..9 x 10^k within about a decade, only 10^k beyond three), and the grid's light
 /// lines at every 1..9 x 10^k.
 fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     let decades = (hi / lo).log10();
     let labelled: &[f64] = match decades {
-        d if d <= 1.2 => &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+        d if d <= 1.2 => &EVERY_MULTIPLE,
         d if d <= 3.0 => &[1.0, 2.0, 5.0],
         _ => &[1.0],
     };
@@ -119,13 +122,23 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
             .filter(|v| (lo..=hi).contains(v))
             .collect()
     };
-    (at(labelled), at(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]))
+    (at(labelled), at(&EVERY_MULTIPLE))
 }
 
 /// A log axis over `[lo, hi]` with the ticks of [`log_ticks`].
 fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
     let (labelled, light) = log_ticks(lo, hi);
     (lo..hi).log_scale().with_key_points(labelled).with_light_points(light)
+}
+
+/// The colour of series `i`.
+fn series_colour(i: usize) -> RGBAColor {
+    COLOURS[i % COLOURS.len()].mix(1.0)
+}
+
+/// The colour of vertical marker `i`: black for the first, grey for the others.
+fn marker_colour(i: usize) -> RGBAColor {
+    if i == 0 { BLACK.mix(1.0) } else { RGBColor(120, 120, 120).mix(1.0) }
 }
 
 /// Legend row height, pixels.
@@ -153,11 +166,10 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
             .series
             .iter()
             .enumerate()
-            .map(|(i, s)| (s.label.as_str(), COLOURS[i % COLOURS.len()].mix(1.0), 2))
-            .chain(chart.markers.iter().enumerate().map(|(i, (label, _))| {
-                let colour = if i == 0 { BLACK.mix(1.0) } else { RGBColor(120, 120, 120).mix(1.0) };
-                (label.as_str(), colour, 1)
-            }))
+            .map(|(i, s)| (s.label.as_str(), series_colour(i), 2))
+            .chain(
+                chart.markers.iter().enumerate().map(|(i, (label, _))| (label.as_str(), marker_colour(i), 1)),
+            )
             .collect();
         let text_width = entries
             .iter()
@@ -187,7 +199,7 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
             .draw()
             .map_err(|e| chart_error(path, e))?;
         for (i, s) in chart.series.iter().enumerate() {
-            let colour = COLOURS[i % COLOURS.len()].mix(1.0);
+            let colour = series_colour(i);
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(usable).collect();
             c.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
                 .map_err(|e| chart_error(path, e))?;
@@ -195,8 +207,7 @@ pub(crate) fn draw(path: &Path, chart: &Chart) -> Result<(), Failure> {
                 .map_err(|e| chart_error(path, e))?;
         }
         for (i, (_, x)) in chart.markers.iter().enumerate() {
-            let colour = if i == 0 { BLACK.mix(1.0) } else { RGBColor(120, 120, 120).mix(1.0) };
-            c.draw_series(LineSeries::new(vec![(*x, y0), (*x, y1)], colour.stroke_width(1)))
+            c.draw_series(LineSeries::new(vec![(*x, y0), (*x, y1)], marker_colour(i).stroke_width(1)))
                 .map_err(|e| chart_error(path, e))?;
         }
         for (row, (label, colour, width)) in entries.into_iter().enumerate() {

@@ -87,6 +87,18 @@ pub enum WorkgroupOrder {
     LongestFirst,
 }
 
+impl WorkgroupOrder {
+    /// The order's name in reports and on the command line: "auto", "thread" or
+    /// "longest-first".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Thread => "thread",
+            Self::LongestFirst => "longest-first",
+        }
+    }
+}
+
 /// The binding (in group 0) of the word a [`KernelOptions::loop_probe`] kernel sets where a
 /// thread reached the device's loop limit.
 pub const LOOP_CUT_BINDING: u32 = 7;

@@ -252,11 +252,7 @@ pub struct AoParams {
 
 /// Writes a workgroup order as "auto", "thread" or "longest-first".
 fn serialize_workgroup_order<S: serde::Serializer>(order: &WorkgroupOrder, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(match order {
-        WorkgroupOrder::Auto => "auto",
-        WorkgroupOrder::Thread => "thread",
-        WorkgroupOrder::LongestFirst => "longest-first",
-    })
+    s.serialize_str(order.name())
 }
 
 /// Writes a normal map as its `[width, height]` (or null): reports name the map, not its data.

@@ -12,6 +12,7 @@ use std::ops::Range;
 use std::time::Instant;
 
 use bytemuck::{Pod, Zeroable};
+use linesweep_wgsl::WorkgroupOrder;
 use serde::Serialize;
 
 use super::InsideError;
@@ -499,7 +500,7 @@ fn run_batches(
         rays: reports.iter().map(|r| r.rays).sum(),
         samples: voxels * sweep.frames.len() as u64,
         segment_steps: 0,
-        workgroup_order: "thread",
+        workgroup_order: WorkgroupOrder::Thread.name(),
         batches: reports,
         cell_chunks: 1,
         finish_ms: times.finish_ms,
