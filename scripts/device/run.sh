@@ -86,6 +86,10 @@ cand) # the candidates staged on 2026-12-24: select_visit (a WGSL variant) again
     S="--scene $sz -q --json --out /tmp/o.npy" one c_sv_${e}_${sz}_$i LS_WGSL_OVERRIDE=/tmp/var_${e}_$sz/select_visit.wgsl -- --estimator $e
     L=/tmp/b/lscli_s2 S="--scene $sz -q --json --out /tmp/o.npy" one c_s2_${e}_${sz}_$i X=1 -- --estimator $e; done; done; done
   (timeout 40 /tmp/b/pipeline-stats $W/k_cand_*.wgsl $W/k_s2_*.wgsl /tmp/var_*/select_visit.wgsl) > $W/pstats_cand.txt 2>&1; cut -c1-700 $W/pstats_cand.txt | grep -v '^$' | head -24 ;;
+order) # thread order against longest first (the default) at 1024x436, about one wave of workgroups on an H100, and at 1080p: both estimators, 16 directions, three rounds alternating
+  for i in 1 2 3; do for sz in 1024x436 1920x1080; do for e in integral largest; do
+    S="--scene $sz -q --json --out /tmp/o.npy" one o_lpt_${e}_${sz}_$i X=1 -- --estimator $e
+    S="--scene $sz -q --json --out /tmp/o.npy" one o_thr_${e}_${sz}_$i X=1 -- --estimator $e --workgroup-order thread; done; done; done ;;
 headline) # the shortest call: the two figures (1080p, 16 directions, both estimators), twice, and the driver's statistics of the default kernel
   one hl_int1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one hl_lar1 X=1 -- --estimator largest
   (timeout 30 /tmp/b/pipeline-stats $W/k1080.wgsl) > $W/pstats_hl.txt 2>&1; cut -c1-700 $W/pstats_hl.txt | grep -v '^$' | head -12
