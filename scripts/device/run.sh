@@ -90,6 +90,9 @@ order) # thread order against longest first (the default) at 1024x436, about one
   for i in 1 2 3; do for sz in 1024x436 1920x1080; do for e in integral largest; do
     S="--scene $sz -q --json --out /tmp/o.npy" one o_lpt_${e}_${sz}_$i X=1 -- --estimator $e
     S="--scene $sz -q --json --out /tmp/o.npy" one o_thr_${e}_${sz}_$i X=1 -- --estimator $e --workgroup-order thread; done; done; done ;;
+eight) # 8 directions at 1080p (slower than 16 at b17bd61): the automatic segments against 128 and 192 samples, both estimators, two rounds alternating
+  for i in 1 2; do for e in integral largest; do one e_auto_${e}_$i X=1 -- --estimator $e --directions 8
+    for s in 128 192; do one e_seg${s}_${e}_$i X=1 -- --estimator $e --directions 8 --segment $s; done; done; done ;;
 headline) # the shortest call: the two figures (1080p, 16 directions, both estimators), twice, and the driver's statistics of the default kernel
   one hl_int1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one hl_lar1 X=1 -- --estimator largest
   (timeout 30 /tmp/b/pipeline-stats $W/k1080.wgsl) > $W/pstats_hl.txt 2>&1; cut -c1-700 $W/pstats_hl.txt | grep -v '^$' | head -12
