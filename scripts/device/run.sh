@@ -93,6 +93,12 @@ order) # thread order against longest first (the default) at 1024x436, about one
 eight) # 8 directions at 1080p (slower than 16 at b17bd61): the automatic segments against 128 and 192 samples, both estimators, two rounds alternating
   for i in 1 2; do for e in integral largest; do one e_auto_${e}_$i X=1 -- --estimator $e --directions 8
     for s in 128 192; do one e_seg${s}_${e}_$i X=1 -- --estimator $e --directions 8 --segment $s; done; done; done ;;
+perdir) # one direction at a time (only_dN) against segment lengths: at 8 directions directions 0 and 3 (1.3 degrees off an axis) and 4 and 7 (43.7), segments of 64, 128 and 254 (automatic); at 16 directions directions 0 (32.8 degrees off), 4 (12.2) and 8 (10.3), segments of 128 and the automatic ones; both estimators
+  for e in integral largest; do for ds in 8:64 8:128 8:254 16:128 16:0; do d=${ds%%:*}; s=${ds##*:}; seg=(); [ $s = 0 ] || seg=(--segment $s)
+    one pd_${e}_${d}_$s LS_DUMP_WGSL=$W/k_pd_${e}_${d}_$s.wgsl -- --estimator $e --directions $d "${seg[@]}"
+    if [ $d = 8 ]; then ks="0 3 4 7"; else ks="0 4 8"; fi
+    mkdir -p /tmp/vpd_${e}_${d}_$s; python3 .device/variants.py $W/k_pd_${e}_${d}_$s.wgsl /tmp/vpd_${e}_${d}_$s $(for k in $ks; do echo only_d$k; done) > /dev/null
+    for k in $ks; do one pd_${e}_${d}_${s}_d$k LS_WGSL_OVERRIDE=/tmp/vpd_${e}_${d}_$s/only_d$k.wgsl -- --estimator $e --directions $d "${seg[@]}"; done; done; done ;;
 headline) # the shortest call: the two figures (1080p, 16 directions, both estimators), twice, and the driver's statistics of the default kernel
   one hl_int1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one hl_lar1 X=1 -- --estimator largest
   (timeout 30 /tmp/b/pipeline-stats $W/k1080.wgsl) > $W/pstats_hl.txt 2>&1; cut -c1-700 $W/pstats_hl.txt | grep -v '^$' | head -12
