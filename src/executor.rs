@@ -9,7 +9,7 @@ use linesweep_core::plan::{Batch, SweepPlan};
 use linesweep_core::space::CellGrid;
 use linesweep_wgsl::kernel::{KIND_SNAP, KIND_UNIFORM, part_record};
 use linesweep_wgsl::types::stride_of;
-use linesweep_wgsl::{Binding, Kernel, Mode, StructWriter};
+use linesweep_wgsl::{Binding, Kernel, KernelOptions, Mode, StructWriter};
 use serde::Serialize;
 
 use crate::context::GpuContext;
@@ -165,6 +165,10 @@ pub struct RunReport {
     /// Most samples per ray segment of the sweep (each part's segments are of one length up to
     /// this; 0: one thread per whole ray).
     pub segment_steps: u32,
+    /// Fewest samples per ray segment of any direction: below `segment_steps` where
+    /// [`KernelOptions::drift_segments`] shortened a slowly drifting direction's (0: whole
+    /// rays).
+    pub shortest_segment_steps: u32,
     /// The order the sweep dispatches ran their workgroups in (on the first device of a
     /// spread run): "thread" or "longest-first" ([`linesweep_wgsl::WorkgroupOrder`]).
     pub workgroup_order: &'static str,
@@ -229,12 +233,24 @@ pub(crate) struct Segments {
 /// The [`Segments`] of each part of `batch`: one per ray without `segment_steps`, else as
 /// many as cover the steps of the part's rays from the first to the last.
 pub(crate) fn segments_of(kernel: &Kernel, patterns: &[SweepPattern], batch: &Batch) -> Vec<Segments> {
-    let steps = kernel.options.segment_steps;
     batch
         .parts
         .iter()
-        .map(|part| segments_over(&patterns[part.direction].rays()[part.rays.clone()], steps))
+        .map(|part| {
+            let pattern = &patterns[part.direction];
+            segments_over(&pattern.rays()[part.rays.clone()], pattern_segment_steps(&kernel.options, pattern))
+        })
         .collect()
+}
+
+/// The most ray steps per segment of `pattern`'s rays under `options` (0: whole rays):
+/// `segment_steps`, shortened by `drift_segments` for a direction that drifts slowly across
+/// the grid.
+pub(crate) fn pattern_segment_steps(options: &KernelOptions, pattern: &SweepPattern) -> u32 {
+    match (options.segment_steps, options.drift_segments) {
+        (0, _) | (_, None) => options.segment_steps,
+        (longest, Some(drift)) => drift.segment_steps(pattern.grid_drift(), longest),
+    }
 }
 
 /// The [`Segments`] of a part of `rays` cut into segments of at most `steps` ray steps (0:
@@ -255,11 +271,14 @@ fn segments_over(rays: &[RayRecord], steps: u32) -> Segments {
     }
 }
 
-/// At least as many threads as any batch's sweep dispatch over `patterns` has with segments of
-/// `segment_steps` ray steps (0: whole rays): the dispatch of all of them in one batch, each
-/// direction one part (a part of fewer rays spans no more steps).
-pub(crate) fn dispatch_threads_bound(patterns: &[SweepPattern], segment_steps: u32) -> u64 {
-    patterns.iter().map(|p| p.rays().len() as u64 * segments_over(p.rays(), segment_steps).per_ray).sum()
+/// At least as many threads as any batch's sweep dispatch over `patterns` has with the
+/// segments of `options` ([`pattern_segment_steps`]): the dispatch of all of them in one
+/// batch, each direction one part (a part of fewer rays spans no more steps).
+pub(crate) fn dispatch_threads_bound(patterns: &[SweepPattern], options: &KernelOptions) -> u64 {
+    patterns
+        .iter()
+        .map(|p| p.rays().len() as u64 * segments_over(p.rays(), pattern_segment_steps(options, p)).per_ray)
+        .sum()
 }
 
 /// Threads of the sweep dispatch of `batch`.
@@ -650,6 +669,12 @@ pub(crate) fn finalize(
         rays: shape.patterns.iter().map(|p| p.rays().len() as u64).sum(),
         samples: shape.patterns.iter().map(|p| p.samples()).sum(),
         segment_steps: kernel.options.segment_steps,
+        shortest_segment_steps: shape
+            .patterns
+            .iter()
+            .map(|p| pattern_segment_steps(&kernel.options, p))
+            .min()
+            .unwrap_or(0),
         workgroup_order: order_on(kernel, &ctx.summary).name(),
         batches,
         cell_chunks,

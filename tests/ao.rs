@@ -12,10 +12,10 @@ use linesweep::apps::ao::brute::{
 };
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, StackMemory,
-    UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep, sweep_cpu,
+    AoAccumulation, AoOutput, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, MIN_SEGMENT,
+    StackMemory, UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep, sweep_cpu,
 };
-use linesweep::wgsl::WorkgroupOrder;
+use linesweep::wgsl::{DriftSegments, WorkgroupOrder};
 
 /// A copyable buffer holding `depth`'s values, as an application hands the renderer its depth.
 fn depth_buffer(ctx: &linesweep::GpuContext, depth: &DepthMap) -> linesweep::wgpu::Buffer {
@@ -596,6 +596,34 @@ fn ray_segments_equal_whole_rays() {
             assert!(err <= 1e-5, "{estimator:?}, {steps}-sample segments vs CPU: {err}");
             assert!(max_error(&out.ao, &reference.ao) <= 1e-5);
         }
+    }
+}
+
+#[test]
+fn drift_segments_shorten_slow_directions_and_equal_whole_rays() {
+    // Seed 7's 8 directions: four run 1.3 degrees off an axis (drift 0.023), four 43.7 degrees
+    // (drift 0.96). With 1000 edge visits the slow ones get MIN_SEGMENT-sample segments, the
+    // others the asked-for 200, and the result is still the whole rays'.
+    let Some(ctx) = common::gpu() else { return };
+    let depth = builtin_scene(150, 100);
+    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    // A CPU device (lavapipe) picks whole rays, and so no drift bound, unless asked.
+    assert_eq!(params(Estimator::Integral, 8).drift_segments_on(&ctx.summary, &depth), None);
+    for estimator in [Estimator::Integral, Estimator::Largest] {
+        let whole = AoParams { falloff, segment_steps: Some(0), ..params(estimator, 8) };
+        let cpu = sweep_cpu(&depth, &whole).unwrap();
+        let plain = AoParams { segment_steps: Some(200), ..whole.clone() };
+        let drifting = AoParams { drift_edge_visits: Some(1000), ..plain.clone() };
+        let bound = drifting.drift_segments_on(&ctx.summary, &depth);
+        assert_eq!(bound, Some(DriftSegments { edge_visits: 1000, shortest: MIN_SEGMENT }));
+        let plain_out = sweep(&ctx, &depth, &plain).unwrap();
+        let out = sweep(&ctx, &depth, &drifting).unwrap();
+        assert_eq!(plain_out.report.shortest_segment_steps, 200);
+        assert_eq!((out.report.segment_steps, out.report.shortest_segment_steps), (200, MIN_SEGMENT));
+        let threads = |o: &AoOutput| o.report.batches.iter().map(|b| b.threads).sum::<u64>();
+        assert!(threads(&out) > threads(&plain_out), "{} against {}", threads(&out), threads(&plain_out));
+        let err = max_error(&out.ao, &cpu);
+        assert!(err <= 1e-5, "{estimator:?}, drift segments vs CPU: {err}");
     }
 }
 

@@ -80,6 +80,11 @@ pub(crate) struct AoArgs {
     /// segments where its loop limit cut them.
     #[arg(long)]
     segment: Option<u32>,
+    /// With segments, the most stack entries a segment walks beside a grid-parallel edge: a
+    /// direction drifting s pixels across per pixel along gets segments of at most N * s
+    /// samples (0: none); default: 5300 where segments are picked for a GPU, else none.
+    #[arg(long, value_name = "N")]
+    drift_visits: Option<u32>,
     /// Occluder stack entries per ray (a power of two, 2..=512); default: enough for the
     /// falloff reach or the longest ray, whichever is shorter.
     #[arg(long)]
@@ -273,6 +278,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
             AccumulationArg::Auto => AoAccumulation::Auto,
         },
         segment_steps: args.segment,
+        drift_edge_visits: args.drift_visits,
         interpolate: !args.nearest,
         stack_capacity: args.stack,
         stack_memory: match args.stack_memory {

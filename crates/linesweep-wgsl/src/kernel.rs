@@ -59,6 +59,10 @@ pub struct KernelOptions {
     /// are cut at the same ray steps on every ray of a part and neighbouring threads take
     /// neighbouring rays, so that a warp's lanes read neighbouring cells at each step.
     pub segment_steps: u32,
+    /// With `segment_steps`, shorter segments for directions that drift slowly across a grid
+    /// axis ([`DriftSegments`]); `None`: every direction's segments are of at most
+    /// `segment_steps`. The runtime cuts the rays on the host, so the kernel is the same.
+    pub drift_segments: Option<DriftSegments>,
     /// Whether the sweep entry ends with a probe of the device's loop limit, for devices that
     /// silently end every loop of an invocation once it has run a number of iterations
     /// (llvmpipe: 65,535 for all loops together, shared by a SIMD group's lanes). Each thread
@@ -68,6 +72,34 @@ pub struct KernelOptions {
     pub loop_probe: bool,
     /// The order in which the sweep dispatch runs its workgroups.
     pub workgroup_order: WorkgroupOrder,
+}
+
+/// Segments bounded by a direction's drift across the grid: a ray whose direction steps
+/// `drift` cells across a grid axis per cell along its major axis (0 to 1, the smallest over
+/// the minor axes) runs beside a feature parallel to that axis for about `1 / drift` steps.
+/// A condenser whose per-step work grows with the samples it keeps of such a feature (the AO
+/// integral's walk, where every interpolated sample of a grid-parallel edge is a new maximum)
+/// then walks about `segment / drift` entries per segment, so the direction's segments are
+/// cut to at most `max(shortest, edge_visits * drift)` samples (never more than
+/// [`KernelOptions::segment_steps`]), which bounds that walk by about `edge_visits` per
+/// segment, as in a direction that crosses the grid steeply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DriftSegments {
+    /// Most entries a segment should walk beside one grid-parallel feature: the length of a
+    /// direction's segments per unit of drift, in samples.
+    pub edge_visits: u32,
+    /// Fewest samples per segment (a segment shorter than its warm-up spends most of its time
+    /// warming up).
+    pub shortest: u32,
+}
+
+impl DriftSegments {
+    /// The most samples per segment of a direction with drift `drift` (cells across per cell
+    /// along the major axis) when segments are at most `longest` samples.
+    pub fn segment_steps(self, drift: f64, longest: u32) -> u32 {
+        let bounded = (self.edge_visits as f64 * drift).ceil().max(self.shortest as f64);
+        if bounded >= longest as f64 { longest } else { bounded as u32 }
+    }
 }
 
 /// The order in which a sweep dispatch runs its workgroups (the runtime writes it to the
@@ -124,6 +156,7 @@ impl KernelOptions {
             workgroup_size: 64,
             snap_denominator: linesweep_core::pattern::SNAP_DENOMINATOR as u32,
             segment_steps: 0,
+            drift_segments: None,
             loop_probe: false,
             workgroup_order: WorkgroupOrder::Auto,
         }
@@ -142,6 +175,11 @@ impl KernelOptions {
     /// These options with rays split into segments of `steps` samples (0: whole rays).
     pub fn with_segments(self, steps: u32) -> Self {
         Self { segment_steps: steps, ..self }
+    }
+
+    /// These options with segments shortened by drift ([`Self::drift_segments`]).
+    pub fn with_drift_segments(self, drift: Option<DriftSegments>) -> Self {
+        Self { drift_segments: drift, ..self }
     }
 
     /// These options with `threads` threads per workgroup (1..=1024). Keep it at 8 or more on
@@ -813,4 +851,23 @@ fn direct_kernel(
         memory: condenser.memory(),
         ..kernel
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DriftSegments;
+
+    #[test]
+    fn drift_segments_shorten_slow_directions_only() {
+        let d = DriftSegments { edge_visits: 5300, shortest: 64 };
+        // 1.3 degrees off an axis: 5300 x 0.0227 = 120.3, rounded up.
+        assert_eq!(d.segment_steps(1.3f64.to_radians().tan(), 254), 121);
+        // Steep directions keep the longest segments.
+        assert_eq!(d.segment_steps(10.3f64.to_radians().tan(), 384), 384);
+        assert_eq!(d.segment_steps(1.0, 320), 320);
+        // An exactly axis-parallel direction gets the shortest, never below it.
+        assert_eq!(d.segment_steps(0.0, 384), 64);
+        // Never longer than the longest, even where the shortest is.
+        assert_eq!(d.segment_steps(0.0, 40), 40);
+    }
 }

@@ -16,7 +16,7 @@ pub mod vector;
 
 pub use error::CodegenError;
 pub use kernel::{
-    Kernel, KernelOptions, LOOP_CUT_BINDING, MAX_THREAD_SCRATCH, Mode, THREAD_SCRATCH_BINDING,
+    DriftSegments, Kernel, KernelOptions, LOOP_CUT_BINDING, MAX_THREAD_SCRATCH, Mode, THREAD_SCRATCH_BINDING,
     WORKGROUP_ORDER_BINDING, WorkgroupOrder,
 };
 pub use stores::{AtomicAddF32, AtomicAddU32};

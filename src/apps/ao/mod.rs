@@ -35,7 +35,7 @@ use linesweep_core::pattern::{PatternKind, StorageLayout, SweepPattern, build_pa
 use linesweep_core::plan::{PlanLimits, SweepPlan};
 use linesweep_core::{CellGrid, DirectionSet, SpreadOptions, SweepError};
 use linesweep_wgsl::kernel::{self, KernelOptions};
-use linesweep_wgsl::{CodegenError, WorkgroupOrder};
+use linesweep_wgsl::{CodegenError, DriftSegments, WorkgroupOrder};
 use serde::Serialize;
 use thiserror::Error;
 
@@ -78,6 +78,20 @@ pub const MAX_SEGMENT: u32 = 384;
 /// segments took 1.26-1.31 ms against 1.43-1.54 ms with 384 and 1.43 ms with 416; `integral`
 /// took 1.61 ms with 320 against 1.51-1.56 ms with 384, so it keeps [`MAX_SEGMENT`].
 pub const MAX_HULL_SEGMENT: u32 = 320;
+
+/// Stack entries a GPU segment walks beside one grid-parallel edge ([`DriftSegments`]) where
+/// [`AoParams::drift_edge_visits`] is picked. Along such an edge the occluders interpolated
+/// onto a ray of drift `s` rise over about `1 / s` samples, each a new maximum of `integral`'s
+/// walk, so a direction that runs within a few degrees of an axis walks that many entries per
+/// step there. On an H200 at 1920x1080 with 8 directions (seed 7: four of them 1.3 degrees
+/// off an axis, drift 0.023), uniform segments of 254 samples (the ones that give about
+/// [`SEGMENT_THREADS`] threads) took 2.46-2.72 ms (`integral`) and 1.60-1.63 ms (`largest`),
+/// against 1.60-1.64 ms at 64-96 samples and 1.15-1.17 ms at 128; one of the near-axis
+/// directions alone took 2.10-2.31 ms at 254 against 1.24-1.35 ms at 64-128, and a diagonal
+/// one 0.74-0.82 ms against 0.60-0.62 ms at 128. At 16 directions (the nearest 10.3 degrees
+/// off, drift 0.18) and 32 (3.5 degrees, drift 0.061) the longest segments were the fastest
+/// or within 5%, which this keeps: 5,300 x 0.061 is 324 samples.
+pub const DRIFT_EDGE_VISITS: u32 = 5300;
 
 /// Samples per ray segment where the reach is unbounded (`--falloff inf` or a zero cutoff) on a
 /// device that ends long-running loops, for runs whose whole rays its loop limit cut. Each such
@@ -230,6 +244,12 @@ pub struct AoParams {
     /// falloff reach early, so they give exactly the whole ray's result when the stack holds
     /// that reach; they need a falloff with a cutoff.
     pub segment_steps: Option<u32>,
+    /// With segments, the most stack entries a segment should walk beside one grid-parallel
+    /// edge: a direction of drift `s` ([`SweepPattern::grid_drift`]) gets segments of at most
+    /// this times `s` samples, at least [`MIN_SEGMENT`] ([`DriftSegments`]); `Some(0)`: none.
+    /// `None` picks [`DRIFT_EDGE_VISITS`] where the segments are picked for a GPU (see
+    /// [`AoParams::drift_segments_on`]) and none where a length is asked for.
+    pub drift_edge_visits: Option<u32>,
     /// A normal map of the depth map's size: each pixel's obscurance then starts at its
     /// tangent elevation (see [`normals`] for the convention); `None` starts at the
     /// horizontal. Not with [`Estimator::Horizon`] nor directional occlusion. Reported as
@@ -277,6 +297,7 @@ impl Default for AoParams {
             accumulation: AoAccumulation::Auto,
             interpolate: true,
             segment_steps: None,
+            drift_edge_visits: None,
             normals: None,
             column_plane: None,
             stack_memory: None,
@@ -373,6 +394,25 @@ impl AoParams {
             (None, Some(_)) => 0,
             _ => self.segments_on(summary, depth, samples),
         }
+    }
+
+    /// The drift bound on the segments of a run on the adapter `summary` over `depth`
+    /// ([`KernelOptions::drift_segments`]): from [`Self::drift_edge_visits`] where given
+    /// (`Some(0)`: none), else [`DRIFT_EDGE_VISITS`] where [`Self::segments_on`] picks
+    /// segments for a GPU (no length asked for, a bounded reach, no loop limit, not a CPU
+    /// device) over the SnapToGrid pattern with interpolated occluders, whose walks along
+    /// grid-parallel edges it bounds; none otherwise.
+    pub fn drift_segments_on(&self, summary: &AdapterSummary, depth: &DepthMap) -> Option<DriftSegments> {
+        let visits = self.drift_edge_visits.unwrap_or_else(|| {
+            let picked = self.segment_steps.is_none()
+                && self.reach_pixels(depth).is_some()
+                && summary.loop_iteration_limit.is_none()
+                && !summary.is_cpu()
+                && self.interpolate
+                && matches!(self.pattern, AoPattern::SnapToGrid { .. });
+            if picked { DRIFT_EDGE_VISITS } else { 0 }
+        });
+        (visits > 0).then_some(DriftSegments { edge_visits: visits, shortest: MIN_SEGMENT })
     }
 
     /// Whether kernels on the adapter `summary` keep the column-major plane: the one asked
@@ -620,7 +660,20 @@ fn dispatch_threads(
     depth: &DepthMap,
     patterns: &[SweepPattern],
 ) -> u64 {
-    dispatch_threads_bound(patterns, segment_steps_on(summary, params, depth, patterns))
+    dispatch_threads_bound(patterns, &segment_options(summary, params, depth, patterns))
+}
+
+/// 2-D kernel options with the ray segments of [`AoParams::segments_on`] and the drift bound
+/// of [`AoParams::drift_segments_on`] on the adapter `summary`.
+fn segment_options(
+    summary: &AdapterSummary,
+    params: &AoParams,
+    depth: &DepthMap,
+    patterns: &[SweepPattern],
+) -> KernelOptions {
+    KernelOptions::new(2)
+        .with_segments(segment_steps_on(summary, params, depth, patterns))
+        .with_drift_segments(params.drift_segments_on(summary, depth))
 }
 
 /// The ray segments [`AoParams::segments_on`] picks on the adapter `summary` for `params` over
@@ -655,10 +708,11 @@ fn with_segments_within_loop_limit<T>(
     let samples = patterns.iter().map(|p| p.samples()).sum();
     let first = params.first_segments_on(&ctx.summary, depth, samples);
     let safe = params.segments_on(&ctx.summary, depth, samples);
-    let mut result = run(&AoParams { segment_steps: Some(first), ..params.clone() });
+    let drift_edge_visits = Some(params.drift_segments_on(&ctx.summary, depth).map_or(0, |d| d.edge_visits));
+    let mut result = run(&AoParams { segment_steps: Some(first), drift_edge_visits, ..params.clone() });
     let mut steps = first;
     if matches!(result, Err(AoError::Runtime(RuntimeError::LoopLimit))) && safe != first {
-        result = run(&AoParams { segment_steps: Some(safe), ..params.clone() });
+        result = run(&AoParams { segment_steps: Some(safe), drift_edge_visits, ..params.clone() });
         steps = safe;
     }
     match result {
@@ -696,8 +750,7 @@ fn kernel_options(
     patterns: &[SweepPattern],
     stack_memory: StackMemory,
 ) -> KernelOptions {
-    let options = KernelOptions::new(2)
-        .with_segments(segment_steps_on(&ctx.summary, params, depth, patterns))
+    let options = segment_options(&ctx.summary, params, depth, patterns)
         .with_loop_probe(ctx.summary.loop_iteration_limit.is_some())
         .with_workgroup_order(params.workgroup_order);
     match stack_memory {

@@ -500,6 +500,7 @@ fn run_batches(
         rays: reports.iter().map(|r| r.rays).sum(),
         samples: voxels * sweep.frames.len() as u64,
         segment_steps: 0,
+        shortest_segment_steps: 0,
         workgroup_order: WorkgroupOrder::Thread.name(),
         batches: reports,
         cell_chunks: 1,

@@ -231,6 +231,14 @@ impl SweepPattern {
         }
     }
 
+    /// How slowly the rays drift across the grid: the smallest `|d_a| / |d_m|` of the
+    /// direction `d` over its minor axes `a` (`m` the major axis), 0 to 1 (1 in 1-D, which has
+    /// no minor axis). A ray of drift `s` crosses one cell of a minor axis every `1 / s` steps,
+    /// so it runs beside a feature parallel to that axis for about that many samples.
+    pub fn grid_drift(&self) -> f64 {
+        grid_drift(&self.direction())
+    }
+
     /// Distance between consecutive samples of a ray, in cell units.
     pub fn step_length(&self) -> f64 {
         match &self.geometry {
@@ -473,6 +481,13 @@ pub fn major_axis(dir: &[f64]) -> usize {
     (0..dir.len()).max_by(|&a, &b| dir[a].abs().total_cmp(&dir[b].abs()).then(b.cmp(&a))).unwrap_or(0)
 }
 
+/// [`SweepPattern::grid_drift`] of direction `dir`.
+pub fn grid_drift(dir: &[f64]) -> f64 {
+    let major = major_axis(dir);
+    let along = dir[major].abs();
+    (0..dir.len()).filter(|&a| a != major).map(|a| dir[a].abs() / along).fold(1.0, f64::min)
+}
+
 /// Floor division for a positive divisor.
 pub(crate) fn floor_div(a: i64, b: i64) -> i64 {
     a.div_euclid(b)
@@ -481,4 +496,18 @@ pub(crate) fn floor_div(a: i64, b: i64) -> i64 {
 /// Ceiling division for a positive divisor.
 pub(crate) fn ceil_div(a: i64, b: i64) -> i64 {
     -(-a).div_euclid(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grid_drift;
+
+    #[test]
+    fn grid_drift_is_the_slowest_minor_axis_over_the_major_one() {
+        assert_eq!(grid_drift(&[1.0]), 1.0);
+        assert_eq!(grid_drift(&[0.0, -1.0]), 0.0);
+        assert!((grid_drift(&[0.6, -0.8]) - 0.75).abs() < 1e-12);
+        assert!((grid_drift(&[0.2, 0.9, -0.4]) - 0.2 / 0.9).abs() < 1e-12);
+        assert_eq!(grid_drift(&[0.5f64.sqrt(), 0.5f64.sqrt()]), 1.0);
+    }
 }
