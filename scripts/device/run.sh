@@ -99,6 +99,10 @@ perdir) # one direction at a time (only_dN) against segment lengths: at 8 direct
     if [ $d = 8 ]; then ks="0 3 4 7"; else ks="0 4 8"; fi
     mkdir -p /tmp/vpd_${e}_${d}_$s; python3 .device/variants.py $W/k_pd_${e}_${d}_$s.wgsl /tmp/vpd_${e}_${d}_$s $(for k in $ks; do echo only_d$k; done) > /dev/null
     for k in $ks; do one pd_${e}_${d}_${s}_d$k LS_WGSL_OVERRIDE=/tmp/vpd_${e}_${d}_$s/only_d$k.wgsl -- --estimator $e --directions $d "${seg[@]}"; done; done; done ;;
+drift) # segments bounded by drift (the default since 9cc001c) against --drift-visits 0 (uniform segments), 1080p at 8, 16, 32 and 64 directions and 1024x436 at 8 and 16, both estimators, two rounds alternating
+  for i in 1 2; do for sd in 1920x1080:8 1920x1080:16 1920x1080:32 1920x1080:64 1024x436:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; for e in integral largest; do
+    S="--scene $sz -q --json --out /tmp/o.npy" one dr_on_${e}_${sz}_${d}_$i X=1 -- --estimator $e --directions $d
+    S="--scene $sz -q --json --out /tmp/o.npy" one dr_off_${e}_${sz}_${d}_$i X=1 -- --estimator $e --directions $d --drift-visits 0; done; done; done ;;
 headline) # the shortest call: the two figures (1080p, 16 directions, both estimators), twice, and the driver's statistics of the default kernel
   one hl_int1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one hl_lar1 X=1 -- --estimator largest
   (timeout 30 /tmp/b/pipeline-stats $W/k1080.wgsl) > $W/pstats_hl.txt 2>&1; cut -c1-700 $W/pstats_hl.txt | grep -v '^$' | head -12
