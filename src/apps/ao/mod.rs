@@ -85,8 +85,8 @@ pub const MAX_HULL_SEGMENT: u32 = 320;
 /// walk, so a direction that runs within a few degrees of an axis walks that many entries per
 /// step there. On an H200 at 1920x1080 with 8 directions (seed 7: four of them 1.3 degrees
 /// off an axis, drift 0.023), uniform segments of 254 samples (the ones that give about
-/// [`SEGMENT_THREADS`] threads) took 2.46-2.72 ms (`integral`) and 1.60-1.63 ms (`largest`),
-/// against 1.60-1.64 ms at 64-96 samples and 1.15-1.17 ms at 128; one of the near-axis
+/// [`SEGMENT_THREADS`] threads) took 2.48-2.72 ms (`integral`) and 1.60-1.63 ms (`largest`),
+/// against 1.60-1.66 ms at 64-96 samples and 1.15-1.17 ms at 128; one of the near-axis
 /// directions alone took 2.10-2.31 ms at 254 against 1.24-1.35 ms at 64-128, and a diagonal
 /// one 0.74-0.82 ms against 0.60-0.62 ms at 128. At 16 directions (the nearest 10.3 degrees
 /// off, drift 0.18) and 32 (3.5 degrees, drift 0.061) the longest segments were the fastest
