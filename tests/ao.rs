@@ -12,8 +12,8 @@ use linesweep::apps::ao::brute::{
 };
 use linesweep::apps::ao::scene::builtin_scene;
 use linesweep::apps::ao::{
-    AoAccumulation, AoOutput, AoParams, AoPattern, Camera, DepthMap, Estimator, Falloff, MIN_SEGMENT,
-    StackMemory, UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep, sweep_cpu,
+    AoAccumulation, AoOutput, AoParams, AoPattern, Camera, DRIFT_EDGE_VISITS, DepthMap, Estimator, Falloff,
+    MIN_SEGMENT, StackMemory, UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep, sweep_cpu,
 };
 use linesweep::wgsl::{DriftSegments, WorkgroupOrder};
 
@@ -607,8 +607,25 @@ fn drift_segments_shorten_slow_directions_and_equal_whole_rays() {
     let Some(ctx) = common::gpu() else { return };
     let depth = builtin_scene(150, 100);
     let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
-    // A CPU device (lavapipe) picks whole rays, and so no drift bound, unless asked.
-    assert_eq!(params(Estimator::Integral, 8).drift_segments_on(&ctx.summary, &depth), None);
+    // The bound is picked only where the segments are picked for a GPU, over exact lines.
+    let picked = Some(DriftSegments { edge_visits: DRIFT_EDGE_VISITS, shortest: MIN_SEGMENT });
+    let gpu = adapter("DiscreteGpu", None);
+    let base = params(Estimator::Integral, 8);
+    assert_eq!(base.drift_segments_on(&gpu, &depth), picked);
+    for (why, p, on) in [
+        ("a CPU device", base.clone(), adapter("Cpu", None)),
+        ("a loop limit", base.clone(), adapter("DiscreteGpu", Some(linesweep::LLVMPIPE_LOOP_ITERATIONS))),
+        ("a segment length asked for", AoParams { segment_steps: Some(256), ..base.clone() }, gpu.clone()),
+        (
+            "no reach",
+            AoParams { falloff: Falloff { radius_sq: None, cutoff: 0.0 }, ..base.clone() },
+            gpu.clone(),
+        ),
+        ("pixel-centre depths", AoParams { interpolate: false, ..base.clone() }, gpu.clone()),
+        ("none asked for", AoParams { drift_edge_visits: Some(0), ..base.clone() }, gpu.clone()),
+    ] {
+        assert_eq!(p.drift_segments_on(&on, &depth), None, "{why}");
+    }
     for estimator in [Estimator::Integral, Estimator::Largest] {
         let whole = AoParams { falloff, segment_steps: Some(0), ..params(estimator, 8) };
         let cpu = sweep_cpu(&depth, &whole).unwrap();
@@ -624,6 +641,8 @@ fn drift_segments_shorten_slow_directions_and_equal_whole_rays() {
         assert!(threads(&out) > threads(&plain_out), "{} against {}", threads(&out), threads(&plain_out));
         let err = max_error(&out.ao, &cpu);
         assert!(err <= 1e-5, "{estimator:?}, drift segments vs CPU: {err}");
+        let err = renderer_frame_error(&ctx, &depth, &drifting);
+        assert!(err <= 1e-5, "{estimator:?}, renderer with drift segments vs CPU: {err}");
     }
 }
 
