@@ -11,7 +11,7 @@ set -euo pipefail
 top=$(git rev-parse --show-toplevel); cd "$top"
 dev=scripts/device
 variants=("$@")
-[ ${#variants[@]} -gt 0 ] || variants=(private_stack nopush nodigest nodigest_nofetch cap8 wgstack32 norec only_d0 only_d15)
+[ ${#variants[@]} -gt 0 ] || variants=(private_stack nopush nodigest nodigest_nofetch cap8 norec only_d0 only_d15)
 
 [ -d .gl ] && ls .gl/*.deb >/dev/null 2>&1 || bash ../shared/tools/device-gl-loaders.sh
 mkdir -p .device
