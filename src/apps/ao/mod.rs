@@ -403,7 +403,14 @@ impl AoParams {
     /// device) over the SnapToGrid pattern with interpolated occluders, whose walks along
     /// grid-parallel edges it bounds; none otherwise.
     pub fn drift_segments_on(&self, summary: &AdapterSummary, depth: &DepthMap) -> Option<DriftSegments> {
-        let visits = self.drift_edge_visits.unwrap_or_else(|| {
+        let visits = self.drift_edge_visits_on(summary, depth);
+        (visits > 0).then_some(DriftSegments { edge_visits: visits, shortest: MIN_SEGMENT })
+    }
+
+    /// The edge visits of [`Self::drift_segments_on`] (0: no bound), to fix in
+    /// [`Self::drift_edge_visits`] before a run fixes its segments.
+    pub fn drift_edge_visits_on(&self, summary: &AdapterSummary, depth: &DepthMap) -> u32 {
+        self.drift_edge_visits.unwrap_or_else(|| {
             let picked = self.segment_steps.is_none()
                 && self.reach_pixels(depth).is_some()
                 && summary.loop_iteration_limit.is_none()
@@ -411,8 +418,7 @@ impl AoParams {
                 && self.interpolate
                 && matches!(self.pattern, AoPattern::SnapToGrid { .. });
             if picked { DRIFT_EDGE_VISITS } else { 0 }
-        });
-        (visits > 0).then_some(DriftSegments { edge_visits: visits, shortest: MIN_SEGMENT })
+        })
     }
 
     /// Whether kernels on the adapter `summary` keep the column-major plane: the one asked
@@ -708,7 +714,7 @@ fn with_segments_within_loop_limit<T>(
     let samples = patterns.iter().map(|p| p.samples()).sum();
     let first = params.first_segments_on(&ctx.summary, depth, samples);
     let safe = params.segments_on(&ctx.summary, depth, samples);
-    let drift_edge_visits = Some(params.drift_segments_on(&ctx.summary, depth).map_or(0, |d| d.edge_visits));
+    let drift_edge_visits = Some(params.drift_edge_visits_on(&ctx.summary, depth));
     let mut result = run(&AoParams { segment_steps: Some(first), drift_edge_visits, ..params.clone() });
     let mut steps = first;
     if matches!(result, Err(AoError::Runtime(RuntimeError::LoopLimit))) && safe != first {

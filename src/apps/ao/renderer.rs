@@ -216,8 +216,7 @@ impl AoRenderer {
         let proxy = planning_depth(width, height, near)?;
         let (_, initial) = patterns(&proxy, &params)?;
         let samples = initial.iter().map(|p| p.samples()).sum();
-        params.drift_edge_visits =
-            Some(params.drift_segments_on(&ctx.summary, &proxy).map_or(0, |d| d.edge_visits));
+        params.drift_edge_visits = Some(params.drift_edge_visits_on(&ctx.summary, &proxy));
         params.segment_steps = Some(params.segments_on(&ctx.summary, &proxy, samples));
         let prepared = prepare(ctx, &proxy, &params, steps, None)?;
         Ok(Self { params, asked_segments, width, height, near, steps, conversions, timer, prepared })
