@@ -378,14 +378,24 @@ impl AoParams {
         if needed > capacity as f64 {
             return 0;
         }
+        if self.picks_gpu_segments(summary, depth) {
+            let most = if self.uses_hull() { MAX_HULL_SEGMENT } else { MAX_SEGMENT };
+            return samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, most as u64) as u32;
+        }
         match summary.loop_iteration_limit {
             Some(limit) => segment_within(limit, reach, capacity, sweep::warm_up_align(self.uses_hull())),
-            None if summary.is_cpu() => 0,
-            None => {
-                let most = if self.uses_hull() { MAX_HULL_SEGMENT } else { MAX_SEGMENT };
-                samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, most as u64) as u32
-            }
+            None => 0,
         }
+    }
+
+    /// Whether [`Self::segments_on`] sizes the segments for a GPU's threads on the adapter
+    /// `summary` over `depth`: no length asked for, a bounded reach, no loop limit and not a
+    /// CPU device.
+    fn picks_gpu_segments(&self, summary: &AdapterSummary, depth: &DepthMap) -> bool {
+        self.segment_steps.is_none()
+            && self.reach_pixels(depth).is_some()
+            && summary.loop_iteration_limit.is_none()
+            && !summary.is_cpu()
     }
 
     /// Samples per ray segment a run on the adapter `summary` tries first: on a device that
@@ -403,10 +413,10 @@ impl AoParams {
     /// The drift bound on the segments of a run on the adapter `summary` over `depth`
     /// ([`KernelOptions::drift_segments`]): from [`Self::drift_edge_visits`] where given
     /// (`Some(0)`: none), else [`DRIFT_EDGE_VISITS`] ([`HULL_DRIFT_EDGE_VISITS`] for
-    /// `largest`'s hull) where [`Self::segments_on`] picks
-    /// segments for a GPU (no length asked for, a bounded reach, no loop limit, not a CPU
-    /// device) over the SnapToGrid pattern with interpolated occluders, whose walks along
-    /// grid-parallel edges it bounds; none otherwise.
+    /// `largest`'s hull) where [`Self::segments_on`] sizes the segments for a GPU's threads
+    /// (no length asked for, a bounded reach, no loop limit, not a CPU device) over the
+    /// SnapToGrid pattern with interpolated occluders, whose walks along grid-parallel edges it
+    /// bounds; none otherwise.
     pub fn drift_segments_on(&self, summary: &AdapterSummary, depth: &DepthMap) -> Option<DriftSegments> {
         let visits = self.drift_edge_visits_on(summary, depth);
         (visits > 0).then_some(DriftSegments { edge_visits: visits, shortest: MIN_SEGMENT })
@@ -416,10 +426,7 @@ impl AoParams {
     /// [`Self::drift_edge_visits`] before a run fixes its segments.
     pub fn drift_edge_visits_on(&self, summary: &AdapterSummary, depth: &DepthMap) -> u32 {
         self.drift_edge_visits.unwrap_or_else(|| {
-            let picked = self.segment_steps.is_none()
-                && self.reach_pixels(depth).is_some()
-                && summary.loop_iteration_limit.is_none()
-                && !summary.is_cpu()
+            let picked = self.picks_gpu_segments(summary, depth)
                 && self.interpolate
                 && matches!(self.pattern, AoPattern::SnapToGrid { .. });
             if !picked {
