@@ -1,6 +1,6 @@
 //! Adapter selection and the device the runtime uses.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
 use linesweep_core::PlanLimits;
@@ -105,6 +105,7 @@ impl GpuContext {
     /// others), with
     /// the adapter's own limits and float atomics and timestamps where available.
     pub fn new() -> Result<Self, RuntimeError> {
+        let _opening = opening_lock();
         pollster::block_on(Self::new_async())
     }
 
@@ -136,6 +137,7 @@ impl GpuContext {
     ///   code path as N GPUs);
     /// - comma-separated substrings of adapter names, one device each (`nvidia,nvidia`).
     pub fn open_many(spec: &str) -> Result<Vec<Self>, RuntimeError> {
+        let _opening = opening_lock();
         pollster::block_on(Self::open_many_async(spec))
     }
 
@@ -281,8 +283,18 @@ impl GpuContext {
 
     /// Blocks until all submitted work is done, at most [`Self::timeout`].
     pub fn wait(&self) -> Result<(), RuntimeError> {
+        self.poll_until(None)
+    }
+
+    /// Blocks until the submission `submitted` (and every one before it) is done, at most
+    /// [`Self::timeout`]: on a device that threads share, not for work submitted after it.
+    pub fn wait_for(&self, submitted: wgpu::SubmissionIndex) -> Result<(), RuntimeError> {
+        self.poll_until(Some(submitted))
+    }
+
+    fn poll_until(&self, submission_index: Option<wgpu::SubmissionIndex>) -> Result<(), RuntimeError> {
         let timeout = self.timeout();
-        match self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(timeout) }) {
+        match self.device.poll(wgpu::PollType::Wait { submission_index, timeout: Some(timeout) }) {
             Ok(_) => Ok(()),
             Err(wgpu::PollError::Timeout) => Err(RuntimeError::Timeout(timeout.as_secs())),
             Err(e) => Err(RuntimeError::Gpu(e.to_string())),
@@ -290,12 +302,28 @@ impl GpuContext {
     }
 }
 
-/// The instance adapters are found on: Vulkan, Metal and DX12 unless `WGPU_BACKEND` asks for
-/// others (probing GL through EGL on a headless machine only prints noise).
+/// The process's one instance, which adapters are found on: Vulkan, Metal and DX12 unless
+/// `WGPU_BACKEND` asks for others (probing GL through EGL on a headless machine only prints
+/// noise). One instance for every context, opened one at a time ([`opening_lock`]): NVIDIA's
+/// Linux driver (580.178.04, H100) hung `tests/gpu_direct_float.rs` in two of five runs when
+/// the test harness's threads each made an instance and a device at once.
 fn instance() -> wgpu::Instance {
-    let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
-    descriptor.backends = wgpu::Backends::PRIMARY;
-    wgpu::Instance::new(descriptor.with_env())
+    static INSTANCE: OnceLock<wgpu::Instance> = OnceLock::new();
+    INSTANCE
+        .get_or_init(|| {
+            let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+            descriptor.backends = wgpu::Backends::PRIMARY;
+            wgpu::Instance::new(descriptor.with_env())
+        })
+        .clone()
+}
+
+/// Held while a context finds its adapter and opens its device, so that threads open them one
+/// at a time ([`instance`]). A thread that panicked while holding it left nothing half made
+/// that another must see, so a poisoned lock is taken as it is.
+fn opening_lock() -> std::sync::MutexGuard<'static, ()> {
+    static OPENING: Mutex<()> = Mutex::new(());
+    OPENING.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// The first adapter whose name contains `name` (any case).

@@ -89,23 +89,36 @@ impl Timer {
         encoder.copy_buffer_to_buffer(&self.resolve, 0, &self.readback, 0, 8 * self.count as u64);
     }
 
-    /// Milliseconds of each pass.
-    pub(crate) fn read(&self, ctx: &GpuContext) -> Result<Vec<f64>, RuntimeError> {
-        let bytes = read_buffer(ctx, &self.readback)?;
+    /// Milliseconds of each pass, once the submission `submitted` that resolved them is done.
+    pub(crate) fn read(
+        &self,
+        ctx: &GpuContext,
+        submitted: wgpu::SubmissionIndex,
+    ) -> Result<Vec<f64>, RuntimeError> {
+        let bytes = read_buffer(ctx, &self.readback, submitted)?;
         let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
         let period = ctx.queue.get_timestamp_period() as f64;
         Ok(ticks.chunks_exact(2).map(|t| t[1].saturating_sub(t[0]) as f64 * period * 1e-6).collect())
     }
 }
 
-pub(crate) fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>, RuntimeError> {
+/// The contents of the mappable `buffer` once the submission `submitted`, the last one to
+/// write it, is done.
+pub(crate) fn read_buffer(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    submitted: wgpu::SubmissionIndex,
+) -> Result<Vec<u8>, RuntimeError> {
     let slice = buffer.slice(..);
     let (tx, rx) = std::sync::mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
     });
-    ctx.wait()?;
-    match rx.try_recv() {
+    ctx.wait_for(submitted)?;
+    // The callback runs on whichever thread's poll of the device finds the mapping done: on a
+    // device that threads share, another one's poll may have taken it and not yet called it
+    // when this wait returns (lavapipe failed 2 of 12 runs of `tests/gpu_parity.rs` so).
+    match rx.recv_timeout(ctx.timeout()) {
         Ok(Ok(())) => {}
         Ok(Err(e)) => return Err(RuntimeError::Gpu(format!("buffer mapping failed: {e}"))),
         Err(_) => return Err(RuntimeError::Timeout(ctx.timeout().as_secs())),
@@ -135,8 +148,8 @@ pub(crate) fn read_back(
     let mut encoder =
         ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
     encoder.copy_buffer_to_buffer(buffer, 0, &readback, 0, size);
-    ctx.queue.submit([encoder.finish()]);
-    read_buffer(ctx, &readback)
+    let submitted = ctx.queue.submit([encoder.finish()]);
+    read_buffer(ctx, &readback, submitted)
 }
 
 pub(crate) fn storage_buffer(ctx: &GpuContext, label: &str, contents: &[u8]) -> wgpu::Buffer {
@@ -192,14 +205,14 @@ pub(crate) fn submit_timed(
     match timer {
         Some(t) => {
             t.resolve(&mut encoder);
-            ctx.queue.submit([encoder.finish()]);
-            t.read(ctx)
+            let submitted = ctx.queue.submit([encoder.finish()]);
+            t.read(ctx, submitted)
         }
         None => {
             ctx.wait()?;
             let start = std::time::Instant::now();
-            ctx.queue.submit([encoder.finish()]);
-            ctx.wait()?;
+            let submitted = ctx.queue.submit([encoder.finish()]);
+            ctx.wait_for(submitted)?;
             Ok(vec![start.elapsed().as_secs_f64() * 1e3])
         }
     }

@@ -128,8 +128,8 @@ fn spread(
             if let Some(t) = &timer {
                 t.resolve(&mut encoder);
             }
-            ctx.queue.submit([encoder.finish()]);
-            pending.push((device, index, resources.threads, gathers, timer));
+            let submitted = ctx.queue.submit([encoder.finish()]);
+            pending.push((device, index, resources.threads, gathers, timer, submitted));
             if device == 0 && k + 1 == share.len() {
                 last_of_first = Some(resources);
             }
@@ -137,9 +137,9 @@ fn spread(
         cores.push(core);
     }
     let mut batches = Vec::with_capacity(pending.len());
-    for (device, index, threads, gathers, timer) in pending {
+    for (device, index, threads, gathers, timer, submitted) in pending {
         let times = match &timer {
-            Some(t) => t.read(&contexts[device])?,
+            Some(t) => t.read(&contexts[device], submitted)?,
             None => Vec::new(),
         };
         let batch = &job.plan.batches[index];

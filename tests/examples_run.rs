@@ -60,7 +60,9 @@ mod ao_frames;
 #[test]
 fn ao_frames_example_equals_the_cli_path_on_the_same_depth() {
     use linesweep::apps::ao::{AoParams, sweep};
-    if common::gpu().is_none() {
+    // Alone, since the example opens a device of its own (see `common`).
+    let _alone = common::GPU_TURN.write().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if common::context().is_none() {
         return;
     }
     let (device, queue, info) = ao_frames::open_app_device().unwrap();

@@ -58,8 +58,8 @@ pub fn time_frames(
         renderer.record(&mut encoder, ctx, DepthInput::Buffer(&input))?;
         ctx.wait()?;
         let start = Instant::now();
-        ctx.queue.submit([encoder.finish()]);
-        ctx.wait()?;
+        let submitted = ctx.queue.submit([encoder.finish()]);
+        ctx.wait_for(submitted)?;
         let wall_ms = start.elapsed().as_secs_f64() * 1e3;
         frames_ms.push(renderer.read_gpu_ms(ctx)?.unwrap_or_else(|| {
             timing = "wall";
