@@ -198,6 +198,17 @@ bench)
   # Not quiet: the rows are in the log as they are measured, so a bench cut by its timeout still tells them.
   B=${BENCH_ARGS:-"--runs 5 --ao-sizes 1024x436,1920x1080 --ao-directions 8,16,32,64 --ao-brute 16,32,64 --ao-reference 256"}
   timeout ${BENCH_S:-330} $L bench ao $B --out $W/bench$BENCH_TAG > $W/bench$BENCH_TAG.log 2>&1; echo "bench$BENCH_TAG rc $?" | tee -a $W/res.tsv ;;
+hang) # T=NAME (default gpu_direct_float), N runs (8) of .device/t_NAME.gz with TH test threads (4); a run still going after 6 s is a hang: its threads' names, wait channels, syscalls and kernel stacks, then it is killed
+  [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
+  for i in $(seq 1 ${N:-8}); do
+    CI=true /tmp/b/t_${T:-gpu_direct_float} --test-threads ${TH:-4} > $W/hang_$i.log 2>&1 & pid=$!
+    for k in 1 2 3 4 5 6; do sleep 1; kill -0 $pid 2>/dev/null || break; done
+    if kill -0 $pid 2>/dev/null; then
+      echo "hang run $i: $(grep -c ' ok$' $W/hang_$i.log) tests ok" | tee -a $W/res.tsv
+      for t in /proc/$pid/task/*; do echo "$(cat $t/comm) | $(cat $t/wchan) | $(cut -d' ' -f1 $t/syscall)"; cat $t/stack 2>/dev/null | head -4; done >> $W/hang_$i.threads
+      nvidia-smi --query-gpu=utilization.gpu --format=csv,noheader >> $W/hang_$i.threads; kill -9 $pid; sleep 1
+    else echo "hang run $i: done, $(grep 'test result' $W/hang_$i.log)" | tee -a $W/res.tsv; fi
+  done ;;
 tests)
   [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
   for t in /tmp/b/t_*; do echo "== $t"; CI=true timeout 200 $t --test-threads 3 2>&1 | tail -4; done > $W/tests.log 2>&1; grep -E "==|test result" $W/tests.log ;;
