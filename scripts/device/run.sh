@@ -198,6 +198,10 @@ bench)
   # Not quiet: the rows are in the log as they are measured, so a bench cut by its timeout still tells them.
   B=${BENCH_ARGS:-"--runs 5 --ao-sizes 1024x436,1920x1080 --ao-directions 8,16,32,64 --ao-brute 16,32,64 --ao-reference 256"}
   timeout ${BENCH_S:-330} $L bench ao $B --out $W/bench$BENCH_TAG > $W/bench$BENCH_TAG.log 2>&1; echo "bench$BENCH_TAG rc $?" | tee -a $W/res.tsv ;;
+warm) # what the warm-ups and the push cost at 1080p with 16 directions: nowarm (no warm-up: wrong output, times it) and nopush against the base kernel, both estimators, two rounds alternating
+  for e in integral largest; do one wm_base_${e}_0 LS_DUMP_WGSL=$W/k_wm_$e.wgsl -- --estimator $e; mkdir -p /tmp/vwm_$e; python3 .device/variants.py $W/k_wm_$e.wgsl /tmp/vwm_$e nowarm nopush > /dev/null; done
+  for i in 1 2; do for e in integral largest; do one wm_base_${e}_$i X=1 -- --estimator $e
+    for v in nowarm nopush; do one wm_${v}_${e}_$i LS_WGSL_OVERRIDE=/tmp/vwm_$e/$v.wgsl -- --estimator $e; done; done; done ;;
 hang) # T=NAME (default gpu_direct_float), N runs (8) of .device/t_NAME.gz with TH test threads (4); a run still going after 6 s is a hang: its threads' names, wait channels, syscalls and kernel stacks, then it is killed
   [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
   for i in $(seq 1 ${N:-8}); do
