@@ -102,8 +102,9 @@ impl std::fmt::Debug for BatchHook {
 impl GpuContext {
     /// Opens the adapter chosen by `LINESWEEP_ADAPTER` (substring of the name, any case), else
     /// `WGPU_ADAPTER_NAME`, else the best adapter (primary backends unless `WGPU_BACKEND` names
-    /// others), with
-    /// the adapter's own limits and float atomics and timestamps where available.
+    /// others), with the adapter's own limits and float atomics and timestamps where
+    /// available. Every context comes from the process's one wgpu instance, and threads open
+    /// theirs one at a time.
     pub fn new() -> Result<Self, RuntimeError> {
         let _opening = opening_lock();
         pollster::block_on(Self::new_async())
