@@ -306,8 +306,8 @@ impl GpuContext {
 /// The process's one instance, which adapters are found on: Vulkan, Metal and DX12 unless
 /// `WGPU_BACKEND` asks for others (probing GL through EGL on a headless machine only prints
 /// noise). One instance for every context, opened one at a time ([`opening_lock`]): NVIDIA's
-/// Linux driver (580.178.04, H100) hung `tests/gpu_direct_float.rs` in two of five runs when
-/// the test harness's threads each made an instance and a device at once.
+/// Linux driver (580.178.04, H100) hung `tests/gpu_direct_float.rs` in 4 of 8 runs when the
+/// test harness's threads each made an instance and a device at once.
 fn instance() -> wgpu::Instance {
     static INSTANCE: OnceLock<wgpu::Instance> = OnceLock::new();
     INSTANCE

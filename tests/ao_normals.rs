@@ -327,17 +327,16 @@ fn spread_runs_take_the_normals_and_the_renderer_refuses_them() {
     use linesweep::apps::ao::renderer::AoRenderer;
     use linesweep::apps::ao::sweep_spread;
     // Alone, since it opens devices of its own (see `common`).
-    let _alone = common::GPU_TURN.write().unwrap_or_else(std::sync::PoisonError::into_inner);
-    let Some(ctx) = common::context() else { return };
+    let Some(ctx) = common::alone() else { return };
     let devices = linesweep::GpuContext::open_many("2").expect("a second device on the adapter");
     let (depth, normals) = scene_with_normals(96, 64);
     let p = AoParams { directions: 12, normals: Some(normals), ..Default::default() };
-    let one = sweep(ctx, &depth, &p).unwrap().ao;
+    let one = sweep(&ctx, &depth, &p).unwrap().ao;
     let spread = sweep_spread(&devices, &depth, &p).unwrap();
     assert_eq!(spread.report.devices, 2);
     let err = max_error(&one, &spread.ao);
     assert!(err <= 1e-5, "|spread - one| = {err}");
-    let Err(refused) = AoRenderer::new(ctx, 96, 64, &p, 1.0, 1) else {
+    let Err(refused) = AoRenderer::new(&ctx, 96, 64, &p, 1.0, 1) else {
         panic!("the renderer takes no normal map")
     };
     assert!(refused.to_string().contains("normal map"), "{refused}");

@@ -61,10 +61,7 @@ mod ao_frames;
 fn ao_frames_example_equals_the_cli_path_on_the_same_depth() {
     use linesweep::apps::ao::{AoParams, sweep};
     // Alone, since the example opens a device of its own (see `common`).
-    let _alone = common::GPU_TURN.write().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if common::context().is_none() {
-        return;
-    }
+    let Some(_alone) = common::alone() else { return };
     let (device, queue, info) = ao_frames::open_app_device().unwrap();
     let ctx = linesweep::GpuContext::from_device(device, queue, &info);
     let frames = ao_frames::run_frames(&ctx, 3, 96, 64, None).unwrap();

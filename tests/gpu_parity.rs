@@ -12,7 +12,6 @@ use linesweep::demos::sample_count::{AddU32, SampleCount};
 use linesweep::wgsl::AtomicAddU32;
 use linesweep::wgsl::kernel::{self, KernelOptions};
 use linesweep::{SweepJob, run};
-use std::sync::{PoisonError, RwLockWriteGuard};
 
 fn field(grid: &CellGrid) -> Vec<f32> {
     (0..grid.len())
@@ -242,9 +241,8 @@ fn sample_count_5d_snap_is_exact() {
 /// Devices for the multi-device tests: two on whatever adapter there is (two devices of one
 /// lavapipe adapter run the same code path as two GPUs), opened, used and closed while the
 /// test runs alone (the turn returned beside them, see `common`).
-fn two_devices() -> Option<(RwLockWriteGuard<'static, ()>, Vec<linesweep::GpuContext>)> {
-    let alone = common::GPU_TURN.write().unwrap_or_else(PoisonError::into_inner);
-    common::context()?;
+fn two_devices() -> Option<(impl Sized, Vec<linesweep::GpuContext>)> {
+    let alone = common::alone()?;
     Some((alone, linesweep::GpuContext::open_many("2").expect("a second device on the adapter")))
 }
 
@@ -311,8 +309,7 @@ fn accumulations_that_do_not_combine_refuse_several_devices() {
 fn the_batch_observer_hears_every_batch_and_pipelines_are_reused() {
     use std::sync::{Arc, Mutex};
     // Alone: another test's runs on the shared device would reach the observer too.
-    let _alone = common::GPU_TURN.write().unwrap_or_else(PoisonError::into_inner);
-    let Some(ctx) = common::context() else { return };
+    let Some(ctx) = common::alone() else { return };
     let grid = CellGrid::new(vec![20, 14, 9]).unwrap();
     let pats = patterns(&grid, 5, PatternKind::SnapToGrid { spacing: 1 }, StorageLayout::Contiguous);
     let plan = SweepPlan::new(&pats, 0, PlanLimits::binding(4096)).unwrap();
@@ -322,12 +319,12 @@ fn the_batch_observer_hears_every_batch_and_pipelines_are_reused() {
     let log = Arc::clone(&heard);
     ctx.observe_batches(Some(Arc::new(move |done, total| log.lock().unwrap().push((done, total)))));
     let job = SweepJob { grid: &grid, patterns: &pats, plan: &plan, inputs: &[] };
-    let first = run(ctx, &k, &job).unwrap();
+    let first = run(&ctx, &k, &job).unwrap();
     let n = plan.batches.len();
     assert!(n > 1);
     assert_eq!(*heard.lock().unwrap(), (1..=n).map(|d| (d, n)).collect::<Vec<_>>());
     ctx.observe_batches(None);
     assert!(Arc::ptr_eq(&ctx.pipelines_for(&k), &ctx.pipelines_for(&k)), "one compilation per kernel");
-    assert_eq!(run(ctx, &k, &job).unwrap().words_u32(), first.words_u32());
+    assert_eq!(run(&ctx, &k, &job).unwrap().words_u32(), first.words_u32());
     assert_eq!(heard.lock().unwrap().len(), n, "a cleared observer hears nothing");
 }
