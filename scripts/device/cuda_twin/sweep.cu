@@ -1,6 +1,7 @@
 // CUDA twin of linesweep's generated AO sweep kernel at 1920x1080 (`largest` with -DESTIMATOR=1u,
 // `integral` with 0u; storage stacks, column plane, 384-sample segments, the default falloff),
-// translated by hand from the WGSL that c7f7fba generates (`LS_DUMP_WGSL`), for what Vulkan
+// translated by hand from the WGSL that c7f7fba generates (`LS_DUMP_WGSL`) and brought up to
+// 9e6aaff's kernel (the occluders' `Spanned` heights, the walk adding by max), for what Vulkan
 // cannot give on the device: Nsight Compute's stall reasons and quick variants. Not the
 // product: it reads the tables and depth a run dumped (`LS_DUMP_TABLES=DIR`, see
 // kernel_override.patch) and prints JSON (registers, GPU ms of sweep + finish per run, mean
@@ -91,7 +92,7 @@ struct StackEntry { uint4 entry; float slope; };
 struct State {
     uint4 head, second;
     u32 thread;
-    float head_slope, second_slope;
+    float head_slope, second_slope, head_lo, head_hi, second_lo, second_hi;
     u32 bottom, far_step, top;
     float occlusion, drop;
 };
@@ -146,22 +147,20 @@ D float entry_offset(u32 w) { return (float)((i32)(w >> 20u) - 2048) / 4096.0f; 
 D Occluder entry_occluder(uint4 e) {
     return Occluder{__uint_as_float(e.x), __uint_as_float(e.y), __uint_as_float(e.z), entry_offset(e.w)};
 }
-D float upper_height(const Occluder& o) {
-    return fmaxf(fmaxf(occluder_height(o, -0.5f), occluder_height(o, 0.5f)), occluder_height(o, o.res));
+struct Spanned { Occluder o; float lo, hi; };
+D Spanned spanned(const Occluder& o) { return Spanned{o, occluder_height(o, -0.5f), occluder_height(o, 0.5f)}; }
+D float upper_height(const Spanned& s) { return fmaxf(fmaxf(s.lo, s.hi), s.o.h); }
+D bool dominated_by(const Spanned& a, const Spanned& b) {
+    return a.lo <= b.lo && a.hi <= b.hi && a.o.h <= occluder_height(b.o, a.o.res) && occluder_height(a.o, b.o.res) <= b.o.h;
 }
-D bool dominated_by(const Occluder& a, const Occluder& b) {
-    return occluder_height(a, -0.5f) <= occluder_height(b, -0.5f) && occluder_height(a, 0.5f) <= occluder_height(b, 0.5f)
-        && occluder_height(a, a.res) <= occluder_height(b, a.res) && occluder_height(a, b.res) <= occluder_height(b, b.res);
+D bool under_chord_at(float x, float n, float f, float steps, float fsteps) { return (x - n) * fsteps <= (f - n) * steps; }
+D bool under_chord(const Spanned& x, const Spanned& n, const Spanned& f, float steps, float fsteps) {
+    return under_chord_at(x.lo, n.lo, f.lo, steps, fsteps) && under_chord_at(x.hi, n.hi, f.hi, steps, fsteps)
+        && under_chord_at(x.o.h, occluder_height(n.o, x.o.res), occluder_height(f.o, x.o.res), steps, fsteps)
+        && under_chord_at(occluder_height(x.o, f.o.res), occluder_height(n.o, f.o.res), f.o.h, steps, fsteps)
+        && under_chord_at(occluder_height(x.o, n.o.res), n.o.h, occluder_height(f.o, n.o.res), steps, fsteps);
 }
-D bool under_chord_at(const Occluder& x, const Occluder& n, const Occluder& f, float steps, float fsteps, float rho) {
-    float h = occluder_height(n, rho);
-    return (occluder_height(x, rho) - h) * fsteps <= (occluder_height(f, rho) - h) * steps;
-}
-D bool under_chord(const Occluder& x, const Occluder& n, const Occluder& f, float steps, float fsteps) {
-    return under_chord_at(x, n, f, steps, fsteps, -0.5f) && under_chord_at(x, n, f, steps, fsteps, 0.5f)
-        && under_chord_at(x, n, f, steps, fsteps, x.res) && under_chord_at(x, n, f, steps, fsteps, f.res)
-        && under_chord_at(x, n, f, steps, fsteps, n.res);
-}
+struct LiveEntry { StackEntry e; Spanned s; };
 
 #if SHARED_STACK
 __shared__ uint4 sh_entries[STACK_CAP][64];
@@ -185,6 +184,9 @@ D void stack_set(const Bufs& b, const State& st, u32 slot, const StackEntry& e) 
 }
 #endif
 D StackEntry stack_second(const State& st) { return StackEntry{st.second, st.second_slope}; }
+D LiveEntry live_head(const State& st) { return LiveEntry{StackEntry{st.head, st.head_slope}, Spanned{entry_occluder(st.head), st.head_lo, st.head_hi}}; }
+D LiveEntry live_second(const State& st) { return LiveEntry{StackEntry{st.second, st.second_slope}, Spanned{entry_occluder(st.second), st.second_lo, st.second_hi}}; }
+D LiveEntry live_slot(const Bufs& b, const State& st, u32 slot) { StackEntry e = stack_slot(b, st, slot); return LiveEntry{e, spanned(entry_occluder(e.entry))}; }
 D StackEntry stack_entry(const Bufs& b, const State& st, u32 slot) {
     if (slot + 1u == st.top) return StackEntry{st.head, st.head_slope};
     if (slot + 2u == st.top) return stack_second(st);
@@ -192,43 +194,35 @@ D StackEntry stack_entry(const Bufs& b, const State& st, u32 slot) {
 }
 D float line_offset_of(const Sample& s) { return INTERPOLATE ? s.ox + s.oy : 0.0f; }
 
-D bool entry_covered(const StackEntry& e, const Occluder& o, float drop, const Sample& s) {
-    Occluder older = entry_occluder(e.entry);
-    older.h += drop * (float)(s.step - entry_step(e.entry.w)) * s.step_length;
-    return dominated_by(older, o);
-}
-D bool entry_under_chord(const StackEntry& x, const StackEntry& bb, const Occluder& o, const Sample& s) {
-    u32 sx = entry_step(x.entry.w), sb = entry_step(bb.entry.w);
+D bool entry_covered(const LiveEntry& x, const Spanned& o, float drop, const Sample& s) { return dominated_by(x.s, o); }
+D bool entry_under_chord(const LiveEntry& x, const LiveEntry& bb, const Spanned& o, const Sample& s) {
+    u32 sx = entry_step(x.e.entry.w), sb = entry_step(bb.e.entry.w);
     if (sx / HULL_BLOCK_STEPS != sb / HULL_BLOCK_STEPS || (float)(s.step - sb) * s.step_length > MAX_REACH_CELLS) return false;
-    return under_chord(entry_occluder(x.entry), o, entry_occluder(bb.entry), (float)(s.step - sx), (float)(s.step - sb));
+    return under_chord(x.s, o, bb.s, (float)(s.step - sx), (float)(s.step - sb));
 }
 
 struct WalkVisit { float d, sin_phi, bound; };
-D WalkVisit walk_visit(const StackEntry& live, u32 step, float sw, float sw_sq, float hp, float rho) {
-    uint4 e = live.entry;
-    float d = (float)(step - entry_step(e.w)) * sw;
+D WalkVisit walk_visit(const LiveEntry& live, u32 step, float sw, float sw_sq, float hp, float rho) {
+    float d = (float)(step - entry_step(live.e.entry.w)) * sw;
     float d_sq = d * d;
-    Occluder o = entry_occluder(e);
-    float sin_phi = elevation_sin(occluder_height(o, rho) - hp, d_sq);
-    float upper = upper_height(o) - hp;
+    float sin_phi = elevation_sin(occluder_height(live.s.o, rho) - hp, d_sq);
+    float upper = upper_height(live.s) - hp;
     float reach = fminf(MAX_DISTANCE, 1e15f);
-    float far = elevation_sin(upper + live.slope * (fmaxf(reach - d, 0.0f) / sw), reach * reach);
+    float far = elevation_sin(upper + live.e.slope * (fmaxf(reach - d, 0.0f) / sw), reach * reach);
     float bound = fmaxf(elevation_sin(upper, d_sq), far);
     return WalkVisit{d, sin_phi, bound};
 }
 D bool visit_stops(const WalkVisit& v, float sin_t, float* sin_star, float* occlusion) {
     if (v.d > MAX_DISTANCE) return true;
     if (ESTIMATOR == 0u) {
-        if (v.sin_phi > *sin_star) {
-            *occlusion += (v.sin_phi - *sin_star) * falloff_weight(v.d);
-            *sin_star = v.sin_phi;
-        }
+        *occlusion += fmaxf(v.sin_phi - *sin_star, 0.0f) * falloff_weight(v.d);
+        *sin_star = fmaxf(*sin_star, v.sin_phi);
         return v.bound <= *sin_star + SKIP_BELOW;
     }
     float w = falloff_weight(v.d);
-    if ((1.0f - sin_t) * w <= *occlusion) return true;
-    if (v.sin_phi > sin_t) *occlusion = fmaxf(*occlusion, (v.sin_phi - sin_t) * w);
-    return (v.bound - sin_t) * w <= *occlusion;
+    bool spent = (1.0f - sin_t) * w <= *occlusion;
+    *occlusion = fmaxf(*occlusion, fmaxf(v.sin_phi - sin_t, 0.0f) * w);
+    return spent || (v.bound - sin_t) * w <= *occlusion;
 }
 
 D Occluder occluder_at(const Sample& s, float3 depths) {
@@ -242,12 +236,12 @@ D Occluder occluder_at(const Sample& s, float3 depths) {
 }
 
 D void stack_push(const Bufs& b, State& st, const Sample& s, float3 depths) {
-    Occluder o = occluder_at(s, depths);
-    StackEntry second = stack_second(st);
+    Spanned o = spanned(occluder_at(s, depths));
+    LiveEntry head = live_head(st);
+    LiveEntry second = live_second(st);
     float drop = 0.0f;
     u32 old_top = st.top, top = old_top, bottom = st.bottom;
-    StackEntry below{make_uint4(0, 0, 0, 0), NO_SLOPE};
-    StackEntry head{st.head, st.head_slope};
+    LiveEntry below{StackEntry{make_uint4(0, 0, 0, 0), NO_SLOPE}, Spanned{Occluder{0.f, 0.f, 0.f, 0.f}, 0.f, 0.f}};
     u32 live = top - bottom;
     bool head_pops = entry_covered(head, o, drop, s);
     bool second_covered = entry_covered(second, o, drop, s);
@@ -261,7 +255,7 @@ D void stack_push(const Bufs& b, State& st, const Sample& s, float3 depths) {
     if (popping && top != bottom) {
         below = second;
         popping = second_covered;
-        if (HULL && !popping && live >= 3u) popping = entry_under_chord(second, stack_slot(b, st, top - 2u), o, s);
+        if (HULL && !popping && live >= 3u) popping = entry_under_chord(second, live_slot(b, st, top - 2u), o, s);
         if (popping) top -= 1u;
     } else {
         popping = false;
@@ -269,9 +263,9 @@ D void stack_push(const Bufs& b, State& st, const Sample& s, float3 depths) {
     if (popping) {
         for (;;) {
             if (top == bottom) break;
-            below = stack_slot(b, st, top - 1u);
+            below = live_slot(b, st, top - 1u);
             bool pops = entry_covered(below, o, drop, s);
-            if (HULL && !pops && top - 1u > bottom) pops = entry_under_chord(below, stack_slot(b, st, top - 2u), o, s);
+            if (HULL && !pops && top - 1u > bottom) pops = entry_under_chord(below, live_slot(b, st, top - 2u), o, s);
             if (!pops) break;
             top -= 1u;
         }
@@ -279,7 +273,7 @@ D void stack_push(const Bufs& b, State& st, const Sample& s, float3 depths) {
     if (top == bottom) {
         top = 0u; bottom = 0u; st.far_step = s.step;
     } else if (top == old_top) {
-        stack_set(b, st, top - 1u, below);
+        stack_set(b, st, top - 1u, below.e);
     }
     if (top == STACK_CAPACITY) {
         u32 first = bottom == 0u ? 1u : bottom;
@@ -289,13 +283,15 @@ D void stack_push(const Bufs& b, State& st, const Sample& s, float3 depths) {
     }
     float slope = NO_SLOPE;
     if (top > bottom) {
-        float rise = upper_height(entry_occluder(below.entry)) - upper_height(o);
-        slope = fmaxf(rise / (float)(s.step - entry_step(below.entry.w)), below.slope);
+        float rise = upper_height(below.s) - upper_height(o);
+        slope = fmaxf(rise / (float)(s.step - entry_step(below.e.entry.w)), below.e.slope);
     }
-    st.head = make_uint4(__float_as_uint(o.h), __float_as_uint(o.fwd), __float_as_uint(o.bwd), pack_entry(s.step, o.res));
+    st.head = make_uint4(__float_as_uint(o.o.h), __float_as_uint(o.o.fwd), __float_as_uint(o.o.bwd), pack_entry(s.step, o.o.res));
     st.head_slope = slope;
-    st.second = below.entry;
-    st.second_slope = below.slope;
+    st.head_lo = o.lo; st.head_hi = o.hi;
+    st.second = below.e.entry;
+    st.second_slope = below.e.slope;
+    st.second_lo = below.s.lo; st.second_hi = below.s.hi;
     st.top = top + 1u;
     st.bottom = bottom;
 }
@@ -336,8 +332,8 @@ D void digest(const Bufs& b, State& st, const Sample& s, float3 fetched) {
     float sin_star = sin_t, occlusion = 0.0f;
     u32 top = st.top;
     u32 live = top - st.bottom;
-    WalkVisit hv = walk_visit(StackEntry{st.head, st.head_slope}, s.step, sw, sw_sq, hp, rho);
-    WalkVisit sv = walk_visit(stack_second(st), s.step, sw, sw_sq, hp, rho);
+    WalkVisit hv = walk_visit(live_head(st), s.step, sw, sw_sq, hp, rho);
+    WalkVisit sv = walk_visit(live_second(st), s.step, sw, sw_sq, hp, rho);
     bool walking = live >= 1u;
     if (walking) walking = !visit_stops(hv, sin_t, &sin_star, &occlusion);
     if (walking && live >= 2u) walking = !visit_stops(sv, sin_t, &sin_star, &occlusion);
@@ -348,10 +344,10 @@ D void digest(const Bufs& b, State& st, const Sample& s, float3 fetched) {
         for (;;) {
             if (slot <= bottom) break;
             u32 sl = slot - 1u;
-            StackEntry e0 = stack_slot(b, st, sl);
-            StackEntry e1 = stack_slot(b, st, max(sl, bottom + 1u) - 1u);
-            StackEntry e2 = stack_slot(b, st, max(sl, bottom + 2u) - 2u);
-            StackEntry e3 = stack_slot(b, st, max(sl, bottom + 3u) - 3u);
+            LiveEntry e0 = live_slot(b, st, sl);
+            LiveEntry e1 = live_slot(b, st, max(sl, bottom + 1u) - 1u);
+            LiveEntry e2 = live_slot(b, st, max(sl, bottom + 2u) - 2u);
+            LiveEntry e3 = live_slot(b, st, max(sl, bottom + 3u) - 3u);
             if (visit_stops(walk_visit(e0, s.step, sw, sw_sq, hp, rho), sin_t, &sin_star, &occlusion) || sl == bottom) break;
             if (visit_stops(walk_visit(e1, s.step, sw, sw_sq, hp, rho), sin_t, &sin_star, &occlusion) || sl == bottom + 1u) break;
             if (visit_stops(walk_visit(e2, s.step, sw, sw_sq, hp, rho), sin_t, &sin_star, &occlusion) || sl == bottom + 2u) break;

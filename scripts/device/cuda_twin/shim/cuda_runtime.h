@@ -9,6 +9,10 @@
 #define __launch_bounds__(...)
 struct uint4 { unsigned x, y, z, w; };
 struct float3 { float x, y, z; };
+struct float2 { float x, y; };
+struct float4 { float x, y, z, w; };
+inline float4 make_float4(float a, float b, float c, float d) { return {a, b, c, d}; }
+inline float2 make_float2(float a, float b) { return {a, b}; }
 struct dim3i { unsigned x; };
 static dim3i blockIdx, threadIdx;
 inline uint4 make_uint4(unsigned a, unsigned b, unsigned c, unsigned d) { return {a, b, c, d}; }
