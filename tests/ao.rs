@@ -11,6 +11,7 @@ use linesweep::apps::ao::brute::{
     azimuths_per_dispatch, brute, brute_along_patterns_cpu, brute_cpu, uniform_azimuths,
 };
 use linesweep::apps::ao::scene::builtin_scene;
+use linesweep::apps::ao::sweep::StackKind;
 use linesweep::apps::ao::{
     AoAccumulation, AoOutput, AoParams, AoPattern, Camera, DRIFT_EDGE_VISITS, DepthMap, Estimator, Falloff,
     HULL_DRIFT_EDGE_VISITS, MIN_SEGMENT, StackMemory, UNBOUNDED_SEGMENT, pattern_azimuths, patterns, sweep,
@@ -579,11 +580,13 @@ fn ray_segments_equal_whole_rays() {
         (Estimator::Largest, AoAccumulation::TwoPass),
         (Estimator::Horizon, AoAccumulation::Direct),
     ] {
+        // `largest`'s ends hull depends on where segments start (its own test below).
         let whole = AoParams {
             falloff,
             camera: Camera::Ortho { pixel_size: 0.7 },
             accumulation,
             segment_steps: Some(0),
+            ends_hull: false,
             ..params(estimator, 12)
         };
         let cpu = sweep_cpu(&depth, &whole).unwrap();
@@ -597,6 +600,41 @@ fn ray_segments_equal_whole_rays() {
             assert!(err <= 1e-5, "{estimator:?}, {steps}-sample segments vs CPU: {err}");
             assert!(max_error(&out.ao, &reference.ao) <= 1e-5);
         }
+    }
+}
+
+/// `largest`'s ends hull (the default with a falloff) lets a chord reach back past a
+/// segment's warm-up, so a segment can keep an entry the whole ray pops: its result depends on
+/// where a device cuts its rays, by little (on lavapipe RMSE 2.2e-4 and at most 0.0037 with
+/// 1-sample segments, 9e-6 and 0.0009 with 37). The workgroup order still changes nothing.
+#[test]
+fn ends_hull_segments_stay_near_whole_rays() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut depth = builtin_scene(120, 90);
+    depth.depth[40 * 120 + 33] = f32::NAN;
+    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    let whole = AoParams {
+        falloff,
+        camera: Camera::Ortho { pixel_size: 0.7 },
+        accumulation: AoAccumulation::TwoPass,
+        segment_steps: Some(0),
+        ..params(Estimator::Largest, 12)
+    };
+    assert_eq!(whole.stack_kind(), StackKind::EndsHull);
+    let cpu = sweep_cpu(&depth, &whole).unwrap();
+    let reference = sweep(&ctx, &depth, &whole).unwrap();
+    assert!(max_error(&reference.ao, &cpu) <= 1e-5, "whole rays vs CPU");
+    for steps in [1, 16, 37] {
+        let p = AoParams { segment_steps: Some(steps), ..whole.clone() };
+        let out = sweep(&ctx, &depth, &p).unwrap();
+        let (err, worst) = (rmse(&out.ao, &cpu), max_error(&out.ao, &cpu));
+        println!("{steps}-sample segments vs whole rays: RMSE {err:.2e}, at most {worst:.4}");
+        assert!(err <= 5e-4 && worst <= 0.01, "{steps}-sample segments: RMSE {err}, at most {worst}");
+        let ranked = AoParams { workgroup_order: WorkgroupOrder::LongestFirst, ..p.clone() };
+        let thread = AoParams { workgroup_order: WorkgroupOrder::Thread, ..p };
+        let order_err =
+            max_error(&sweep(&ctx, &depth, &ranked).unwrap().ao, &sweep(&ctx, &depth, &thread).unwrap().ao);
+        assert!(order_err <= 1e-6, "{steps}-sample segments: longest first vs thread order {order_err}");
     }
 }
 
@@ -635,7 +673,7 @@ fn drift_segments_shorten_slow_directions_and_equal_whole_rays() {
         assert_eq!(p.drift_segments_on(&on, &depth), None, "{why}");
     }
     for estimator in [Estimator::Integral, Estimator::Largest] {
-        let whole = AoParams { falloff, segment_steps: Some(0), ..params(estimator, 8) };
+        let whole = AoParams { falloff, segment_steps: Some(0), ends_hull: false, ..params(estimator, 8) };
         let cpu = sweep_cpu(&depth, &whole).unwrap();
         let plain = AoParams { segment_steps: Some(200), ..whole.clone() };
         let drifting = AoParams { drift_edge_visits: Some(1000), ..plain.clone() };
@@ -670,6 +708,7 @@ fn longest_first_workgroups_equal_thread_order() {
             accumulation,
             segment_steps: Some(29),
             workgroup_order: WorkgroupOrder::Thread,
+            ends_hull: false,
             ..params(estimator, 16)
         };
         let cpu = sweep_cpu(&depth, &thread).unwrap();

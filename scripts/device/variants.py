@@ -471,6 +471,169 @@ lazy_second = [("let second_visit = walk_visit(live_second(state), sample.step, 
                 "walking = !visit_stops(walk_visit(live_second(state), sample.step, step_world, step_world_sq, hp, rho),\n"
                 "                           sin_t, &sin_star, &occlusion);")]
 
+
+# `largest`'s hull on the line's own heights ("line hull", timing and accuracy of a candidate
+# model; see scripts/device/cuda_twin/lean.cu): the push tests each entry by its height on
+# the ray's exact line (offset 0) alone, one dominance and one chord test (chords in one
+# 64-step block and within the reach, as the kernel's), and the walk evaluates each entry at
+# the receiver's own offset, from the head outwards, stopping past the tangent (its elevation
+# falls), where the weight cannot beat the best, or beyond the reach. No slope bounds.
+LINEHULL_PUSH = """fn line_height_of(e: vec4<u32>) -> f32 {
+    return occluder_height(entry_occluder(e), 0.0);
+}
+
+fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>) {
+    let o = occluder_at(sample, depths);
+    let h = occluder_height(o, 0.0);
+    let x = sample.step;
+    let old_top = (*state).top;
+    var top = old_top;
+    var bottom = (*state).bottom;
+    var b = (*state).head;
+    var bx = entry_step(b.w);
+    var bh = line_height_of(b);
+    var popping = top != bottom;
+    loop {
+        if (!popping) { break; }
+        var pops = bh <= h;
+        let has_f = top - 1u > bottom;
+        var f = (*state).second;
+        if (has_f && top != old_top) { f = stack_slot(state, top - 2u).entry; }
+        let fx = entry_step(f.w);
+        let fh = line_height_of(f);
+        if (!pops && has_f && bx / HULL_BLOCK_STEPS == fx / HULL_BLOCK_STEPS
+            && f32(x - fx) * sample.step_length <= MAX_REACH_CELLS) {
+            pops = (bh - h) * f32(x - fx) <= (fh - h) * f32(x - bx);
+        }
+        if (!pops) { break; }
+        top -= 1u;
+        if (top == bottom) { break; }
+        b = f;
+        bx = fx;
+        bh = fh;
+    }
+    if (top == bottom) {
+        top = 0u;
+        bottom = 0u;
+        (*state).far_step = x;
+    } else if (top == old_top) {
+        stack_set(state, top - 1u, StackEntry(b, NO_SLOPE));
+    }
+    if (top == STACK_CAPACITY) {
+        let first = select(bottom, 1u, bottom == 0u);
+        for (var k = first; k < top; k++) {
+            stack_set(state, k - first, stack_slot(state, k));
+        }
+        top -= first;
+        bottom = 0u;
+        (*state).far_step = entry_step(stack_slot(state, 0u).entry.w);
+    }
+    (*state).head = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd), pack_entry(x, o.res));
+    (*state).second = b;
+    (*state).top = top + 1u;
+    (*state).bottom = bottom;
+}
+"""
+LINEHULL_WALK = """let hp = -z;
+let rho = line_offset_of(sample);
+let step_world = sample.step_length * receiver_pixel_size(z);
+var occlusion = 0.0;
+var prev = -2.0;
+let top = (*state).top;
+let bottom = (*state).bottom;
+if (top != bottom) {
+    var e = (*state).head;
+    var k = top - 1u;
+    loop {
+        let d = f32(sample.step - entry_step(e.w)) * step_world;
+        if (d > MAX_DISTANCE) { break; }
+        let sn = elevation_sin(occluder_height(entry_occluder(e), rho) - hp, d * d);
+        if (sn < prev) { break; }
+        let w = falloff_weight(d);
+        if (w <= occlusion) { break; }
+        occlusion = max(occlusion, sn * w);
+        prev = sn;
+        if (k == bottom) { break; }
+        k -= 1u;
+        if (k + 2u == top) { e = (*state).second; } else { e = stack_slot(state, k).entry; }
+    }
+}
+(*state).occlusion = occlusion;
+"""
+
+
+def linehull(src):
+    if "const ESTIMATOR: u32 = 1u;" not in src or "const HULL: bool = true;" not in src:
+        raise ValueError("linehull needs a `largest` hull kernel")
+    a = src.index("fn stack_push(state: ptr<function, CondenserState>")
+    b = src.index("\n}\n", a) + 3
+    src = src[:a] + LINEHULL_PUSH + src[b:]
+    a = src.index("let hp = -z;\\nlet rho = line_offset_of(sample);".replace("\\n", "\n"))
+    b = src.index("(*state).occlusion = occlusion;\n", a) + len("(*state).occlusion = occlusion;\n")
+    return src[:a] + LINEHULL_WALK + src[b:]
+
+# `linehull` with the first test of the push and the walk's first visit (the head's, from
+# registers) taken before any loop, as the base kernel does: a common step then runs no loop.
+LINEHULL_PUSH_PEELED = LINEHULL_PUSH.replace("""    var popping = top != bottom;
+    loop {
+        if (!popping) { break; }""", """    var popping = top != bottom;
+    if (popping) {
+        var pops = bh <= h;
+        let has_f = top - 1u > bottom;
+        let f = (*state).second;
+        let fx = entry_step(f.w);
+        let fh = line_height_of(f);
+        if (!pops && has_f && bx / HULL_BLOCK_STEPS == fx / HULL_BLOCK_STEPS
+            && f32(x - fx) * sample.step_length <= MAX_REACH_CELLS) {
+            pops = (bh - h) * f32(x - fx) <= (fh - h) * f32(x - bx);
+        }
+        popping = pops;
+        if (pops) {
+            top -= 1u;
+            if (top == bottom) {
+                popping = false;
+            } else {
+                b = f;
+                bx = fx;
+                bh = fh;
+            }
+        }
+    }
+    loop {
+        if (!popping) { break; }""")
+LINEHULL_WALK_PEELED = LINEHULL_WALK.replace("""if (top != bottom) {
+    var e = (*state).head;
+    var k = top - 1u;
+    loop {""", """var walking = top != bottom;
+if (walking) {
+    let e = (*state).head;
+    let d = f32(sample.step - entry_step(e.w)) * step_world;
+    let sn = elevation_sin(occluder_height(entry_occluder(e), rho) - hp, d * d);
+    walking = d <= MAX_DISTANCE && top - 1u != bottom;
+    if (d <= MAX_DISTANCE) {
+        occlusion = max(sn, 0.0) * falloff_weight(d);
+    }
+    prev = sn;
+}
+if (walking) {
+    var e = (*state).second;
+    var k = top - 2u;
+    loop {""")
+
+
+def linehull_peeled(src):
+    src = linehull(src)
+    return src.replace(LINEHULL_PUSH, LINEHULL_PUSH_PEELED).replace(LINEHULL_WALK, LINEHULL_WALK_PEELED)
+
+# `linehull_peeled` with chords across the hull's blocks (a chord's far end anywhere within
+# the reach of the new sample) and warm-ups from the reach itself, not a block boundary: what
+# the blocks cost (segments then differ slightly from whole rays).
+def linehull_free(src):
+    src = linehull_peeled(src)
+    src = rep(src, [("const MEMORY_ALIGN_STEPS: u32 = 64u;", "const MEMORY_ALIGN_STEPS: u32 = 1u;")])
+    return src.replace("!pops && has_f && bx / HULL_BLOCK_STEPS == fx / HULL_BLOCK_STEPS\n", "!pops && has_f\n")
+
+
 variants = {
     "base": [],
     "lazy_second": lazy_second,
@@ -556,6 +719,9 @@ functions = {
     "peel_push": lambda src: peel(rep(src, peelpush)),
     "push_peel": lambda src: rep(src, peelpush),
     "peel_all": lambda src: peel(rep(src, peelpush + farguard)),
+    "linehull": linehull,
+    "linehull_peeled": linehull_peeled,
+    "linehull_free": linehull_free,
 }
 names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:

@@ -127,7 +127,7 @@ const LOOP_COUNTER_LANES: u64 = 16;
 /// `live / (capacity - live)` (amortised); the amortised terms may fall on different samples
 /// in different lanes of a SIMD group, so they count once per lane. A warm-up sample has no
 /// walk and no far drops; the warm-up starts at a multiple of `warm_up_align` ray steps
-/// ([`sweep::warm_up_align`]), up to `warm_up_align - 1` steps before the reach.
+/// ([`sweep::StackKind::warm_up_align`]), up to `warm_up_align - 1` steps before the reach.
 pub fn segment_within(limit: u64, reach: f64, capacity: u32, warm_up_align: u32) -> u32 {
     let (capacity, reach) = (capacity as u64, reach.max(0.0).ceil() as u64);
     let live = (reach + 1).min(capacity - 1);
@@ -274,6 +274,16 @@ pub struct AoParams {
     /// Where the GPU kernels keep each thread's occluder stack. `None` picks by device (see
     /// [`AoParams::stack_memory_on`]).
     pub stack_memory: Option<StackMemory>,
+    /// Whether `largest` with a falloff and without a normal map keeps Timonen's hull at the
+    /// two ends of the receivers' offsets and walks it to the tangent
+    /// ([`sweep::StackKind::EndsHull`], the default) rather than the hull that holds at every
+    /// receiver offset ([`sweep::StackKind::OffsetHull`], `--offset-hull`). On the built-in
+    /// scene at 1920x1080 with 16 directions the two differ by RMSE 0.00034 (at most 0.060, at
+    /// the feet of walls), and on an H200 the sweep takes 1.07 ms against 1.25-1.32 (0.58
+    /// against 0.80 at 1024x436). Its chords may reach back past a segment's warm-up, so a
+    /// result can depend on where a device cuts its rays, by RMSE about 1e-4 (see
+    /// `tests/ao.rs`, `ends_hull_segments_stay_near_whole_rays`).
+    pub ends_hull: bool,
     /// The order the sweep dispatch runs its workgroups in (by device unless set; the run
     /// report says which ran). Reported in kebab case.
     #[serde(serialize_with = "serialize_workgroup_order")]
@@ -311,6 +321,7 @@ impl Default for AoParams {
             normals: None,
             column_plane: None,
             stack_memory: None,
+            ends_hull: true,
             workgroup_order: WorkgroupOrder::Auto,
         }
     }
@@ -379,11 +390,11 @@ impl AoParams {
             return 0;
         }
         if self.picks_gpu_segments(summary, depth) {
-            let most = if self.uses_hull() { MAX_HULL_SEGMENT } else { MAX_SEGMENT };
+            let most = if self.stack_kind().is_hull() { MAX_HULL_SEGMENT } else { MAX_SEGMENT };
             return samples.div_ceil(SEGMENT_THREADS).clamp(MIN_SEGMENT as u64, most as u64) as u32;
         }
         match summary.loop_iteration_limit {
-            Some(limit) => segment_within(limit, reach, capacity, sweep::warm_up_align(self.uses_hull())),
+            Some(limit) => segment_within(limit, reach, capacity, self.stack_kind().warm_up_align()),
             None => 0,
         }
     }
@@ -431,7 +442,7 @@ impl AoParams {
                 && matches!(self.pattern, AoPattern::SnapToGrid { .. });
             if !picked {
                 0
-            } else if self.uses_hull() {
+            } else if self.stack_kind().is_hull() {
                 HULL_DRIFT_EDGE_VISITS
             } else {
                 DRIFT_EDGE_VISITS
@@ -439,9 +450,9 @@ impl AoParams {
         })
     }
 
-    /// Whether the sweep's stack is `largest`'s hull ([`sweep::uses_hull`]).
-    fn uses_hull(&self) -> bool {
-        sweep::uses_hull(self.estimator, self.normals.is_some())
+    /// What the sweep's occluder stack keeps ([`sweep::StackKind::of`]).
+    pub fn stack_kind(&self) -> sweep::StackKind {
+        sweep::StackKind::of(self.estimator, self.normals.is_some(), &self.falloff, self.ends_hull)
     }
 
     /// These parameters with the ray segments fixed at `segment_steps` samples and the drift
@@ -645,6 +656,7 @@ fn parts<'a>(
             column_plane: layout.column_plane,
             tangents,
             stack_memory: layout.stack_memory,
+            stack: params.stack_kind(),
         },
         ObscuranceAccumulator {
             depth: &depth.depth,

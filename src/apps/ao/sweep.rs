@@ -29,11 +29,24 @@
 //! directions). A chord's far end must lie in the same block of [`HULL_BLOCK_STEPS`] ray steps
 //! as the entry and within the reach of the new sample, so that the stack from a block's first
 //! step on depends on no earlier sample: a segment that warms up from a block boundary
-//! ([`warm_up_align`]) holds exactly what the whole ray holds. The integral needs every new
+//! ([`StackKind::warm_up_align`]) holds exactly what the whole ray holds. The integral needs every new
 //! maximum, so it pops by dominance only, and so does `largest` with a normal map
-//! ([`uses_hull`]): a downhill tangent counts occluders below the horizontal, where the near
+//! ([`StackKind::of`]): a downhill tangent counts occluders below the horizontal, where the near
 //! low ones a chord would drop weigh the most (on `tests/ao_normals.rs`'s scene the hull made
 //! the RMSE 0.0042-0.0050 against the exact maximum, at the issue's bound).
+//!
+//! That hull ([`StackKind::OffsetHull`]) is what `largest` keeps without a falloff, where its
+//! result is the exact horizon. With a falloff it keeps [`StackKind::EndsHull`] by default:
+//! the pops test an entry at the two ends of the receivers' offsets only (two heights, not the
+//! kinks between), a chord may reach anywhere within the new sample's reach (no blocks, so
+//! warm-ups start at the reach, not a block boundary), and the walk needs no slope bounds: on a
+//! hull the elevation from a receiver rises to the tangent and falls beyond it, where every
+//! entry is also farther and weighs less, so the walk stops where the elevation falls. On the
+//! built-in scene at 1920x1080 with 16 directions it differs from the offset hull by RMSE
+//! 0.00034; at 160x120 it is within 0.0028 of the brute force over the same samples (the
+//! offset hull 0.0013). Both its pops and its stop are an approximation of the exact maximum;
+//! the CPU twin makes the same ones. On an H200 it took `largest` at 1080p with 16 directions
+//! from 1.25-1.32 ms to 1.07 ms, and with 64 from 4.59 to 3.31.
 //!
 //! On the GPU the stack is a plain array of 16-byte entries (one load per entry) whose live
 //! entries are `bottom..top`: dropped far entries only raise `bottom`, an emptied stack starts
@@ -111,6 +124,8 @@ pub struct ObscuranceCondenser<'a> {
     pub tangents: Option<&'a Tangents>,
     /// Where the kernel keeps each thread's stack entries.
     pub stack_memory: StackMemory,
+    /// What the stack keeps ([`StackKind::of`]).
+    pub stack: StackKind,
 }
 
 /// Where the AO kernel keeps each thread's occluder stack array (the head and the entry below
@@ -216,32 +231,62 @@ impl ObscuranceCondenser<'_> {
         self.reach_cells.map_or(f32::MAX, |r| r as f32)
     }
 
-    /// Whether the stack is `largest`'s hull ([`uses_hull`]).
+    /// Whether the stack is the hull that holds at every receiver offset (chord pops of the
+    /// kernel's `HULL`).
     fn hull(&self) -> bool {
-        uses_hull(self.estimator, self.tangents.is_some())
-    }
-
-    /// The ray steps a segment's warm-up start is a multiple of ([`warm_up_align`]).
-    fn warm_up_align(&self) -> u32 {
-        warm_up_align(self.hull())
+        self.stack == StackKind::OffsetHull
     }
 }
 
-/// Whether the sweep's stack is Timonen's hull (chord pops): for `estimator` `largest` without
-/// a normal map (`normals`). With one, the downhill tangents of the second sweep count
-/// occluders below the horizontal, where the near low ones a chord drops weigh the most, and
-/// a hull in the first sweep alone made the H100 slower, not faster; so `largest` with
-/// normals stays exact.
-pub fn uses_hull(estimator: Estimator, normals: bool) -> bool {
-    estimator == Estimator::Largest && !normals
+/// What a sweep's occluder stack keeps and how a receiver walks it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StackKind {
+    /// Every occluder that no newer one is at least as high as at every receiver offset (by
+    /// the tangent margin with a normal map), walked with slope bounds: exact over the stack.
+    /// The integral's, and `largest`'s with a normal map, where a downhill tangent counts the
+    /// near low occluders a chord would drop.
+    Dominance,
+    /// Timonen's hull that holds at every receiver offset (chords within blocks of
+    /// [`HULL_BLOCK_STEPS`] steps), walked with slope bounds: exact over the stack, and with
+    /// `--falloff inf` the exact horizon. `largest` without a falloff, or where asked for
+    /// ([`super::AoParams::ends_hull`] off).
+    OffsetHull,
+    /// Timonen's hull that holds at the two ends of the receivers' offsets, -1/2 and 1/2 (a
+    /// dominance and a chord test at both per pop, a chord's far end anywhere within the new
+    /// sample's reach), walked from the nearest entry outwards at the receiver's own offset
+    /// until the elevation falls (past the tangent every farther hull entry is lower and, being
+    /// farther, weighs less), the weight cannot beat the best, or the reach ends. `largest`
+    /// with a falloff and without a normal map, by default.
+    EndsHull,
 }
 
-/// The ray steps a segment's warm-up start is a multiple of: the hull blocks
-/// ([`HULL_BLOCK_STEPS`]) for a stack that is the `hull` ([`uses_hull`]), whose entries depend
-/// on the samples of their block before the reach; 1 otherwise, where the stack within the
-/// reach depends on nothing older.
-pub fn warm_up_align(hull: bool) -> u32 {
-    if hull { HULL_BLOCK_STEPS } else { 1 }
+impl StackKind {
+    /// The stack of a sweep with `estimator`, with or without a normal map (`normals`), under
+    /// `falloff`, where `ends_hull` ([`super::AoParams::ends_hull`]) allows [`Self::EndsHull`].
+    pub fn of(estimator: Estimator, normals: bool, falloff: &Falloff, ends_hull: bool) -> Self {
+        if estimator != Estimator::Largest || normals {
+            StackKind::Dominance
+        } else if ends_hull && falloff.radius_sq.is_some() {
+            StackKind::EndsHull
+        } else {
+            StackKind::OffsetHull
+        }
+    }
+
+    /// Whether the stack is one of Timonen's hulls (chord pops).
+    pub fn is_hull(self) -> bool {
+        self != StackKind::Dominance
+    }
+
+    /// The ray steps a segment's warm-up start is a multiple of: the blocks of
+    /// [`HULL_BLOCK_STEPS`] for [`Self::OffsetHull`], whose entries depend on the samples of
+    /// their block before the reach; 1 otherwise, where the stack within the reach depends on
+    /// nothing older ([`Self::EndsHull`] up to its chords that reach back past a warm-up, see
+    /// [`super::AoParams::ends_hull`]).
+    pub fn warm_up_align(self) -> u32 {
+        if self == StackKind::OffsetHull { HULL_BLOCK_STEPS } else { 1 }
+    }
 }
 
 /// Averages the per-azimuth obscurance into `clamp(1 - sum / k, 0, 1)`; NaN where the
@@ -528,7 +573,11 @@ fn visit_stops(v: WalkVisit, sin_t: f32, sin_star: ptr<function, f32>, occlusion
     return v.bound <= *occlusion;
 }
 
-// Pushes the occluder of `sample` (geometry; `depths` its `occluder_depths`) onto the stack:
+"#;
+
+// The push of the stacks that hold at every receiver offset (`StackKind::Dominance` and
+// `StackKind::OffsetHull`).
+const OFFSET_PUSH: &str = r#"// Pushes the occluder of `sample` (geometry; `depths` its `occluder_depths`) onto the stack:
 // pops every entry that is no higher for any receiver, by the tangent margin (it can never
 // occlude a later pixel), and where the stack is the hull (HULL: `largest` without normals)
 // every entry under the chord from the new one to the entry below it (`entry_under_chord`),
@@ -740,6 +789,134 @@ if (walking) {
 (*state).occlusion = occlusion;
 stack_push(state, sample, fetched);"#;
 
+// The push of `StackKind::EndsHull`: every entry is tested by its heights at the two ends of
+// the receivers' offsets, -1/2 and 1/2 (`end_heights`), alone. The entry below the new one
+// pops where it is no higher at both, or where it lies on or under the chord from the new one
+// to the entry below it (that one within the new sample's reach) at both. The head's test
+// reads the state's `second`, not a slot, so a push that pops at most the head (flat ground,
+// a convex slope) touches no stack memory but the head's own slot; only a second pop on enters
+// the loop. No slope bounds: the walk stops at the tangent instead.
+const ENDS_HULL_PUSH: &str = r#"// A stack entry's occluder's heights at the receiver offsets -1/2 and 1/2.
+fn end_heights(e: vec4<u32>) -> vec2<f32> {
+    let o = entry_occluder(e);
+    return vec2<f32>(occluder_height(o, -0.5), occluder_height(o, 0.5));
+}
+
+// Whether the entry at step bx (end heights b) pops for the new occluder at step x (end
+// heights n), with the entry at step fx (end heights f) below it where `has_f`.
+fn ends_hull_pops(bx: u32, b: vec2<f32>, fx: u32, f: vec2<f32>, has_f: bool, x: u32, n: vec2<f32>,
+                  step_length: f32) -> bool {
+    if (all(b <= n)) {
+        return true;
+    }
+    return has_f && f32(x - fx) * step_length <= MAX_REACH_CELLS
+        && all((b - n) * f32(x - fx) <= (f - n) * f32(x - bx));
+}
+
+fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3<f32>) {
+    let o = occluder_at(sample, depths);
+    let h = vec2<f32>(occluder_height(o, -0.5), occluder_height(o, 0.5));
+    let x = sample.step;
+    let old_top = (*state).top;
+    var top = old_top;
+    var bottom = (*state).bottom;
+    // The entry that stays below the new one once the pops end with top > bottom.
+    var b = (*state).head;
+    var bx = entry_step(b.w);
+    var bh = end_heights(b);
+    var popping = false;
+    if (top != bottom) {
+        let f = (*state).second;
+        let fx = entry_step(f.w);
+        let fh = end_heights(f);
+        if (ends_hull_pops(bx, bh, fx, fh, top - 1u > bottom, x, h, sample.step_length)) {
+            top -= 1u;
+            popping = top != bottom;
+            b = f;
+            bx = fx;
+            bh = fh;
+        }
+    }
+    loop {
+        if (!popping) { break; }
+        let has_f = top - 1u > bottom;
+        var f = b;
+        if (has_f) { f = stack_slot(state, top - 2u).entry; }
+        let fx = entry_step(f.w);
+        let fh = end_heights(f);
+        if (!ends_hull_pops(bx, bh, fx, fh, has_f, x, h, sample.step_length)) { break; }
+        top -= 1u;
+        popping = top != bottom;
+        b = f;
+        bx = fx;
+        bh = fh;
+    }
+    if (top == bottom) {
+        top = 0u;
+        bottom = 0u;
+        (*state).far_step = x;
+    } else if (top == old_top) {
+        stack_set(state, top - 1u, StackEntry(b, NO_SLOPE));
+    }
+    if (top == STACK_CAPACITY) {
+        let first = select(bottom, 1u, bottom == 0u);
+        for (var k = first; k < top; k++) {
+            stack_set(state, k - first, stack_slot(state, k));
+        }
+        top -= first;
+        bottom = 0u;
+        (*state).far_step = entry_step(stack_slot(state, 0u).entry.w);
+    }
+    (*state).head = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd), pack_entry(x, o.res));
+    (*state).second = b;
+    (*state).top = top + 1u;
+    (*state).bottom = bottom;
+}
+"#;
+
+// The receiver's walk of `StackKind::EndsHull`, then the push: from the head outwards, each
+// entry at the receiver's own offset, until the reach ends, the elevation falls (past the
+// tangent every farther hull entry is lower and, being farther, weighs less) or the weight
+// cannot beat the best (no elevation sine exceeds 1). The head's visit reads the state only;
+// the loop starts at the second entry, also in the state.
+const ENDS_HULL_WALK: &str = r#"let hp = -z;
+let rho = line_offset_of(sample);
+let step_world = sample.step_length * receiver_pixel_size(z);
+var occlusion = 0.0;
+var prev = -2.0;
+let top = (*state).top;
+let bottom = (*state).bottom;
+var walking = top != bottom;
+if (walking) {
+    let e = (*state).head;
+    let d = f32(sample.step - entry_step(e.w)) * step_world;
+    let sn = elevation_sin(occluder_height(entry_occluder(e), rho) - hp, d * d);
+    walking = d <= MAX_DISTANCE && top - 1u != bottom;
+    if (d <= MAX_DISTANCE) {
+        occlusion = max(sn, 0.0) * falloff_weight(d);
+    }
+    prev = sn;
+}
+if (walking) {
+    var e = (*state).second;
+    var k = top - 2u;
+    loop {
+        let d = f32(sample.step - entry_step(e.w)) * step_world;
+        if (d > MAX_DISTANCE) { break; }
+        let sn = elevation_sin(occluder_height(entry_occluder(e), rho) - hp, d * d);
+        if (sn < prev) { break; }
+        let w = falloff_weight(d);
+        if (w <= occlusion) { break; }
+        occlusion = max(occlusion, sn * w);
+        prev = sn;
+        if (k == bottom) { break; }
+        k -= 1u;
+        e = stack_slot(state, k).entry;
+    }
+}
+(*state).occlusion = occlusion;
+stack_push(state, sample, fetched);"#;
+
 /// The depth map's binding of the AO kernels: `pixels` f32 depths, or with `column_plane`
 /// the two planes of [`depth_planes`], in buffers of at most `max_binding_bytes`.
 pub fn depth_binding(pixels: usize, column_plane: bool, max_binding_bytes: u64) -> Binding {
@@ -833,7 +1010,8 @@ impl Condenser for ObscuranceCondenser<'_> {
             Some(_) => (DIGEST_KEPT, DIGEST_UNSERVED),
             None => ("", ""),
         };
-        format!("{kept}{DIGEST_DROP}{unserved}{DIGEST_WALK}")
+        let walk = if self.stack == StackKind::EndsHull { ENDS_HULL_WALK } else { DIGEST_WALK };
+        format!("{kept}{DIGEST_DROP}{unserved}{walk}")
     }
     fn emit(&self) -> String {
         "return (*state).occlusion;".into()
@@ -876,8 +1054,9 @@ impl Condenser for ObscuranceCondenser<'_> {
         }
     }
     fn helpers(&self) -> String {
+        let push = if self.stack == StackKind::EndsHull { ENDS_HULL_PUSH } else { OFFSET_PUSH };
         format!(
-            "{HELPERS}\n{}\n{OCCLUDER_WGSL}\n{}",
+            "{HELPERS}\n{push}\n{}\n{OCCLUDER_WGSL}\n{}",
             self.stack_memory.wgsl(self.capacity),
             tangent_wgsl(self.tangents.is_some())
         )
@@ -887,7 +1066,9 @@ impl Condenser for ObscuranceCondenser<'_> {
         // obscurance depends only on the samples within the cutoff distance (one pixel of
         // margin absorbs the f32 rounding of the step count).
         match self.reach_cells {
-            Some(r) => RayMemory::Bounded { cells: (r + 1.0) as f32, align_steps: self.warm_up_align() },
+            Some(r) => {
+                RayMemory::Bounded { cells: (r + 1.0) as f32, align_steps: self.stack.warm_up_align() }
+            }
             None => RayMemory::Unbounded,
         }
     }
@@ -972,6 +1153,10 @@ impl ObscuranceCondenser<'_> {
             let back = (sample.step - unpack_entry(*word).0) as f32;
             Occluder { h: top.h + drop * back * sample.step_length as f32, ..*top }
         };
+        if self.stack == StackKind::EndsHull {
+            self.push_ends_hull(state, sample, o);
+            return;
+        }
         let chords = self.hull();
         while let Some(entry) = state.stack.back() {
             let n = state.stack.len();
@@ -993,6 +1178,55 @@ impl ObscuranceCondenser<'_> {
             state.stack.pop_front();
         }
         state.stack.push_back((o, pack_entry(sample.step, o.res)));
+    }
+
+    /// The kernel's `stack_push` of [`StackKind::EndsHull`] for the occluder `o` of `sample`.
+    fn push_ends_hull(&self, state: &mut StackState, sample: &Sample, o: Occluder) {
+        let back = |word: u32| (sample.step - unpack_entry(word).0) as f32;
+        while let Some(&(entry, word)) = state.stack.back() {
+            let n = state.stack.len();
+            let pops = END_OFFSETS.iter().all(|&rho| entry.height(rho) <= o.height(rho))
+                || n >= 2 && {
+                    let (farther, far_word) = state.stack[n - 2];
+                    back(far_word) * sample.step_length as f32 <= self.reach_cells_f32()
+                        && END_OFFSETS.iter().all(|&rho| {
+                            let h = o.height(rho);
+                            (entry.height(rho) - h) * back(far_word) <= (farther.height(rho) - h) * back(word)
+                        })
+                };
+            if !pops {
+                break;
+            }
+            state.stack.pop_back();
+        }
+        if state.stack.len() == self.capacity as usize {
+            state.stack.pop_front();
+        }
+        state.stack.push_back((o, pack_entry(sample.step, o.res)));
+    }
+
+    /// The kernel's walk of [`StackKind::EndsHull`] for a receiver at height `hp` and line
+    /// offset `rho`, `pixel` world units per pixel: its largest weighted elevation sine.
+    fn walk_ends_hull(&self, state: &StackState, sample: &Sample, hp: f32, rho: f32, pixel: f64) -> f64 {
+        let mut best = 0.0f32;
+        let mut prev = -2.0f32;
+        for (o, word) in state.stack.iter().rev() {
+            let d = distance_f32(sample.step - unpack_entry(*word).0, sample.step_length, pixel);
+            if self.falloff.beyond(d) {
+                break;
+            }
+            let sn = elevation_sin_f32(o.height(rho) - hp, d * d);
+            if sn < prev {
+                break;
+            }
+            let w = self.falloff.weight(d as f64) as f32;
+            if w <= best {
+                break;
+            }
+            best = best.max(sn * w);
+            prev = sn;
+        }
+        best as f64
     }
 
     /// The kernel's `receiver_drop`: the margin the receiver at `cell` needs (0 without
@@ -1046,6 +1280,11 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
         let hp = -z;
         let rho = self.line_offset_of(sample);
         let pixel = self.camera.pixel_size_at(z) as f64;
+        if self.stack == StackKind::EndsHull {
+            state.occlusion = self.walk_ends_hull(state, sample, hp, rho, pixel);
+            self.push(state, sample, cell);
+            return;
+        }
         let sin_t = self.tangents.map_or(0.0, |t| t.sin_at(cell, sample.direction));
         let mut walk = Walk::from_tangent(self.estimator, sin_t as f64);
         for (o, word) in state.stack.iter().rev() {
@@ -1092,6 +1331,17 @@ impl CpuCondenser for ObscuranceCondenser<'_> {
     fn keeps(&self, state: &StackState, sample: &Sample) -> bool {
         self.served(state, sample)
     }
+}
+
+/// The receiver offsets at which [`StackKind::EndsHull`] tests its pops: the ends of the
+/// interval every receiver's offset lies in.
+const END_OFFSETS: [f32; 2] = [-0.5, 0.5];
+
+/// The kernels' `elevation_sin` in f32: the sine of the elevation of `rise` over a run whose
+/// square is `run_sq`, the rise clamped to +-1e15.
+fn elevation_sin_f32(rise: f32, run_sq: f32) -> f32 {
+    let r = rise.clamp(-1e15, 1e15);
+    r / (r * r + run_sq).sqrt()
 }
 
 impl CpuAccumulator for ObscuranceAccumulator<'_> {
