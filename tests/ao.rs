@@ -206,8 +206,14 @@ fn gpu_brute_matches_cpu_brute() {
 #[test]
 fn sweep_matches_its_own_brute_force() {
     let depth = builtin_scene(160, 120);
-    for (estimator, bound) in [(Estimator::Integral, 0.002), (Estimator::Largest, 0.005)] {
-        let p = params(estimator, 16);
+    let ends_hull = AoParams { ends_hull: true, ..params(Estimator::Largest, 16) };
+    assert_eq!(ends_hull.stack_kind(), StackKind::EndsHull);
+    for (p, bound) in [
+        (params(Estimator::Integral, 16), 0.002),
+        (params(Estimator::Largest, 16), 0.005),
+        (ends_hull, 0.005),
+    ] {
+        let estimator = (p.estimator, p.stack_kind());
         let (_, pats) = patterns(&depth, &p).unwrap();
         let swept = sweep_cpu(&depth, &p).unwrap();
         let same_samples = rmse(&swept, &brute_along_patterns_cpu(&depth, &p, &pats).unwrap());
@@ -580,13 +586,11 @@ fn ray_segments_equal_whole_rays() {
         (Estimator::Largest, AoAccumulation::TwoPass),
         (Estimator::Horizon, AoAccumulation::Direct),
     ] {
-        // `largest`'s ends hull depends on where segments start (its own test below).
         let whole = AoParams {
             falloff,
             camera: Camera::Ortho { pixel_size: 0.7 },
             accumulation,
             segment_steps: Some(0),
-            ends_hull: false,
             ..params(estimator, 12)
         };
         let cpu = sweep_cpu(&depth, &whole).unwrap();
@@ -603,7 +607,7 @@ fn ray_segments_equal_whole_rays() {
     }
 }
 
-/// `largest`'s ends hull (the default with a falloff) lets a chord reach back past a
+/// `largest`'s ends hull (`AoParams::ends_hull`) lets a chord reach back past a
 /// segment's warm-up, so a segment can keep an entry the whole ray pops: its result depends on
 /// where a device cuts its rays, by little (on lavapipe RMSE 2.2e-4 and at most 0.0037 with
 /// 1-sample segments, 9e-6 and 0.0009 with 37). The workgroup order still changes nothing.
@@ -618,6 +622,7 @@ fn ends_hull_segments_stay_near_whole_rays() {
         camera: Camera::Ortho { pixel_size: 0.7 },
         accumulation: AoAccumulation::TwoPass,
         segment_steps: Some(0),
+        ends_hull: true,
         ..params(Estimator::Largest, 12)
     };
     assert_eq!(whole.stack_kind(), StackKind::EndsHull);
@@ -673,7 +678,7 @@ fn drift_segments_shorten_slow_directions_and_equal_whole_rays() {
         assert_eq!(p.drift_segments_on(&on, &depth), None, "{why}");
     }
     for estimator in [Estimator::Integral, Estimator::Largest] {
-        let whole = AoParams { falloff, segment_steps: Some(0), ends_hull: false, ..params(estimator, 8) };
+        let whole = AoParams { falloff, segment_steps: Some(0), ..params(estimator, 8) };
         let cpu = sweep_cpu(&depth, &whole).unwrap();
         let plain = AoParams { segment_steps: Some(200), ..whole.clone() };
         let drifting = AoParams { drift_edge_visits: Some(1000), ..plain.clone() };
@@ -708,7 +713,6 @@ fn longest_first_workgroups_equal_thread_order() {
             accumulation,
             segment_steps: Some(29),
             workgroup_order: WorkgroupOrder::Thread,
-            ends_hull: false,
             ..params(estimator, 16)
         };
         let cpu = sweep_cpu(&depth, &thread).unwrap();

@@ -75,11 +75,12 @@ pub(crate) struct AoArgs {
     /// the exact line through each pixel (faster, less accurate on slopes).
     #[arg(long)]
     nearest: bool,
-    /// `largest` with a falloff: keep Timonen's hull that holds at every receiver offset,
-    /// walked with slope bounds, instead of the hull of each ray's line heights walked to the
-    /// tangent (slower; the two differ by RMSE about 0.001).
+    /// `largest` with a falloff: keep Timonen's hull at the two ends of the receivers'
+    /// offsets, walked to the tangent, instead of the hull that holds at every offset, walked
+    /// with slope bounds (about 1.2-1.4x faster on a GPU; RMSE about 0.0003 from it on smooth
+    /// scenes, more beside thin spikes).
     #[arg(long)]
-    offset_hull: bool,
+    ends_hull: bool,
     /// Samples per ray segment on the GPU (0: one thread per whole ray); default: segments
     /// that fill the GPU, whole rays on CPU devices, and on lavapipe whole rays, swept again in
     /// segments where its loop limit cut them.
@@ -286,7 +287,7 @@ fn params(args: &AoArgs) -> Result<AoParams, Failure> {
         segment_steps: args.segment,
         drift_edge_visits: args.drift_visits,
         interpolate: !args.nearest,
-        ends_hull: !args.offset_hull,
+        ends_hull: args.ends_hull,
         stack_capacity: args.stack,
         stack_memory: match args.stack_memory {
             StackMemoryArg::Private => Some(StackMemory::Private),

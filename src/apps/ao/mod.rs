@@ -276,13 +276,17 @@ pub struct AoParams {
     pub stack_memory: Option<StackMemory>,
     /// Whether `largest` with a falloff and without a normal map keeps Timonen's hull at the
     /// two ends of the receivers' offsets and walks it to the tangent
-    /// ([`sweep::StackKind::EndsHull`], the default) rather than the hull that holds at every
-    /// receiver offset ([`sweep::StackKind::OffsetHull`], `--offset-hull`). On the built-in
-    /// scene at 1920x1080 with 16 directions the two differ by RMSE 0.00034 (at most 0.060, at
-    /// the feet of walls), and on an H200 the sweep takes 1.07 ms against 1.25-1.32 (0.58
-    /// against 0.80 at 1024x436). Its chords may reach back past a segment's warm-up, so a
-    /// result can depend on where a device cuts its rays, by RMSE about 1e-4 (see
-    /// `tests/ao.rs`, `ends_hull_segments_stay_near_whole_rays`).
+    /// ([`sweep::StackKind::EndsHull`], `--ends-hull`) rather than the hull that holds at every
+    /// receiver offset ([`sweep::StackKind::OffsetHull`], the default). Faster: on an H200 at
+    /// 1920x1080 with 16 directions the sweep takes 1.07 ms against 1.25-1.32 (3.31 against
+    /// 4.59 with 64 directions, 0.58 against 0.80 at 1024x436). Less accurate: on the built-in
+    /// scene at 1080p the two differ by RMSE 0.00034 (at most 0.060, at the feet of walls),
+    /// at 160x120 it is within 0.0028 of the brute force over the same samples (the offset
+    /// hull 0.0013), but beside thin spikes its long chords pop near occluders the falloff
+    /// favours (RMSE 0.0059 on `tests/ao_stability.rs`'s spiked scene, above the 0.005 the
+    /// default keeps). Its chords may also reach back past a segment's warm-up, so a result
+    /// can depend on where a device cuts its rays, by RMSE about 1e-4
+    /// (`ends_hull_segments_stay_near_whole_rays` in `tests/ao.rs`).
     pub ends_hull: bool,
     /// The order the sweep dispatch runs its workgroups in (by device unless set; the run
     /// report says which ran). Reported in kebab case.
@@ -321,7 +325,7 @@ impl Default for AoParams {
             normals: None,
             column_plane: None,
             stack_memory: None,
-            ends_hull: true,
+            ends_hull: false,
             workgroup_order: WorkgroupOrder::Auto,
         }
     }

@@ -35,8 +35,8 @@
 //! low ones a chord would drop weigh the most (on `tests/ao_normals.rs`'s scene the hull made
 //! the RMSE 0.0042-0.0050 against the exact maximum, at the bound).
 //!
-//! That hull ([`StackKind::OffsetHull`]) is what `largest` keeps without a falloff, where its
-//! result is the exact horizon. With a falloff it keeps [`StackKind::EndsHull`] by default:
+//! That hull is [`StackKind::OffsetHull`]. Where asked for, `largest` with a falloff keeps
+//! [`StackKind::EndsHull`] instead, faster and less exact:
 //! the pops test an entry at the two ends of the receivers' offsets only (two heights, not the
 //! kinks between), a chord may reach anywhere within the new sample's reach (no blocks, so
 //! warm-ups start at the reach, not a block boundary), and the walk needs no slope bounds: on a
@@ -44,9 +44,11 @@
 //! entry is also farther and weighs less, so the walk stops where the elevation falls. On the
 //! built-in scene at 1920x1080 with 16 directions it differs from the offset hull by RMSE
 //! 0.00034; at 160x120 it is within 0.0028 of the brute force over the same samples (the
-//! offset hull 0.0013). Both its pops and its stop are an approximation of the exact maximum;
-//! the CPU twin makes the same ones. On an H200 it took `largest` at 1080p with 16 directions
-//! from 1.25-1.32 ms to 1.07 ms, and with 64 from 4.59 to 3.31.
+//! offset hull 0.0013), but its long chords pop near occluders the falloff favours beside thin
+//! spikes (RMSE 0.0059 on `tests/ao_stability.rs`'s spiked scene, above the 0.005 for
+//! `largest`, which the offset hull keeps). Both its pops and its stop are approximations of
+//! the exact maximum; the CPU twin makes the same ones. On an H200 it takes `largest` at 1080p
+//! with 16 directions 1.07 ms against 1.25-1.32, and with 64 directions 3.31 against 4.59.
 //!
 //! On the GPU the stack is a plain array of 16-byte entries (one load per entry) whose live
 //! entries are `bottom..top`: dropped far entries only raise `bottom`, an emptied stack starts
@@ -249,15 +251,14 @@ pub enum StackKind {
     Dominance,
     /// Timonen's hull that holds at every receiver offset (chords within blocks of
     /// [`HULL_BLOCK_STEPS`] steps), walked with slope bounds: exact over the stack, and with
-    /// `--falloff inf` the exact horizon. `largest` without a falloff, or where asked for
-    /// ([`super::AoParams::ends_hull`] off).
+    /// `--falloff inf` the exact horizon. `largest`'s without a normal map, by default.
     OffsetHull,
     /// Timonen's hull that holds at the two ends of the receivers' offsets, -1/2 and 1/2 (a
     /// dominance and a chord test at both per pop, a chord's far end anywhere within the new
     /// sample's reach), walked from the nearest entry outwards at the receiver's own offset
     /// until the elevation falls (past the tangent every farther hull entry is lower and, being
-    /// farther, weighs less), the weight cannot beat the best, or the reach ends. `largest`
-    /// with a falloff and without a normal map, by default.
+    /// farther, weighs less), the weight cannot beat the best, or the reach ends. `largest`'s
+    /// with a falloff and without a normal map where asked for ([`super::AoParams::ends_hull`]).
     EndsHull,
 }
 
