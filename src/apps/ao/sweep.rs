@@ -1146,56 +1146,39 @@ impl ObscuranceCondenser<'_> {
         self.snap_minor_axis[sample.direction].map_or(0.0, |a| sample.line_offset[a] as f32)
     }
 
-    /// The kernel's `stack_push`.
+    /// The kernel's `stack_push` (its `StackKind::EndsHull` one for that stack).
     fn push(&self, state: &mut StackState, sample: &Sample, cell: usize) {
         let o = self.occluder(sample.direction, cell, self.line_offset_of(sample));
         let drop = if state.sweep == 1 { state.drop } else { 0.0 };
-        let lifted = |(top, word): &(Occluder, u32)| {
-            let back = (sample.step - unpack_entry(*word).0) as f32;
-            Occluder { h: top.h + drop * back * sample.step_length as f32, ..*top }
+        let back = |word: u32| (sample.step - unpack_entry(word).0) as f32;
+        let within_reach = |word: u32| back(word) * sample.step_length as f32 <= self.reach_cells_f32();
+        // Whether the top entry pops, with the entry below it where there is one.
+        let pops = |(x, word): &(Occluder, u32), below: Option<&(Occluder, u32)>| match self.stack {
+            StackKind::EndsHull => {
+                END_OFFSETS.iter().all(|&rho| x.height(rho) <= o.height(rho))
+                    || below.is_some_and(|(f, far_word)| {
+                        within_reach(*far_word)
+                            && END_OFFSETS.iter().all(|&rho| {
+                                let h = o.height(rho);
+                                (x.height(rho) - h) * back(*far_word) <= (f.height(rho) - h) * back(*word)
+                            })
+                    })
+            }
+            kind => {
+                let lifted = Occluder { h: x.h + drop * back(*word) * sample.step_length as f32, ..*x };
+                lifted.dominated_by(&o)
+                    || kind == StackKind::OffsetHull
+                        && below.is_some_and(|(f, far_word)| {
+                            unpack_entry(*word).0 / HULL_BLOCK_STEPS
+                                == unpack_entry(*far_word).0 / HULL_BLOCK_STEPS
+                                && within_reach(*far_word)
+                                && x.under_chord(&o, f, back(*word), back(*far_word))
+                        })
+            }
         };
-        if self.stack == StackKind::EndsHull {
-            self.push_ends_hull(state, sample, o);
-            return;
-        }
-        let chords = self.hull();
         while let Some(entry) = state.stack.back() {
             let n = state.stack.len();
-            let under_chord = |farther: &(Occluder, u32)| {
-                let (step_x, step_b) = (unpack_entry(entry.1).0, unpack_entry(farther.1).0);
-                let back = |step: u32| (sample.step - step) as f32;
-                step_x / HULL_BLOCK_STEPS == step_b / HULL_BLOCK_STEPS
-                    && back(step_b) * sample.step_length as f32 <= self.reach_cells_f32()
-                    && entry.0.under_chord(&o, &farther.0, back(step_x), back(step_b))
-            };
-            let pops =
-                lifted(entry).dominated_by(&o) || (chords && n >= 2 && under_chord(&state.stack[n - 2]));
-            if !pops {
-                break;
-            }
-            state.stack.pop_back();
-        }
-        if state.stack.len() == self.capacity as usize {
-            state.stack.pop_front();
-        }
-        state.stack.push_back((o, pack_entry(sample.step, o.res)));
-    }
-
-    /// The kernel's `stack_push` of [`StackKind::EndsHull`] for the occluder `o` of `sample`.
-    fn push_ends_hull(&self, state: &mut StackState, sample: &Sample, o: Occluder) {
-        let back = |word: u32| (sample.step - unpack_entry(word).0) as f32;
-        while let Some(&(entry, word)) = state.stack.back() {
-            let n = state.stack.len();
-            let pops = END_OFFSETS.iter().all(|&rho| entry.height(rho) <= o.height(rho))
-                || n >= 2 && {
-                    let (farther, far_word) = state.stack[n - 2];
-                    back(far_word) * sample.step_length as f32 <= self.reach_cells_f32()
-                        && END_OFFSETS.iter().all(|&rho| {
-                            let h = o.height(rho);
-                            (entry.height(rho) - h) * back(far_word) <= (farther.height(rho) - h) * back(word)
-                        })
-                };
-            if !pops {
+            if !pops(entry, (n >= 2).then(|| &state.stack[n - 2])) {
                 break;
             }
             state.stack.pop_back();
