@@ -5,5 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")"
 dir=$1; shift
 cp sweep.cu /tmp/cuda_twin_cpu.cpp
-g++ -O2 -std=c++17 -DTWIN_ON_CPU -Ishim /tmp/cuda_twin_cpu.cpp -o /tmp/cuda_twin_cpu "$@"
+g++ -O2 -std=c++17 -DTWIN_ON_CPU -Ishim -I. /tmp/cuda_twin_cpu.cpp -o /tmp/cuda_twin_cpu "$@"
 /tmp/cuda_twin_cpu "$dir" 1

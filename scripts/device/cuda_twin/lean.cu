@@ -12,20 +12,11 @@
 // the workgroup order come from the tables an `LS_DUMP_TABLES` run wrote (see sweep.cu).
 // `./lean DIR RUNS [lpt|blk] [OUT.f32]` prints JSON (registers, ms, mean AO) and writes the AO
 // image (row-major f32, NaN without geometry). ESTIMATOR 1u: `largest`, 0u: `integral`.
-#include <cstdio>
-#include <cstdlib>
-#include <cstdint>
-#include <cstring>
-#include <vector>
-#include <cmath>
-#include <algorithm>
-#include <cuda_runtime.h>
+#include "tables.h"
 
 #ifndef ESTIMATOR
 #define ESTIMATOR 1u
 #endif
-typedef uint32_t u32;
-typedef int32_t i32;
 
 #define WG 64u
 #define SNAP_Q 4096
@@ -36,23 +27,6 @@ typedef int32_t i32;
 #define STACK_CAP 256u
 #define SKIP_BELOW 1e-6f
 #define NO_SLOPE (-3.4e38f)
-
-struct PartRecord {
-    u32 ray_base, ray_count, first_ray, table_base, storage_base, storage_start, stride, direction,
-        kind, major, forward, segment_base, segment_steps;
-    i32 spacing, layers, segment_origin;
-    float step_length, grid;
-    i32 lattice_min[1];
-    u32 lattice_dims[1];
-    float anchor[2];
-    float basis[4];
-    i32 numer[2];
-    i32 box_lo[2];
-    i32 box_size[2];
-};
-static_assert(sizeof(PartRecord) == 128, "part record");
-struct RayRecord { u32 lattice_cell; i32 first_step; u32 steps; u32 offset; };
-struct SweepParams { u32 dims[2]; u32 cell_offset, cell_count, part_count, ray_count, thread_count, first_batch, directions_swept; };
 
 struct Bufs {
     const SweepParams* params;
@@ -141,7 +115,7 @@ D void set(const Bufs& b, const Stack& s, u32 k, float2 e) { b.stack[k * s.threa
 D float receive(const Bufs& b, const Stack& s, float x, float hp, float sl, float rho) {
     if (s.top == s.bottom) return 0.0f;
     float best = 0.0f;
-    float ex = s.hx, eh = s.hh, es = s.hs;
+    float ex = s.hx, eh = s.hh;
 #if HYBRID
     eh = occ_height(s.ha, rho);
 #endif
@@ -166,6 +140,7 @@ D float receive(const Bufs& b, const Stack& s, float x, float hp, float sl, floa
 #endif
     }
 #else
+    float es = s.hs;
     float star = 0.0f;
     for (;;) {
         float d = (x - ex) * sl;
@@ -336,35 +311,15 @@ __global__ void __launch_bounds__(64, 1) sweep(Bufs b) {
     }
 }
 
-static std::vector<char> slurp(const char* path) {
-    FILE* f = fopen(path, "rb");
-    if (!f) { fprintf(stderr, "open %s\n", path); exit(1); }
-    fseek(f, 0, SEEK_END); long n = ftell(f); fseek(f, 0, SEEK_SET);
-    std::vector<char> v(n);
-    if (fread(v.data(), 1, n, f) != (size_t)n) exit(1);
-    fclose(f);
-    return v;
-}
-template <class T> static T* upload(const std::vector<char>& v) {
-    void* d; cudaMalloc(&d, v.size()); cudaMemcpy(d, v.data(), v.size(), cudaMemcpyHostToDevice); return (T*)d;
-}
-#define CK(x) do { cudaError_t e = (x); if (e != cudaSuccess) { fprintf(stderr, "%s: %s\n", #x, cudaGetErrorString(e)); exit(1); } } while (0)
-
 int main(int argc, char** argv) {
     const char* dir = argc > 1 ? argv[1] : "data";
     int runs = argc > 2 ? atoi(argv[2]) : 5;
-    char path[512];
-    snprintf(path, sizeof path, "%s/params.bin", dir); auto params = slurp(path);
-    snprintf(path, sizeof path, "%s/parts.bin", dir); auto parts = slurp(path);
-    snprintf(path, sizeof path, "%s/rays.bin", dir); auto rays = slurp(path);
-    snprintf(path, sizeof path, "%s/depth.bin", dir); auto depth0 = slurp(path);
+    auto params = slurp(dir, "params.bin"), parts = slurp(dir, "parts.bin"), rays = slurp(dir, "rays.bin");
+    auto depth0 = slurp(dir, "depth.bin");
     SweepParams hp; memcpy(&hp, params.data(), sizeof hp);
     u32 W = hp.dims[0], H = hp.dims[1], cells = W * H;
-    std::vector<char> planes(2 * (size_t)cells * 4);
     const float* d0 = (const float*)depth0.data();
-    float* pl = (float*)planes.data();
-    for (u32 i = 0; i < cells; i++) pl[i] = d0[i];
-    for (u32 x = 0; x < W; x++) for (u32 y = 0; y < H; y++) pl[cells + x * H + y] = d0[y * W + x];
+    auto planes = depth_planes(d0, W, H);
     Bufs b;
     b.params = upload<SweepParams>(params);
     b.parts = upload<PartRecord>(parts);
@@ -375,42 +330,7 @@ int main(int argc, char** argv) {
     CK(cudaMalloc(&b.stack, (size_t)hp.thread_count * STACK_CAP * 8));
     CK(cudaMalloc(&b.slopes, (size_t)hp.thread_count * STACK_CAP * 4));
     CK(cudaMalloc(&b.aux, HYBRID ? (size_t)hp.thread_count * STACK_CAP * 16 : 16));
-    b.order = nullptr;
-    bool blk = argc > 3 && strcmp(argv[3], "blk") == 0;
-    if (argc > 3 && (strcmp(argv[3], "lpt") == 0 || blk)) {
-        const PartRecord* P = (const PartRecord*)parts.data();
-        const RayRecord* R = (const RayRecord*)rays.data();
-        u32 nblocks = (hp.thread_count + 63) / 64;
-        std::vector<long> cost(nblocks, 0), bmax(64 * 64, 0);
-        std::vector<u32> tkey(hp.thread_count, 0xffffffffu);
-        for (u32 t = 0; t < hp.thread_count; t++) {
-            u32 p = 0;
-            while (p + 1 < hp.part_count && P[p + 1].segment_base <= t) p++;
-            u32 local = t - P[p].segment_base;
-            const RayRecord& r = R[P[p].ray_base + local % P[p].ray_count];
-            long len = P[p].segment_steps;
-            long start = P[p].segment_origin + (long)(local / P[p].ray_count) * len - r.first_step;
-            long stop = start + len;
-            if (stop <= 0 || start >= (long)r.steps) continue;
-            long first = start > 0 ? start : 0, end = stop < (long)r.steps ? stop : (long)r.steps;
-            long work = end - first;
-            if (first > 0) {
-                long wu = (long)ceilf(MEMORY_CELLS / P[p].step_length);
-                work += first < wu ? first : wu;
-            }
-            if (blk) {
-                u32 key = p * 64 + local / P[p].ray_count;
-                if (work > bmax[key]) bmax[key] = work;
-                tkey[t] = key;
-            } else if (work > cost[t / 64]) cost[t / 64] = work;
-        }
-        if (blk) for (u32 t = 0; t < hp.thread_count; t++) if (tkey[t] != 0xffffffffu && bmax[tkey[t]] > cost[t / 64]) cost[t / 64] = bmax[tkey[t]];
-        std::vector<u32> ord(nblocks);
-        for (u32 i = 0; i < nblocks; i++) ord[i] = i;
-        std::stable_sort(ord.begin(), ord.end(), [&](u32 x, u32 y) { return cost[x] > cost[y]; });
-        u32* dord; CK(cudaMalloc(&dord, nblocks * 4)); CK(cudaMemcpy(dord, ord.data(), nblocks * 4, cudaMemcpyHostToDevice));
-        b.order = dord;
-    }
+    b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, parts, rays, MEMORY_CELLS, BLOCKS ? 64u : 1u);
     cudaFuncAttributes attr; CK(cudaFuncGetAttributes(&attr, sweep));
     printf("{\"threads\": %u, \"regs\": %d, \"local_bytes\": %zu, ", hp.thread_count, attr.numRegs, attr.localSizeBytes);
     cudaEvent_t e0, e1; cudaEventCreate(&e0); cudaEventCreate(&e1);
@@ -433,16 +353,7 @@ int main(int argc, char** argv) {
     CK(cudaGetLastError());
     std::vector<float> out(2 * (size_t)cells), ao(cells);
     CK(cudaMemcpy(out.data(), b.output, out_bytes, cudaMemcpyDeviceToHost));
-    double sum = 0; size_t n = 0;
-    for (u32 y = 0; y < H; y++) for (u32 x = 0; x < W; x++) {
-        float z = d0[y * W + x];
-        if (!std::isfinite(z)) { ao[y * W + x] = NAN; continue; }
-        float acc = out[y * W + x] + out[cells + x * H + y];
-        float v = fminf(fmaxf(1.0f - acc / (float)hp.directions_swept, 0.f), 1.f);
-        ao[y * W + x] = v;
-        sum += v; n++;
-    }
-    printf("], \"mean_ao\": %.10f}\n", sum / n);
+    printf("], \"mean_ao\": %.10f}\n", finish_image(out, d0, W, H, hp.directions_swept, ao.data()));
     if (argc > 4) { FILE* f = fopen(argv[4], "wb"); fwrite(ao.data(), 4, cells, f); fclose(f); }
     return 0;
 }

@@ -13,14 +13,7 @@
 // `lpt` / `blk` dispatches the workgroups longest walk first, ranked by their own walk or by
 // their block's (src/workgroup_order.rs). Its timings and Nsight Compute's reading on an H200
 // are in docs/ao_h100_history.md (2026-12-24, second session).
-#include <cstdio>
-#include <cstdlib>
-#include <cstdint>
-#include <cstring>
-#include <vector>
-#include <cmath>
-#include <algorithm>
-#include <cuda_runtime.h>
+#include "tables.h"
 
 #ifndef ESTIMATOR
 #define ESTIMATOR 1u
@@ -28,8 +21,6 @@
 #ifndef HULL
 #define HULL (ESTIMATOR == 1u)
 #endif
-typedef uint32_t u32;
-typedef int32_t i32;
 
 #define WORKGROUP_SIZE 64u
 #define SEGMENT_STEPS 384u
@@ -63,23 +54,6 @@ typedef int32_t i32;
 #endif
 #define NO_SLOPE (-3.4e38f)
 #define SKIP_BELOW 1e-6f
-
-struct PartRecord {
-    u32 ray_base, ray_count, first_ray, table_base, storage_base, storage_start, stride, direction,
-        kind, major, forward, segment_base, segment_steps;
-    i32 spacing, layers, segment_origin;
-    float step_length, grid;
-    i32 lattice_min[1];
-    u32 lattice_dims[1];
-    float anchor[2];
-    float basis[4];
-    i32 numer[2];
-    i32 box_lo[2];
-    i32 box_size[2];
-};
-static_assert(sizeof(PartRecord) == 128, "part record");
-struct RayRecord { u32 lattice_cell; i32 first_step; u32 steps; u32 offset; };
-struct SweepParams { u32 dims[2]; u32 cell_offset, cell_count, part_count, ray_count, thread_count, first_batch, directions_swept; };
 
 struct Sample {
     float px, py, ox, oy;
@@ -563,37 +537,15 @@ __global__ void finish(const float* acc, const float* depth, float* result, u32 
     result[c] = fminf(fmaxf(1.0f - acc[c] / (float)dirs, 0.0f), 1.0f);
 }
 
-static std::vector<char> slurp(const char* path) {
-    FILE* f = fopen(path, "rb");
-    if (!f) { fprintf(stderr, "open %s\n", path); exit(1); }
-    fseek(f, 0, SEEK_END); long n = ftell(f); fseek(f, 0, SEEK_SET);
-    std::vector<char> v(n);
-    if (fread(v.data(), 1, n, f) != (size_t)n) exit(1);
-    fclose(f);
-    return v;
-}
-template <class T> static T* upload(const std::vector<char>& v) {
-    void* d; cudaMalloc(&d, v.size()); cudaMemcpy(d, v.data(), v.size(), cudaMemcpyHostToDevice); return (T*)d;
-}
-#define CK(x) do { cudaError_t e = (x); if (e != cudaSuccess) { fprintf(stderr, "%s: %s\n", #x, cudaGetErrorString(e)); exit(1); } } while (0)
-
 int main(int argc, char** argv) {
     const char* dir = argc > 1 ? argv[1] : "data";
     int runs = argc > 2 ? atoi(argv[2]) : 5;
-    char path[512];
-    snprintf(path, sizeof path, "%s/params.bin", dir); auto params = slurp(path);
-    snprintf(path, sizeof path, "%s/parts.bin", dir); auto parts = slurp(path);
-    snprintf(path, sizeof path, "%s/rays.bin", dir); auto rays = slurp(path);
-    snprintf(path, sizeof path, "%s/table.bin", dir); auto table = slurp(path);
-    snprintf(path, sizeof path, "%s/depth.bin", dir); auto depth0 = slurp(path);
+    auto params = slurp(dir, "params.bin"), parts = slurp(dir, "parts.bin"), rays = slurp(dir, "rays.bin");
+    auto table = slurp(dir, "table.bin"), depth0 = slurp(dir, "depth.bin");
     SweepParams hp; memcpy(&hp, params.data(), sizeof hp);
     u32 W = hp.dims[0], H = hp.dims[1], cells = W * H;
-    // Row-major plane, then the column-major plane.
-    std::vector<char> planes(2 * (size_t)cells * 4);
     const float* d0 = (const float*)depth0.data();
-    float* pl = (float*)planes.data();
-    for (u32 i = 0; i < cells; i++) pl[i] = d0[i];
-    for (u32 x = 0; x < W; x++) for (u32 y = 0; y < H; y++) pl[cells + x * H + y] = d0[y * W + x];
+    auto planes = depth_planes(d0, W, H);
     Bufs b;
     b.params = upload<SweepParams>(params);
     b.parts = upload<PartRecord>(parts);
@@ -605,46 +557,7 @@ int main(int argc, char** argv) {
     CK(cudaMalloc(&b.stack_entries, (size_t)hp.thread_count * STACK_CAPACITY * 16));
     CK(cudaMalloc(&b.stack_slopes, (size_t)hp.thread_count * STACK_CAPACITY * 4));
     float* result; CK(cudaMalloc(&result, (size_t)cells * 4));
-    b.order = nullptr;
-    bool blk = argc > 3 && strcmp(argv[3], "blk") == 0;
-    if (argc > 3 && (strcmp(argv[3], "lpt") == 0 || blk)) {
-        const PartRecord* P = (const PartRecord*)parts.data();
-        const RayRecord* R = (const RayRecord*)rays.data();
-        u32 nblocks = (hp.thread_count + 63) / 64;
-        std::vector<long> cost(nblocks, 0);
-        std::vector<long> bmax(64 * 64, 0);
-        std::vector<u32> tkey(hp.thread_count, 0xffffffffu);
-        for (u32 t = 0; t < hp.thread_count; t++) {
-            u32 p = 0;
-            while (p + 1 < hp.part_count && P[p + 1].segment_base <= t) p++;
-            u32 local = t - P[p].segment_base;
-            const RayRecord& r = R[P[p].ray_base + local % P[p].ray_count];
-            long len = P[p].segment_steps;
-            long start = P[p].segment_origin + (long)(local / P[p].ray_count) * len - r.first_step;
-            long stop = start + len;
-            if (stop <= 0 || start >= (long)r.steps) continue;
-            long first = start > 0 ? start : 0, end = stop < (long)r.steps ? stop : (long)r.steps;
-            long work = end - first;
-            if (first > 0) {
-                long wu = (long)ceilf(MEMORY_CELLS / P[p].step_length);
-                long rs = first - (first < wu ? first : wu);
-                rs -= rs % MEMORY_ALIGN_STEPS;
-                work += first - rs;
-            }
-            if (blk) {
-                u32 s = local / P[p].ray_count;
-                u32 key = p * 64 + s;
-                if (work > bmax[key]) bmax[key] = work;
-                tkey[t] = key;
-            } else if (work > cost[t / 64]) cost[t / 64] = work;
-        }
-        if (blk) for (u32 t = 0; t < hp.thread_count; t++) if (tkey[t] != 0xffffffffu && bmax[tkey[t]] > cost[t / 64]) cost[t / 64] = bmax[tkey[t]];
-        std::vector<u32> ord(nblocks);
-        for (u32 i = 0; i < nblocks; i++) ord[i] = i;
-        std::stable_sort(ord.begin(), ord.end(), [&](u32 a, u32 c2) { return cost[a] > cost[c2]; });
-        u32* dord; CK(cudaMalloc(&dord, nblocks * 4)); CK(cudaMemcpy(dord, ord.data(), nblocks * 4, cudaMemcpyHostToDevice));
-        b.order = dord;
-    }
+    b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, parts, rays, MEMORY_CELLS, MEMORY_ALIGN_STEPS);
     cudaFuncAttributes attr; CK(cudaFuncGetAttributes(&attr, CHAINS > 1 ? sweep_chains : sweep));
     printf("{\"threads\": %u, \"regs\": %d, \"local_bytes\": %zu, ", hp.thread_count, attr.numRegs, attr.localSizeBytes);
     cudaEvent_t e0, e1; cudaEventCreate(&e0); cudaEventCreate(&e1);
@@ -670,17 +583,9 @@ int main(int argc, char** argv) {
         printf("%s%.4f", r ? ", " : "", ms);
     }
     CK(cudaGetLastError());
-    // Mean AO the crate's way: sum both planes (column plane cell (x,y) is pixel y*W+x).
     std::vector<float> out(2 * (size_t)cells);
     CK(cudaMemcpy(out.data(), b.output, out_bytes, cudaMemcpyDeviceToHost));
-    double sum = 0; size_t n = 0;
-    for (u32 y = 0; y < H; y++) for (u32 x = 0; x < W; x++) {
-        float z = d0[y * W + x];
-        if (!(std::isfinite(z))) continue;
-        float a = out[y * W + x] + out[cells + x * H + y];
-        float v = fminf(fmaxf(1.0f - a / (float)hp.directions_swept, 0.f), 1.f);
-        sum += v; n++;
-    }
-    printf("], \"mean_ao\": %.10f}\n", sum / n);
+    double mean = finish_image(out, d0, W, H, hp.directions_swept, nullptr);
+    printf("], \"mean_ao\": %.10f}\n", mean);
     return 0;
 }

@@ -439,6 +439,17 @@ fn falloff_weight(d: f32) -> f32 {
     return FALLOFF_R / (FALLOFF_R + d * d);
 }
 
+// Moves the live entries `bottom..top` of a full stack down to slot 0, dropping the farthest
+// if every slot is live, and returns the new top (the bottom is then 0, `far_step` its step).
+fn stack_moved_down(state: ptr<function, CondenserState>, bottom: u32, top: u32) -> u32 {
+    let first = select(bottom, 1u, bottom == 0u);
+    for (var k = first; k < top; k++) {
+        stack_set(state, k - first, stack_slot(state, k));
+    }
+    (*state).far_step = entry_step(stack_slot(state, 0u).entry.w);
+    return top - first;
+}
+
 // A stack entry and its slope bound.
 struct StackEntry {
     entry: vec4<u32>,
@@ -646,13 +657,8 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         stack_set(state, top - 1u, below.e);
     }
     if (top == STACK_CAPACITY) {
-        let first = select(bottom, 1u, bottom == 0u);
-        for (var k = first; k < top; k++) {
-            stack_set(state, k - first, stack_slot(state, k));
-        }
-        top -= first;
+        top = stack_moved_down(state, bottom, top);
         bottom = 0u;
-        (*state).far_step = entry_step(stack_slot(state, 0u).entry.w);
     }
     var slope = NO_SLOPE;
     if (top > bottom) {
@@ -860,13 +866,8 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
         stack_set(state, top - 1u, StackEntry(b, NO_SLOPE));
     }
     if (top == STACK_CAPACITY) {
-        let first = select(bottom, 1u, bottom == 0u);
-        for (var k = first; k < top; k++) {
-            stack_set(state, k - first, stack_slot(state, k));
-        }
-        top -= first;
+        top = stack_moved_down(state, bottom, top);
         bottom = 0u;
-        (*state).far_step = entry_step(stack_slot(state, 0u).entry.w);
     }
     (*state).head = vec4<u32>(bitcast<u32>(o.h), bitcast<u32>(o.fwd), bitcast<u32>(o.bwd), pack_entry(x, o.res));
     (*state).second = b;
