@@ -549,9 +549,10 @@ pub(crate) fn execute(args: &AoArgs, session: &mut Session) -> Result<Value, Fai
         }
         (MethodArg::FixedStep, None) => (fixed_step_cpu(&depth, &p, &fixed_sampler(args))?, None, None, None),
     };
-    // The occluder stack the sweep ran with (its memory on the GPU, where it ran on one).
+    // The occluder stack the sweep ran with: what it keeps, its capacity, and its memory on the
+    // GPU, where it ran on one.
     let stack = (args.method == MethodArg::Sweep)
-        .then(|| json!({ "capacity": p.capacity(&depth), "memory": stack_memory }));
+        .then(|| json!({ "kind": p.stack_kind(), "capacity": p.capacity(&depth), "memory": stack_memory }));
     let frames = match (args.time_frames, ctx) {
         (None, _) => None,
         (Some(n), Some(ctx))
