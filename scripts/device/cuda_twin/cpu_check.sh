@@ -4,6 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 dir=$1; shift
-cp sweep.cu /tmp/cuda_twin_cpu.cpp
-g++ -O2 -std=c++17 -DTWIN_ON_CPU -Ishim -I. /tmp/cuda_twin_cpu.cpp -o /tmp/cuda_twin_cpu "$@"
+# `LEAN=1` builds lean.cu instead (its extra arguments likewise).
+src=$([ -n "${LEAN:-}" ] && echo lean.cu || echo sweep.cu)
+g++ -O2 -std=c++17 -DTWIN_ON_CPU -Ishim -x c++ "$src" -o /tmp/cuda_twin_cpu "$@"
 /tmp/cuda_twin_cpu "$dir" 1

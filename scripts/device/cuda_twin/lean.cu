@@ -174,7 +174,10 @@ D void push(const Bufs& b, Stack& s, float x, float h, float sl, float4 occ) {
         s.bottom++;
     }
     u32 top = s.top;
-    float bx = s.hx, bh = s.hh, bs = s.hs;  // the entry that stays below the new one
+    float bx = s.hx, bh = s.hh;  // the entry that stays below the new one
+#if ESTIMATOR == 0u
+    float bs = s.hs;
+#endif
     bool popping = top != s.bottom;
     bool head_live = popping;
     while (popping) {
@@ -333,24 +336,15 @@ int main(int argc, char** argv) {
     b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, parts, rays, MEMORY_CELLS, BLOCKS ? 64u : 1u);
     cudaFuncAttributes attr; CK(cudaFuncGetAttributes(&attr, sweep));
     printf("{\"threads\": %u, \"regs\": %d, \"local_bytes\": %zu, ", hp.thread_count, attr.numRegs, attr.localSizeBytes);
-    cudaEvent_t e0, e1; cudaEventCreate(&e0); cudaEventCreate(&e1);
     u32 blocks = (hp.thread_count + 63) / 64;
-    printf("\"ms\": [");
-    for (int k = 0; k < runs; k++) {
-        CK(cudaMemset(b.output, 0, out_bytes));
-        cudaEventRecord(e0);
+    print_run_times(runs, b.output, out_bytes, [&] {
 #ifdef TWIN_ON_CPU
         for (blockIdx.x = 0; blockIdx.x < blocks; blockIdx.x++)
             for (threadIdx.x = 0; threadIdx.x < 64; threadIdx.x++) sweep(b);
 #else
         sweep<<<blocks, 64>>>(b);
 #endif
-        cudaEventRecord(e1);
-        CK(cudaEventSynchronize(e1));
-        float ms; cudaEventElapsedTime(&ms, e0, e1);
-        printf("%s%.4f", k ? ", " : "", ms);
-    }
-    CK(cudaGetLastError());
+    });
     std::vector<float> out(2 * (size_t)cells), ao(cells);
     CK(cudaMemcpy(out.data(), b.output, out_bytes, cudaMemcpyDeviceToHost));
     printf("], \"mean_ao\": %.10f}\n", finish_image(out, d0, W, H, hp.directions_swept, ao.data()));

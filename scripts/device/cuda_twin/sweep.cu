@@ -560,12 +560,8 @@ int main(int argc, char** argv) {
     b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, parts, rays, MEMORY_CELLS, MEMORY_ALIGN_STEPS);
     cudaFuncAttributes attr; CK(cudaFuncGetAttributes(&attr, CHAINS > 1 ? sweep_chains : sweep));
     printf("{\"threads\": %u, \"regs\": %d, \"local_bytes\": %zu, ", hp.thread_count, attr.numRegs, attr.localSizeBytes);
-    cudaEvent_t e0, e1; cudaEventCreate(&e0); cudaEventCreate(&e1);
     u32 blocks = (hp.thread_count + 63) / 64;
-    printf("\"ms\": [");
-    for (int r = 0; r < runs; r++) {
-        CK(cudaMemset(b.output, 0, out_bytes));
-        cudaEventRecord(e0);
+    print_run_times(runs, b.output, out_bytes, [&] {
 #ifdef TWIN_ON_CPU
         u32 launched = CHAINS > 1 ? (blocks + CHAINS - 1) / CHAINS : blocks;
         for (blockIdx.x = 0; blockIdx.x < launched; blockIdx.x++)
@@ -577,12 +573,7 @@ int main(int argc, char** argv) {
         // Times a finish of the same cost as the crate's (which adds the column plane in).
         finish<<<(cells + 63) / 64, 64>>>(b.output, b.depth, result, cells, hp.directions_swept);
 #endif
-        cudaEventRecord(e1);
-        CK(cudaEventSynchronize(e1));
-        float ms; cudaEventElapsedTime(&ms, e0, e1);
-        printf("%s%.4f", r ? ", " : "", ms);
-    }
-    CK(cudaGetLastError());
+    });
     std::vector<float> out(2 * (size_t)cells);
     CK(cudaMemcpy(out.data(), b.output, out_bytes, cudaMemcpyDeviceToHost));
     double mean = finish_image(out, d0, W, H, hp.directions_swept, nullptr);

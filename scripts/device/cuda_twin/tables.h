@@ -100,6 +100,23 @@ static u32* longest_first(const char* mode, const SweepParams& hp, const std::ve
     return dord;
 }
 
+// Prints `"ms": [...]`, the GPU time of each of `runs` calls of `launch` (0 on the CPU
+// build, whose events time nothing), with the `out_bytes` of `output` zeroed before each.
+template <class Launch> static void print_run_times(int runs, float* output, size_t out_bytes, Launch launch) {
+    cudaEvent_t e0, e1; cudaEventCreate(&e0); cudaEventCreate(&e1);
+    printf("\"ms\": [");
+    for (int r = 0; r < runs; r++) {
+        CK(cudaMemset(output, 0, out_bytes));
+        cudaEventRecord(e0);
+        launch();
+        cudaEventRecord(e1);
+        CK(cudaEventSynchronize(e1));
+        float ms; cudaEventElapsedTime(&ms, e0, e1);
+        printf("%s%.4f", r ? ", " : "", ms);
+    }
+    CK(cudaGetLastError());
+}
+
 // The AO image from the summed obscurance of both output planes (`out`, as the crate's finish
 // adds them), NaN without geometry; returns its mean over the pixels with geometry.
 static double finish_image(const std::vector<float>& out, const float* d0, u32 W, u32 H, u32 dirs, float* ao) {
