@@ -630,15 +630,14 @@ fn ends_hull_segments_stay_near_whole_rays() {
     let reference = sweep(&ctx, &depth, &whole).unwrap();
     assert!(max_error(&reference.ao, &cpu) <= 1e-5, "whole rays vs CPU");
     for steps in [1, 16, 37] {
-        let p = AoParams { segment_steps: Some(steps), ..whole.clone() };
-        let out = sweep(&ctx, &depth, &p).unwrap();
+        let thread =
+            AoParams { segment_steps: Some(steps), workgroup_order: WorkgroupOrder::Thread, ..whole.clone() };
+        let out = sweep(&ctx, &depth, &thread).unwrap();
         let (err, worst) = (rmse(&out.ao, &cpu), max_error(&out.ao, &cpu));
         println!("{steps}-sample segments vs whole rays: RMSE {err:.2e}, at most {worst:.4}");
         assert!(err <= 5e-4 && worst <= 0.01, "{steps}-sample segments: RMSE {err}, at most {worst}");
-        let ranked = AoParams { workgroup_order: WorkgroupOrder::LongestFirst, ..p.clone() };
-        let thread = AoParams { workgroup_order: WorkgroupOrder::Thread, ..p };
-        let order_err =
-            max_error(&sweep(&ctx, &depth, &ranked).unwrap().ao, &sweep(&ctx, &depth, &thread).unwrap().ao);
+        let ranked = AoParams { workgroup_order: WorkgroupOrder::LongestFirst, ..thread };
+        let order_err = max_error(&sweep(&ctx, &depth, &ranked).unwrap().ao, &out.ao);
         assert!(order_err <= 1e-6, "{steps}-sample segments: longest first vs thread order {order_err}");
     }
 }
