@@ -198,6 +198,33 @@ bench)
   # Not quiet: the rows are in the log as they are measured, so a bench cut by its timeout still tells them.
   B=${BENCH_ARGS:-"--runs 5 --ao-sizes 1024x436,1920x1080 --ao-directions 8,16,32,64 --ao-brute 16,32,64 --ao-reference 256"}
   timeout ${BENCH_S:-330} $L bench ao $B --out $W/bench$BENCH_TAG > $W/bench$BENCH_TAG.log 2>&1; echo "bench$BENCH_TAG rc $?" | tee -a $W/res.tsv ;;
+span) # the ends hull's chord span (CHORD_CELLS; 0: no chord pops) against the offset hull (the default before) at 1080p with 16, 8 and 64 directions and 1024x436 with 16, `largest`, two rounds alternating; then the driver's statistics
+  for sd in 1920x1080:16 1920x1080:8 1920x1080:64 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; k=$W/k_sp_${sz}_$d.wgsl
+    S="--scene $sz -q --json --out /tmp/o.npy" one sp_dump_${sz}_$d LS_DUMP_WGSL=$k -- --estimator largest --directions $d --ends-hull
+    for c in 0 8 16 32 1000; do sed -E "s/^const CHORD_CELLS: f32 = [^;]*;/const CHORD_CELLS: f32 = $c.0f;/" $k > /tmp/sp_${sz}_${d}_$c.wgsl; grep -c "CHORD_CELLS: f32 = $c.0f" /tmp/sp_${sz}_${d}_$c.wgsl; done; done
+  for i in 1 2; do for sd in 1920x1080:16 1920x1080:8 1920x1080:64 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}
+    S="--scene $sz -q --json --out /tmp/o.npy" one sp_offset_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
+    for c in 0 8 16 32 1000; do S="--scene $sz -q --json --out /tmp/o.npy" one sp_c${c}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/sp_${sz}_${d}_$c.wgsl -- --estimator largest --directions $d --ends-hull; done; done; done
+  (timeout 40 /tmp/b/pipeline-stats /tmp/sp_1920x1080_16_*.wgsl) > $W/pstats_sp.txt 2>&1; cut -c1-700 $W/pstats_sp.txt | grep -v '^$' | head -12 ;;
+trust) # what the shader's runtime checks cost at 1080p with 16 directions: LS_TRUSTED=all (no loop bounding, no integer-division checks) and nobounds (also no index or buffer bounds checks, naga's Restrict clamps of runtime-indexed arrays) against the base kernel, both estimators, three rounds alternating; then nopush (the framework's floor) with and without nobounds
+  for e in integral largest; do one tr_dump_$e LS_DUMP_WGSL=$W/k_tr_$e.wgsl -- --estimator $e; mkdir -p /tmp/vtr_$e; python3 .device/variants.py $W/k_tr_$e.wgsl /tmp/vtr_$e nopush > /dev/null; done
+  for i in 1 2 3; do for e in integral largest; do one tr_base_${e}_$i X=1 -- --estimator $e
+    for t in all nobounds; do one tr_${t}_${e}_$i LS_TRUSTED=$t -- --estimator $e; done; done; done
+  for i in 1 2; do for e in integral largest; do one tr_nopush_${e}_$i LS_WGSL_OVERRIDE=/tmp/vtr_$e/nopush.wgsl -- --estimator $e
+    one tr_nopush_nobounds_${e}_$i LS_TRUSTED=nobounds LS_WGSL_OVERRIDE=/tmp/vtr_$e/nopush.wgsl -- --estimator $e; done; done ;;
+ends) # --ends-hull against the offset hull (the default), `largest`, 1080p at 16, 8 and 64 directions and 1024x436 at 16, three rounds alternating
+  for i in 1 2 3; do for sd in 1920x1080:16 1920x1080:8 1920x1080:64 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}
+    S="--scene $sz -q --json --out /tmp/o.npy" one en_offset_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
+    S="--scene $sz -q --json --out /tmp/o.npy" one en_ends_${sz}_${d}_$i X=1 -- --estimator largest --directions $d --ends-hull; done; done ;;
+lean) # the lean WGSL sweep of variants.py (leanpoints: cuda_twin/lean.cu's line points for `largest`; leanfloor: its loads and store only) against the base kernel and nopush, 1080p with 16 and 8 directions and 1024x436 with 16, three rounds alternating; then the driver's statistics
+  for sd in 1920x1080:16 1920x1080:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; k=$W/k_ln_${sz}_$d.wgsl
+    S="--scene $sz -q --json --out /tmp/o.npy" one ln_dump_${sz}_$d LS_DUMP_WGSL=$k -- --estimator largest --directions $d
+    mkdir -p /tmp/vln_${sz}_$d; python3 .device/variants.py $k /tmp/vln_${sz}_$d leanpoints leanfloor nopush > /dev/null; done
+  for i in 1 2 3; do for sd in 1920x1080:16 1920x1080:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}
+    S="--scene $sz -q --json --out /tmp/o.npy" one ln_base_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
+    for v in leanpoints leanfloor nopush; do S="--scene $sz -q --json --out /tmp/o_${v}_${sz}_$d.npy" one ln_${v}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vln_${sz}_$d/$v.wgsl -- --estimator largest --directions $d; done; done; done
+  cp /tmp/o_leanpoints_1920x1080_16.npy $W/ 2>/dev/null
+  (timeout 40 /tmp/b/pipeline-stats $W/k_ln_1920x1080_16.wgsl /tmp/vln_1920x1080_16/*.wgsl) > $W/pstats_ln.txt 2>&1; cut -c1-700 $W/pstats_ln.txt | grep -v '^$' | head -12 ;;
 warm) # what the warm-ups and the push cost at 1080p with 16 directions: nowarm (no warm-up: wrong output, times it) and nopush against the base kernel, both estimators, two rounds alternating
   for e in integral largest; do one wm_base_${e}_0 LS_DUMP_WGSL=$W/k_wm_$e.wgsl -- --estimator $e; mkdir -p /tmp/vwm_$e; python3 .device/variants.py $W/k_wm_$e.wgsl /tmp/vwm_$e nowarm nopush > /dev/null; done
   for i in 1 2; do for e in integral largest; do one wm_base_${e}_$i X=1 -- --estimator $e

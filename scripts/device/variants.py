@@ -708,6 +708,205 @@ variants = {
     **{f"count_d{d}": count_direction(d) for d in range(16)},
     **{f"only_d{d}": only_direction(d) for d in range(16)},
 }
+
+# A lean `largest` sweep in place of the kernel's (timing and the line-point model's error
+# only; 2-D SnapToGrid, storage stacks), the WGSL twin of cuda_twin/lean.cu without HYBRID or
+# BLOCKS: each sample stands for the point of its ray's exact line in its column (its height
+# interpolated along the minor axis towards the line), the receiver too (its own height where
+# that neighbour is more than 3 units off); Timonen's hull on those heights, walked to the
+# tangent; warm-ups from the reach, unaligned. `leanfloor`: the loads and the store only.
+LEAN_FNS = """
+struct LeanRay {
+    major0: i32,
+    dir: i32,
+    minor0: i32,
+    numer: i32,
+    major: u32,
+    minor_size: u32,
+    major_size: u32,
+    step_length: f32,
+}
+struct LeanSample {
+    height: f32,
+    own: f32,
+    cell: u32,
+    valid: bool,
+}
+fn lean_sample(r: LeanRay, t: i32) -> LeanSample {
+    let kn = t * r.numer;
+    let q = (kn + SNAP_Q / 2) >> SNAP_SHIFT;
+    let res = f32(kn - SNAP_Q * q) / f32(SNAP_Q);
+    let mj = r.major0 + r.dir * t;
+    let mn = r.minor0 + q;
+    if (u32(mn) >= r.minor_size || u32(mj) >= r.major_size) {
+        return LeanSample(0.0, 0.0, NO_CELL, false);
+    }
+    let w = params.dims[0];
+    var idx = u32(mj) * w + u32(mn);
+    var stride = 1u;
+    if (r.major == 0u) {
+        if (COLUMN_PLANE) {
+            idx = w * params.dims[1] + u32(mj) * params.dims[1] + u32(mn);
+        } else {
+            idx = u32(mn) * w + u32(mj);
+            stride = w;
+        }
+    }
+    let z = depth_at(idx);
+    let nb = select(mn - 1, mn + 1, res > 0.0);
+    var zn = z;
+    if (u32(nb) < r.minor_size) {
+        zn = depth_at(select(idx - stride, idx + stride, res > 0.0));
+    }
+    let h = -z;
+    let hn = select(h, -zn, depth_valid(zn));
+    let hl = h + abs(res) * (hn - h);
+    return LeanSample(hl, select(h, hl, abs(hn - h) <= 3.0), idx, depth_valid(z));
+}
+struct LeanStack {
+    thread: u32,
+    bottom: u32,
+    top: u32,
+    hx: f32,
+    hh: f32,
+}
+fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
+    return bitcast<vec2<f32>>(stack_entries[k * params.thread_count + (*s).thread].xy);
+}
+fn lean_set(s: ptr<function, LeanStack>, k: u32, e: vec2<f32>) {
+    stack_entries[k * params.thread_count + (*s).thread] = vec4<u32>(bitcast<vec2<u32>>(e), 0u, 0u);
+}
+fn lean_receive(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) -> f32 {
+    if ((*s).top == (*s).bottom) {
+        return 0.0;
+    }
+    var best = 0.0;
+    var ex = (*s).hx;
+    var eh = (*s).hh;
+    var k = (*s).top - 1u;
+    var prev = -2.0;
+    loop {
+        let d = (x - ex) * sl;
+        if (d > MAX_DISTANCE) { break; }
+        let rise = eh - hp;
+        let sn = rise * inverseSqrt(rise * rise + d * d);
+        if (sn < prev) { break; }
+        let wt = FALLOFF_R / (FALLOFF_R + d * d);
+        if (wt <= best) { break; }
+        best = max(best, sn * wt);
+        prev = sn;
+        if (k == (*s).bottom) { break; }
+        k -= 1u;
+        let e = lean_slot(s, k);
+        ex = e.x;
+        eh = e.y;
+    }
+    return best;
+}
+fn lean_push(s: ptr<function, LeanStack>, x: f32, h: f32, sl: f32) {
+    loop {
+        if ((*s).bottom == (*s).top) { break; }
+        var fx = (*s).hx;
+        if ((*s).bottom + 1u != (*s).top) { fx = lean_slot(s, (*s).bottom).x; }
+        if ((x - fx) * sl <= MEMORY_CELLS) { break; }
+        (*s).bottom += 1u;
+    }
+    let bottom = (*s).bottom;
+    var top = (*s).top;
+    var bx = (*s).hx;
+    var bh = (*s).hh;
+    var popping = top != bottom;
+    var head_live = popping;
+    loop {
+        if (!popping) { break; }
+        var pops = bh <= h;
+        let has_f = top - 1u > bottom;
+        var f = vec2<f32>(0.0);
+        if (has_f) { f = lean_slot(s, top - 2u); }
+        if (!pops && has_f) {
+            pops = (bh - h) * (x - f.x) <= (f.y - h) * (x - bx);
+        }
+        popping = pops;
+        if (popping) {
+            top -= 1u;
+            head_live = false;
+            if (top == bottom) { break; }
+            bx = f.x;
+            bh = f.y;
+        }
+    }
+    if (top == bottom) {
+        top = 0u;
+        (*s).bottom = 0u;
+    } else if (head_live) {
+        lean_set(s, top - 1u, vec2<f32>(bx, bh));
+    }
+    if (top == STACK_CAPACITY) {
+        for (var k = (*s).bottom; k < top; k++) {
+            lean_set(s, k - (*s).bottom, lean_slot(s, k));
+        }
+        top -= (*s).bottom;
+        (*s).bottom = 0u;
+    }
+    (*s).hx = x;
+    (*s).hh = h;
+    (*s).top = top + 1u;
+}
+"""
+LEAN_BODY = """    let p = find_part(thread);
+    let P = parts[p];
+    let local = thread - P.segment_base;
+    let rr = rays[P.ray_base + local % P.ray_count];
+    let length = i32(P.segment_steps);
+    let start = P.segment_origin + i32((local / P.ray_count) * u32(length)) - rr.first_step;
+    let stop = start + length;
+    if (stop <= 0 || start >= i32(rr.steps)) {
+        return;
+    }
+    let first = u32(max(start, 0));
+    let end = min(rr.steps, u32(stop));
+    let fwd = P.forward == 1u;
+    var r: LeanRay;
+    r.major = P.major;
+    let a = 1u - r.major;
+    r.dir = select(-1, 1, fwd);
+    r.major0 = P.box_lo[r.major] + select(P.box_size[r.major] - 1, 0, fwd);
+    let coord = P.lattice_min[0] + i32(rr.lattice_cell % P.lattice_dims[0]);
+    r.minor0 = P.box_lo[a] + P.spacing * coord;
+    r.numer = P.numer[a];
+    r.minor_size = params.dims[a];
+    r.major_size = params.dims[r.major];
+    r.step_length = P.step_length;
+    let sl = P.step_length;
+    var s = LeanStack(thread, 0u, 0u, 0.0, 0.0);
+    let warm = u32(ceil(MEMORY_CELLS / sl));
+    var j = first - min(first, warm);
+    var cur = lean_sample(r, rr.first_step + i32(j));
+    for (; j < first; j++) {
+        let next = lean_sample(r, rr.first_step + i32(j) + 1);
+        if (cur.valid) { PUSH_WARM }
+        cur = next;
+    }
+    for (; j < end; j++) {
+        let next = lean_sample(r, rr.first_step + i32(min(j + 1u, end - 1u)));
+        if (cur.valid) {
+            RECEIVE
+        }
+        cur = next;
+    }
+}
+"""
+def lean(src, floor):
+    i = src.index("    let p = find_part(thread);\n    let local = thread - parts[p].segment_base;")
+    j = src.index("    report_loop_cut();\n}\n", i) + len("    report_loop_cut();\n}\n")
+    body = LEAN_BODY
+    if floor:
+        body = body.replace("PUSH_WARM", "").replace("RECEIVE", "atomicAdd(&output[cur.cell], cur.own * 1e-9);")
+    else:
+        body = body.replace("PUSH_WARM", "lean_push(&s, f32(j), cur.height, sl);").replace(
+            "RECEIVE", "atomicAdd(&output[cur.cell], lean_receive(&s, f32(j), cur.own, sl));\n            lean_push(&s, f32(j), cur.height, sl);")
+    out = src[:i] + body + src[j:]
+    return out.replace("@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", LEAN_FNS + "@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", 1)
 functions = {
     "private_stack": private_stack,
     "vecwalk2_private": lambda src: private_stack(rep(src, vecwalk2)),
@@ -722,6 +921,8 @@ functions = {
     "linehull": linehull,
     "linehull_peeled": linehull_peeled,
     "linehull_free": linehull_free,
+    "leanpoints": lambda src: lean(src, False),
+    "leanfloor": lambda src: lean(src, True),
 }
 names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
