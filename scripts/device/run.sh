@@ -216,15 +216,15 @@ ends) # --ends-hull against the offset hull (the default), `largest`, 1080p at 1
   for i in 1 2 3; do for sd in 1920x1080:16 1920x1080:8 1920x1080:64 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}
     S="--scene $sz -q --json --out /tmp/o.npy" one en_offset_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
     S="--scene $sz -q --json --out /tmp/o.npy" one en_ends_${sz}_${d}_$i X=1 -- --estimator largest --directions $d --ends-hull; done; done ;;
-lean) # the lean WGSL sweep of variants.py (leanpoints: cuda_twin/lean.cu's line points for `largest`; leanfloor: its loads and store only) against the base kernel and nopush, 1080p with 16 and 8 directions and 1024x436 with 16, three rounds alternating; then the driver's statistics
-  for sd in 1920x1080:16 1920x1080:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; k=$W/k_ln_${sz}_$d.wgsl
-    S="--scene $sz -q --json --out /tmp/o.npy" one ln_dump_${sz}_$d LS_DUMP_WGSL=$k -- --estimator largest --directions $d
-    mkdir -p /tmp/vln_${sz}_$d; python3 .device/variants.py $k /tmp/vln_${sz}_$d leanpoints leanfloor nopush > /dev/null; done
-  for i in 1 2 3; do for sd in 1920x1080:16 1920x1080:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}
-    S="--scene $sz -q --json --out /tmp/o.npy" one ln_base_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
-    for v in leanpoints leanfloor nopush; do S="--scene $sz -q --json --out /tmp/o_${v}_${sz}_$d.npy" one ln_${v}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vln_${sz}_$d/$v.wgsl -- --estimator largest --directions $d; done; done; done
-  cp /tmp/o_leanpoints_1920x1080_16.npy $W/ 2>/dev/null
-  (timeout 40 /tmp/b/pipeline-stats $W/k_ln_1920x1080_16.wgsl /tmp/vln_1920x1080_16/*.wgsl) > $W/pstats_ln.txt 2>&1; cut -c1-700 $W/pstats_ln.txt | grep -v '^$' | head -12 ;;
+lean) # the lean WGSL sweeps of variants.py (leanpoints / leanintegral: cuda_twin/lean.cu's line points for `largest` / `integral`; leanfloor: their loads and store only) against the base kernel and nopush, 1080p with 16 and 8 directions and 1024x436 with 16, both estimators, three rounds alternating; then the driver's statistics
+  for e in largest integral; do lv=leanpoints; [ $e = integral ] && lv=leanintegral
+  for sd in 1920x1080:16 1920x1080:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; k=$W/k_ln_${e}_${sz}_$d.wgsl
+    S="--scene $sz -q --json --out /tmp/o.npy" one ln_dump_${e}_${sz}_$d LS_DUMP_WGSL=$k -- --estimator $e --directions $d
+    mkdir -p /tmp/vln_${e}_${sz}_$d; python3 .device/variants.py $k /tmp/vln_${e}_${sz}_$d $lv leanfloor nopush > /dev/null; done; done
+  for i in 1 2 3; do for sd in 1920x1080:16 1920x1080:8 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; for e in largest integral; do lv=leanpoints; [ $e = integral ] && lv=leanintegral
+    S="--scene $sz -q --json --out /tmp/o.npy" one ln_base_${e}_${sz}_${d}_$i X=1 -- --estimator $e --directions $d
+    for v in $lv leanfloor nopush; do S="--scene $sz -q --json --out /tmp/o.npy" one ln_${v}_${e}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vln_${e}_${sz}_$d/$v.wgsl -- --estimator $e --directions $d; done; done; done; done
+  (timeout 40 /tmp/b/pipeline-stats $W/k_ln_*_1920x1080_16.wgsl /tmp/vln_*_1920x1080_16/*.wgsl) > $W/pstats_ln.txt 2>&1; cut -c1-700 $W/pstats_ln.txt | grep -v '^$' | head -20 ;;
 warm) # what the warm-ups and the push cost at 1080p with 16 directions: nowarm (no warm-up: wrong output, times it) and nopush against the base kernel, both estimators, two rounds alternating
   for e in integral largest; do one wm_base_${e}_0 LS_DUMP_WGSL=$W/k_wm_$e.wgsl -- --estimator $e; mkdir -p /tmp/vwm_$e; python3 .device/variants.py $W/k_wm_$e.wgsl /tmp/vwm_$e nowarm nopush > /dev/null; done
   for i in 1 2; do for e in integral largest; do one wm_base_${e}_$i X=1 -- --estimator $e

@@ -714,7 +714,8 @@ variants = {
 # BLOCKS: each sample stands for the point of its ray's exact line in its column (its height
 # interpolated along the minor axis towards the line), the receiver too (its own height where
 # that neighbour is more than 3 units off); Timonen's hull on those heights, walked to the
-# tangent; warm-ups from the reach, unaligned. `leanfloor`: the loads and the store only.
+# tangent; warm-ups from the reach, unaligned. `leanintegral`: the same line points for `integral`,
+# with lean.cu's dominance stack and slope bounds. `leanfloor`: the loads and the store only.
 LEAN_FNS = """
 struct LeanRay {
     major0: i32,
@@ -769,6 +770,7 @@ struct LeanStack {
     top: u32,
     hx: f32,
     hh: f32,
+    hs: f32,
 }
 fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
     return bitcast<vec2<f32>>(stack_entries[k * params.thread_count + (*s).thread].xy);
@@ -802,6 +804,86 @@ fn lean_receive(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) -> f32 {
         eh = e.y;
     }
     return best;
+}
+fn lean_receive_integral(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) -> f32 {
+    if ((*s).top == (*s).bottom) {
+        return 0.0;
+    }
+    var best = 0.0;
+    var star = 0.0;
+    var ex = (*s).hx;
+    var eh = (*s).hh;
+    var es = (*s).hs;
+    var k = (*s).top - 1u;
+    loop {
+        let d = (x - ex) * sl;
+        if (d > MAX_DISTANCE) { break; }
+        let rise = eh - hp;
+        let dsq = d * d;
+        let sn = rise * inverseSqrt(rise * rise + dsq);
+        best += max(sn - star, 0.0) * (FALLOFF_R / (FALLOFF_R + dsq));
+        star = max(star, sn);
+        let far_rise = rise + es * max(MAX_DISTANCE - d, 0.0) / sl;
+        let bound = max(sn, far_rise * inverseSqrt(far_rise * far_rise + MAX_DISTANCE * MAX_DISTANCE));
+        if (es == NO_SLOPE || bound <= star + SKIP_BELOW) { break; }
+        if (k == (*s).bottom) { break; }
+        k -= 1u;
+        let e = lean_slot(s, k);
+        ex = e.x;
+        eh = e.y;
+        es = stack_slopes[k * params.thread_count + (*s).thread];
+    }
+    return best;
+}
+fn lean_push_integral(s: ptr<function, LeanStack>, x: f32, h: f32, sl: f32) {
+    loop {
+        if ((*s).bottom == (*s).top) { break; }
+        var fx = (*s).hx;
+        if ((*s).bottom + 1u != (*s).top) { fx = lean_slot(s, (*s).bottom).x; }
+        if ((x - fx) * sl <= MEMORY_CELLS) { break; }
+        (*s).bottom += 1u;
+    }
+    let bottom = (*s).bottom;
+    var top = (*s).top;
+    var bx = (*s).hx;
+    var bh = (*s).hh;
+    var bs = (*s).hs;
+    var popping = top != bottom;
+    var head_live = popping;
+    loop {
+        if (!popping) { break; }
+        popping = bh <= h;
+        if (popping) {
+            top -= 1u;
+            head_live = false;
+            if (top == bottom) { break; }
+            let f = lean_slot(s, top - 1u);
+            bx = f.x;
+            bh = f.y;
+            bs = stack_slopes[(top - 1u) * params.thread_count + (*s).thread];
+        }
+    }
+    if (top == bottom) {
+        top = 0u;
+        (*s).bottom = 0u;
+    } else if (head_live) {
+        lean_set(s, top - 1u, vec2<f32>(bx, bh));
+        stack_slopes[(top - 1u) * params.thread_count + (*s).thread] = bs;
+    }
+    if (top == STACK_CAPACITY) {
+        for (var k = (*s).bottom; k < top; k++) {
+            lean_set(s, k - (*s).bottom, lean_slot(s, k));
+            stack_slopes[(k - (*s).bottom) * params.thread_count + (*s).thread] = stack_slopes[k * params.thread_count + (*s).thread];
+        }
+        top -= (*s).bottom;
+        (*s).bottom = 0u;
+    }
+    var slope = NO_SLOPE;
+    if (top > (*s).bottom) { slope = max((bh - h) / (x - bx), bs); }
+    (*s).hx = x;
+    (*s).hh = h;
+    (*s).hs = slope;
+    (*s).top = top + 1u;
 }
 fn lean_push(s: ptr<function, LeanStack>, x: f32, h: f32, sl: f32) {
     loop {
@@ -878,7 +960,7 @@ LEAN_BODY = """    let p = find_part(thread);
     r.major_size = params.dims[r.major];
     r.step_length = P.step_length;
     let sl = P.step_length;
-    var s = LeanStack(thread, 0u, 0u, 0.0, 0.0);
+    var s = LeanStack(thread, 0u, 0u, 0.0, 0.0, NO_SLOPE);
     let warm = u32(ceil(MEMORY_CELLS / sl));
     var j = first - min(first, warm);
     var cur = lean_sample(r, rr.first_step + i32(j));
@@ -896,15 +978,15 @@ LEAN_BODY = """    let p = find_part(thread);
     }
 }
 """
-def lean(src, floor):
+def lean(src, floor, suffix=""):
     i = src.index("    let p = find_part(thread);\n    let local = thread - parts[p].segment_base;")
     j = src.index("    report_loop_cut();\n}\n", i) + len("    report_loop_cut();\n}\n")
     body = LEAN_BODY
     if floor:
         body = body.replace("PUSH_WARM", "").replace("RECEIVE", "atomicAdd(&output[cur.cell], cur.own * 1e-9);")
     else:
-        body = body.replace("PUSH_WARM", "lean_push(&s, f32(j), cur.height, sl);").replace(
-            "RECEIVE", "atomicAdd(&output[cur.cell], lean_receive(&s, f32(j), cur.own, sl));\n            lean_push(&s, f32(j), cur.height, sl);")
+        body = body.replace("PUSH_WARM", f"lean_push{suffix}(&s, f32(j), cur.height, sl);").replace(
+            "RECEIVE", f"atomicAdd(&output[cur.cell], lean_receive{suffix}(&s, f32(j), cur.own, sl));\n            lean_push{suffix}(&s, f32(j), cur.height, sl);")
     out = src[:i] + body + src[j:]
     return out.replace("@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", LEAN_FNS + "@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", 1)
 functions = {
@@ -923,6 +1005,7 @@ functions = {
     "linehull_free": linehull_free,
     "leanpoints": lambda src: lean(src, False),
     "leanfloor": lambda src: lean(src, True),
+    "leanintegral": lambda src: lean(src, False, "_integral"),
 }
 names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
