@@ -225,6 +225,14 @@ lean) # the lean WGSL sweeps of variants.py (leanpoints / leanintegral: cuda_twi
     S="--scene $sz -q --json --out /tmp/o.npy" one ln_base_${e}_${sz}_${d}_$i X=1 -- --estimator $e --directions $d
     for v in $lv leanfloor nopush; do S="--scene $sz -q --json --out /tmp/o.npy" one ln_${v}_${e}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vln_${e}_${sz}_$d/$v.wgsl -- --estimator $e --directions $d; done; done; done; done
   (timeout 40 /tmp/b/pipeline-stats $W/k_ln_*_1920x1080_16.wgsl /tmp/vln_*_1920x1080_16/*.wgsl) > $W/pstats_ln.txt 2>&1; cut -c1-700 $W/pstats_ln.txt | grep -v '^$' | head -20 ;;
+slope) # the ends hull's chords limited by their rise (variants chordslope2, 8, 32: height units per pixel) against --ends-hull and the offset hull, `largest`, 1080p at 16, 8 and 64 directions and 1024x436 at 16, two rounds alternating
+  for sd in 1920x1080:16 1920x1080:8 1920x1080:64 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}; k=$W/k_cs_${sz}_$d.wgsl
+    S="--scene $sz -q --json --out /tmp/o.npy" one cs_dump_${sz}_$d LS_DUMP_WGSL=$k -- --estimator largest --directions $d --ends-hull
+    mkdir -p /tmp/vcs_${sz}_$d; python3 .device/variants.py $k /tmp/vcs_${sz}_$d chordslope2 chordslope8 chordslope32 > /dev/null; done
+  for i in 1 2; do for sd in 1920x1080:16 1920x1080:8 1920x1080:64 1024x436:16; do sz=${sd%%:*}; d=${sd##*:}
+    S="--scene $sz -q --json --out /tmp/o.npy" one cs_offset_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
+    S="--scene $sz -q --json --out /tmp/o.npy" one cs_ends_${sz}_${d}_$i X=1 -- --estimator largest --directions $d --ends-hull
+    for v in chordslope2 chordslope8 chordslope32; do S="--scene $sz -q --json --out /tmp/o.npy" one cs_${v}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vcs_${sz}_$d/$v.wgsl -- --estimator largest --directions $d --ends-hull; done; done; done ;;
 warm) # what the warm-ups and the push cost at 1080p with 16 directions: nowarm (no warm-up: wrong output, times it) and nopush against the base kernel, both estimators, two rounds alternating
   for e in integral largest; do one wm_base_${e}_0 LS_DUMP_WGSL=$W/k_wm_$e.wgsl -- --estimator $e; mkdir -p /tmp/vwm_$e; python3 .device/variants.py $W/k_wm_$e.wgsl /tmp/vwm_$e nowarm nopush > /dev/null; done
   for i in 1 2; do for e in integral largest; do one wm_base_${e}_$i X=1 -- --estimator $e

@@ -634,6 +634,14 @@ def linehull_free(src):
     return src.replace("!pops && has_f && bx / HULL_BLOCK_STEPS == fx / HULL_BLOCK_STEPS\n", "!pops && has_f\n")
 
 
+
+# The ends hull's chord pops only where the chord's far end rises at most K height units per
+# pixel above the popped entry (by their heights at the receiver offsets' ends), so that a
+# chord to a thin spike pops nothing nearer (timing of a candidate; `--ends-hull` kernels).
+ENDS_POPS = """    return has_f && f32(x - fx) * step_length <= MAX_REACH_CELLS
+        && all((b - n) * f32(x - fx) <= (f - n) * f32(x - bx));"""
+def chord_slope(k):
+    return [(ENDS_POPS, ENDS_POPS.replace("&& all((b - n)", f"&& f.x + f.y - b.x - b.y <= {2 * k:.1f} * f32(bx - fx) * step_length * PIXEL_SIZE\n        && all((b - n)"))]
 variants = {
     "base": [],
     "lazy_second": lazy_second,
@@ -698,6 +706,7 @@ variants = {
         ("    if (thread >= params.thread_count) {\n        return;\n    }\n",
          "    if (thread >= params.thread_count) {\n        return;\n    }\n    scratch_stride = params.thread_count;\n"),
     ],
+    **{f"chordslope{k}": chord_slope(k) for k in (2, 8, 32)},
     "cap2": cap(2),
     "cap8": cap(8),
     "cap32": cap(32),
