@@ -814,6 +814,15 @@ fn lean_receive(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) -> f32 {
     }
     return best;
 }
+fn lean_drop_far(s: ptr<function, LeanStack>, x: f32, sl: f32) {
+    loop {
+        if ((*s).bottom == (*s).top) { break; }
+        var fx = (*s).hx;
+        if ((*s).bottom + 1u != (*s).top) { fx = lean_slot(s, (*s).bottom).x; }
+        if ((x - fx) * sl <= MEMORY_CELLS) { break; }
+        (*s).bottom += 1u;
+    }
+}
 fn lean_receive_integral(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) -> f32 {
     if ((*s).top == (*s).bottom) {
         return 0.0;
@@ -845,13 +854,7 @@ fn lean_receive_integral(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) 
     return best;
 }
 fn lean_push_integral(s: ptr<function, LeanStack>, x: f32, h: f32, sl: f32) {
-    loop {
-        if ((*s).bottom == (*s).top) { break; }
-        var fx = (*s).hx;
-        if ((*s).bottom + 1u != (*s).top) { fx = lean_slot(s, (*s).bottom).x; }
-        if ((x - fx) * sl <= MEMORY_CELLS) { break; }
-        (*s).bottom += 1u;
-    }
+    lean_drop_far(s, x, sl);
     let bottom = (*s).bottom;
     var top = (*s).top;
     var bx = (*s).hx;
@@ -895,13 +898,7 @@ fn lean_push_integral(s: ptr<function, LeanStack>, x: f32, h: f32, sl: f32) {
     (*s).top = top + 1u;
 }
 fn lean_push(s: ptr<function, LeanStack>, x: f32, h: f32, sl: f32) {
-    loop {
-        if ((*s).bottom == (*s).top) { break; }
-        var fx = (*s).hx;
-        if ((*s).bottom + 1u != (*s).top) { fx = lean_slot(s, (*s).bottom).x; }
-        if ((x - fx) * sl <= MEMORY_CELLS) { break; }
-        (*s).bottom += 1u;
-    }
+    lean_drop_far(s, x, sl);
     let bottom = (*s).bottom;
     var top = (*s).top;
     var bx = (*s).hx;
