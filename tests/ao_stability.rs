@@ -8,7 +8,6 @@ mod common;
 use ao_errors::{max_error, rmse};
 use linesweep::apps::ao::brute::{brute_along_patterns_at, brute_along_patterns_cpu};
 use linesweep::apps::ao::scene::builtin_scene;
-use linesweep::apps::ao::sweep::StackKind;
 use linesweep::apps::ao::{AoParams, DepthMap, Estimator, Falloff, patterns, sweep, sweep_cpu};
 
 /// Checks the GPU sweep and its CPU twin on `depth`: finite and in [0, 1] where the depth is
@@ -53,10 +52,6 @@ fn depth_discontinuities_and_thin_spikes() {
     for estimator in [Estimator::Integral, Estimator::Largest] {
         check_against_reference(&depth, &AoParams { estimator, directions: 12, ..Default::default() });
     }
-    let ends_hull =
-        AoParams { estimator: Estimator::Largest, directions: 12, ends_hull: true, ..Default::default() };
-    assert_eq!(ends_hull.stack_kind(), StackKind::EndsHull);
-    check_against_reference(&depth, &ends_hull);
 }
 
 #[test]

@@ -742,14 +742,6 @@ if ((*state).bottom != (*state).top
 /// before it, and a segment warmed up from a block boundary holds what the whole ray holds.
 pub const HULL_BLOCK_STEPS: u32 = 64;
 
-/// The steepest rise, in height per unit of horizontal distance, of a chord of
-/// [`StackKind::EndsHull`] from the entry it pops to its far end. A chord to a thin spike
-/// would pop every nearer occluder under it, and the falloff can favour one of those over the
-/// spike: on `tests/ao_stability.rs`'s spiked scene the RMSE against the brute force went from
-/// 0.0059 with unlimited chords to 0.0028 with this limit, and on the built-in scene at
-/// 160x120 from 0.00275 to 0.00270.
-pub const ENDS_HULL_CHORD_RISE: f32 = 8.0;
-
 /// Stack slots the walk's loop reads per iteration (`e0`-`e3` of `DIGEST_WALK`).
 pub(crate) const WALK_SLOTS: u64 = 4;
 
@@ -825,8 +817,6 @@ fn ends_hull_pops(bx: u32, b: vec2<f32>, fx: u32, f: vec2<f32>, has_f: bool, x: 
         return true;
     }
     return has_f && f32(x - fx) * step_length <= MAX_REACH_CELLS
-        && (f.x + f.y) - (b.x + b.y)
-            <= CHORD_RISE * f32(bx - fx) * step_length * receiver_pixel_size(-0.5 * (b.x + b.y))
         && all((b - n) * f32(x - fx) <= (f - n) * f32(x - bx));
 }
 
@@ -1041,7 +1031,6 @@ impl Condenser for ObscuranceCondenser<'_> {
             Parameter::new("STACK_CAPACITY", ParameterValue::U32(self.capacity)),
             Parameter::new("HULL", ParameterValue::Bool(self.hull())),
             Parameter::new("HULL_BLOCK_STEPS", ParameterValue::U32(HULL_BLOCK_STEPS)),
-            Parameter::new("CHORD_RISE", ParameterValue::F32(2.0 * ENDS_HULL_CHORD_RISE)),
             Parameter::new("INTERPOLATE", ParameterValue::Bool(self.interpolate)),
             Parameter::new("COLUMN_PLANE", ParameterValue::Bool(self.column_plane)),
         ]
@@ -1170,12 +1159,6 @@ impl ObscuranceCondenser<'_> {
                 END_OFFSETS.iter().all(|&rho| x.height(rho) <= o.height(rho))
                     || below.is_some_and(|(f, far_word)| {
                         within_reach(*far_word)
-                            && self.chord_rise_allowed(
-                                x,
-                                f,
-                                back(*far_word) - back(*word),
-                                sample.step_length,
-                            )
                             && END_OFFSETS.iter().all(|&rho| {
                                 let h = o.height(rho);
                                 (x.height(rho) - h) * back(*far_word) <= (f.height(rho) - h) * back(*word)
@@ -1205,17 +1188,6 @@ impl ObscuranceCondenser<'_> {
             state.stack.pop_front();
         }
         state.stack.push_back((o, pack_entry(sample.step, o.res)));
-    }
-
-    /// Whether a chord of [`StackKind::EndsHull`] from a new sample to `f` may pop `x`, `steps`
-    /// ray steps of `step_length` pixels nearer than `f`: `f` rises above `x` by at most
-    /// [`ENDS_HULL_CHORD_RISE`] times their distance (by their mean height at the receiver
-    /// offsets' ends; the kernel's `ends_hull_pops`, in its f32 order of operations).
-    fn chord_rise_allowed(&self, x: &Occluder, f: &Occluder, steps: f32, step_length: f64) -> bool {
-        let [lo, hi] = END_OFFSETS;
-        let (x_sum, f_sum) = (x.height(lo) + x.height(hi), f.height(lo) + f.height(hi));
-        let pixel = self.camera.pixel_size_at(-0.5 * x_sum);
-        f_sum - x_sum <= 2.0 * ENDS_HULL_CHORD_RISE * steps * step_length as f32 * pixel
     }
 
     /// The kernel's walk of [`StackKind::EndsHull`] for a receiver at height `hp` and line
