@@ -277,9 +277,9 @@ pub struct AoParams {
     /// Whether `largest` with a falloff and without a normal map keeps Timonen's hull at the
     /// two ends of the receivers' offsets and walks it to the tangent
     /// ([`sweep::StackKind::EndsHull`], `--ends-hull`) rather than the hull that holds at every
-    /// receiver offset ([`sweep::StackKind::OffsetHull`], the default). Faster: on an H200 at
-    /// 1920x1080 with 16 directions the sweep takes 1.07 ms against 1.25-1.32 (3.31 against
-    /// 4.59 with 64 directions, 0.58 against 0.80 at 1024x436). Less accurate: on the built-in
+    /// receiver offset ([`sweep::StackKind::OffsetHull`], the default). Faster: on an H100 at
+    /// 1920x1080 with 16 directions the sweep takes 1.08 ms against 1.26-1.33 (3.44-3.47
+    /// against 4.72-4.74 with 64 directions, 0.59 against 0.79-0.80 at 1024x436). Less accurate: on the built-in
     /// scene at 1080p the two differ by RMSE 0.00034 (at most 0.060, at the feet of walls),
     /// at 160x120 it is within 0.0028 of the brute force over the same samples (the offset
     /// hull 0.0013), but beside thin spikes its long chords pop near occluders the falloff

@@ -47,8 +47,9 @@
 //! offset hull 0.0013), but its long chords pop near occluders the falloff favours beside thin
 //! spikes (RMSE 0.0059 on `tests/ao_stability.rs`'s spiked scene, above the 0.005 for
 //! `largest`, which the offset hull keeps). Both its pops and its stop are approximations of
-//! the exact maximum; the CPU twin makes the same ones. On an H200 it takes `largest` at 1080p
-//! with 16 directions 1.07 ms against 1.25-1.32, and with 64 directions 3.31 against 4.59.
+//! the exact maximum; the CPU twin makes the same ones. On an H100 it takes `largest` at 1080p
+//! with 16 directions 1.08 ms against 1.26-1.33, and with 64 directions 3.44-3.47 against
+//! 4.72-4.74.
 //!
 //! On the GPU the stack is a plain array of 16-byte entries (one load per entry) whose live
 //! entries are `bottom..top`: dropped far entries only raise `bottom`, an emptied stack starts
