@@ -279,12 +279,13 @@ pub struct AoParams {
     /// ([`sweep::StackKind::EndsHull`], `--ends-hull`) rather than the hull that holds at every
     /// receiver offset ([`sweep::StackKind::OffsetHull`], the default). Faster: on an H100 at
     /// 1920x1080 with 16 directions the sweep takes 1.08 ms against 1.26-1.33 (3.44-3.47
-    /// against 4.72-4.74 with 64 directions, 0.59 against 0.79-0.80 at 1024x436). Less accurate: on the built-in
-    /// scene at 1080p the two differ by RMSE 0.00034 (at most 0.060, at the feet of walls),
-    /// at 160x120 it is within 0.0028 of the brute force over the same samples (the offset
-    /// hull 0.0013), but beside thin spikes its long chords pop near occluders the falloff
-    /// favours (RMSE 0.0059 on `tests/ao_stability.rs`'s spiked scene, above the 0.005 the
-    /// default keeps). Its chords may also reach back past a segment's warm-up, so a result
+    /// against 4.72-4.74 with 64 directions, 0.59 against 0.79-0.80 at 1024x436). Less
+    /// accurate: on the built-in scene at 1080p the two differ by RMSE 0.00034 (at most 0.060,
+    /// at the feet of walls), at 160x120 it is within 0.0028 of the brute force over the same
+    /// samples (the offset hull 0.0013), but beside thin spikes its long chords pop near
+    /// occluders the falloff favours (RMSE 0.0059 on `tests/ao_stability.rs`'s spiked scene,
+    /// above the 0.005 the default keeps; chords limited in span or rise keep the bound but
+    /// are slower than the default, `docs/ao_h100_history.md`). Its chords may also reach back past a segment's warm-up, so a result
     /// can depend on where a device cuts its rays, by RMSE about 1e-4
     /// (`ends_hull_segments_stay_near_whole_rays` in `tests/ao.rs`).
     pub ends_hull: bool,
