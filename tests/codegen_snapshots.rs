@@ -257,13 +257,19 @@ fn vector_helpers_are_generated_on_request() {
 }
 
 /// Hand-written shaders that are whole modules, validated by naga as they are; the others
-/// are pieces that the kernel generator or an app's kernel builder (`inside_lines.wgsl`,
-/// `inside_triangle.wgsl`) assembles, validated with every kernel built.
+/// are pieces that the kernel generator or an app's kernel builder (`ao_*`, `inpaint_*`,
+/// `inside_lines.wgsl`, `inside_triangle.wgsl`) assembles, validated with every kernel built.
 const WHOLE_SHADERS: [&str; 4] =
     ["ao_brute.wgsl", "buffer_to_texture.wgsl", "depth_to_buffer.wgsl", "scene_depth.wgsl"];
-const ASSEMBLED_PIECES: [&str; 7] = [
+const ASSEMBLED_PIECES: [&str; 13] = [
+    "ao_ends_hull_push.wgsl",
+    "ao_occluder.wgsl",
+    "ao_offset_push.wgsl",
+    "ao_stack_helpers.wgsl",
     "direct.wgsl",
     "direct_finish.wgsl",
+    "inpaint_accumulator.wgsl",
+    "inpaint_condenser.wgsl",
     "inside_bvh.wgsl",
     "inside_lines.wgsl",
     "inside_triangle.wgsl",

@@ -53,10 +53,7 @@ pub struct HitMean<'a> {
     pub max_binding_bytes: u64,
 }
 
-const CONDENSER_HELPERS: &str = r#"fn is_known(cell: u32) -> bool {
-    return ((known_bits[cell >> 5u] >> (cell & 31u)) & 1u) != 0u;
-}
-"#;
+const CONDENSER_HELPERS: &str = include_str!("../../../shaders/inpaint_condenser.wgsl");
 
 impl Condenser for LastKnown<'_> {
     fn name(&self) -> &str {
@@ -98,34 +95,7 @@ fn state_struct() -> StructDef {
         .field("pending_direction", WgslType::U32)
 }
 
-const ACCUMULATOR_HELPERS: &str = r#"fn hit_colour(hit: u32) -> vec4<f32> {
-    return colours_at(hit);
-}
-
-fn hit_distance(cell: u32, hit: u32) -> f32 {
-    let dx = f32(i32(hit % REGION_WIDTH) - i32(cell % REGION_WIDTH));
-    let dy = f32(i32(hit / REGION_WIDTH) - i32(cell / REGION_WIDTH));
-    return sqrt(dx * dx + dy * dy);
-}
-
-fn add_line(state: ptr<function, InpaintState>, behind: u32, ahead: u32) {
-    if (behind == NO_HIT && ahead == NO_HIT) {
-        return;
-    }
-    var c: vec4<f32>;
-    if (behind == NO_HIT) {
-        c = hit_colour(ahead);
-    } else if (ahead == NO_HIT) {
-        c = hit_colour(behind);
-    } else {
-        let t = hit_distance((*state).cell, behind);
-        let u = hit_distance((*state).cell, ahead);
-        c = (u * hit_colour(behind) + t * hit_colour(ahead)) / (t + u);
-    }
-    (*state).sum += c;
-    (*state).weight += 1.0;
-}
-"#;
+const ACCUMULATOR_HELPERS: &str = include_str!("../../../shaders/inpaint_accumulator.wgsl");
 
 const ADD: &str = r#"if (WEIGHT == 2u) {
     if ((direction & 1u) == 0u) {
