@@ -233,6 +233,14 @@ slope) # the ends hull's chords limited by their rise (variants chordslope2, 8, 
     S="--scene $sz -q --json --out /tmp/o.npy" one cs_offset_${sz}_${d}_$i X=1 -- --estimator largest --directions $d
     S="--scene $sz -q --json --out /tmp/o.npy" one cs_ends_${sz}_${d}_$i X=1 -- --estimator largest --directions $d --ends-hull
     for v in chordslope2 chordslope8 chordslope32; do S="--scene $sz -q --json --out /tmp/o.npy" one cs_${v}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vcs_${sz}_$d/$v.wgsl -- --estimator largest --directions $d --ends-hull; done; done; done ;;
+cudalean) # the card or the API: cuda_twin/lean.cu's line points for `largest` (l1f) and their loads and store alone (npl), fast math, built here with the device's nvcc, against their WGSL twins (variants leanpoints, leanfloor) in the same call, 1080p with 16 directions, two rounds
+  export PATH=/usr/local/cuda/bin:$PATH; mkdir -p $W/tab
+  LS_DUMP_TABLES=$W/tab $L ao --scene 1920x1080 -q --json --out /tmp/o.npy --estimator largest > $W/tab.json; cp $W/tab/user_*.bin $W/tab/depth.bin
+  (cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=1u -use_fast_math -o /tmp/x_l1f lean.cu > $W/b_l1f.txt 2>&1 & cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=1u -DNOPUSH -use_fast_math -o /tmp/x_npl lean.cu > $W/b_npl.txt 2>&1 & wait)
+  k=$W/k_cl.wgsl; one cl_dump LS_DUMP_WGSL=$k -- --estimator largest; mkdir -p /tmp/vcl; python3 .device/variants.py $k /tmp/vcl leanpoints leanfloor > /dev/null
+  for i in 1 2; do for n in l1f npl; do echo -n "cuda_${n}_$i " | tee -a $W/res.tsv; /tmp/x_$n $W/tab 7 blk 2>&1 | tee -a $W/res.tsv; done
+    one cl_leanpoints_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanpoints.wgsl -- --estimator largest; one cl_leanfloor_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanfloor.wgsl -- --estimator largest; done
+  rm -f $W/tab/*.bin ;;
 warm) # what the warm-ups and the push cost at 1080p with 16 directions: nowarm (no warm-up: wrong output, times it) and nopush against the base kernel, both estimators, two rounds alternating
   for e in integral largest; do one wm_base_${e}_0 LS_DUMP_WGSL=$W/k_wm_$e.wgsl -- --estimator $e; mkdir -p /tmp/vwm_$e; python3 .device/variants.py $W/k_wm_$e.wgsl /tmp/vwm_$e nowarm nopush > /dev/null; done
   for i in 1 2; do for e in integral largest; do one wm_base_${e}_$i X=1 -- --estimator $e
