@@ -574,25 +574,35 @@ fn a_stack_that_holds_the_longest_ray_drops_nothing() {
     }
 }
 
+/// The depth map of the segment tests: the built-in scene at 120x90 with a NaN hole.
+fn segment_test_depth() -> DepthMap {
+    let mut depth = builtin_scene(120, 90);
+    depth.depth[40 * 120 + 33] = f32::NAN;
+    depth
+}
+
+/// Whole-ray parameters of the segment tests, 12 directions: the falloff's reach, sqrt(100 *
+/// 19) ~ 44 world units, is 62 px at 0.7 units per pixel and fits the stack.
+fn whole_rays(estimator: Estimator, accumulation: AoAccumulation) -> AoParams {
+    AoParams {
+        falloff: Falloff { radius_sq: Some(100.0), cutoff: 0.05 },
+        camera: Camera::Ortho { pixel_size: 0.7 },
+        accumulation,
+        segment_steps: Some(0),
+        ..params(estimator, 12)
+    }
+}
+
 #[test]
 fn ray_segments_equal_whole_rays() {
     let Some(ctx) = common::gpu() else { return };
-    let mut depth = builtin_scene(120, 90);
-    depth.depth[40 * 120 + 33] = f32::NAN;
-    // Reach sqrt(100 * 19) ~ 44 world units, 62 px at 0.7 units per pixel: fits the stack.
-    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
+    let depth = segment_test_depth();
     for (estimator, accumulation) in [
         (Estimator::Integral, AoAccumulation::Direct),
         (Estimator::Largest, AoAccumulation::TwoPass),
         (Estimator::Horizon, AoAccumulation::Direct),
     ] {
-        let whole = AoParams {
-            falloff,
-            camera: Camera::Ortho { pixel_size: 0.7 },
-            accumulation,
-            segment_steps: Some(0),
-            ..params(estimator, 12)
-        };
+        let whole = whole_rays(estimator, accumulation);
         let cpu = sweep_cpu(&depth, &whole).unwrap();
         let reference = sweep(&ctx, &depth, &whole).unwrap();
         assert!(reference.report.batches.iter().all(|b| b.threads == b.rays));
@@ -614,17 +624,8 @@ fn ray_segments_equal_whole_rays() {
 #[test]
 fn ends_hull_segments_stay_near_whole_rays() {
     let Some(ctx) = common::gpu() else { return };
-    let mut depth = builtin_scene(120, 90);
-    depth.depth[40 * 120 + 33] = f32::NAN;
-    let falloff = Falloff { radius_sq: Some(100.0), cutoff: 0.05 };
-    let whole = AoParams {
-        falloff,
-        camera: Camera::Ortho { pixel_size: 0.7 },
-        accumulation: AoAccumulation::TwoPass,
-        segment_steps: Some(0),
-        ends_hull: true,
-        ..params(Estimator::Largest, 12)
-    };
+    let depth = segment_test_depth();
+    let whole = AoParams { ends_hull: true, ..whole_rays(Estimator::Largest, AoAccumulation::TwoPass) };
     assert_eq!(whole.stack_kind(), StackKind::EndsHull);
     let cpu = sweep_cpu(&depth, &whole).unwrap();
     let reference = sweep(&ctx, &depth, &whole).unwrap();

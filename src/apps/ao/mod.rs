@@ -285,9 +285,9 @@ pub struct AoParams {
     /// samples (the offset hull 0.0013), but beside thin spikes its long chords pop near
     /// occluders the falloff favours (RMSE 0.0059 on `tests/ao_stability.rs`'s spiked scene,
     /// above the 0.005 the default keeps; chords limited in span or rise keep the bound but
-    /// are slower than the default, `docs/ao_h100_history.md`). Its chords may also reach back past a segment's warm-up, so a result
-    /// can depend on where a device cuts its rays, by RMSE about 1e-4
-    /// (`ends_hull_segments_stay_near_whole_rays` in `tests/ao.rs`).
+    /// are slower than the default, `docs/ao_h100_history.md`). Its chords may also reach
+    /// back past a segment's warm-up, so a result can depend on where a device cuts its rays,
+    /// by RMSE about 1e-4 (`ends_hull_segments_stay_near_whole_rays` in `tests/ao.rs`).
     pub ends_hull: bool,
     /// The order the sweep dispatch runs its workgroups in (by device unless set; the run
     /// report says which ran). Reported in kebab case.
