@@ -68,10 +68,6 @@ impl InsideCondenser<'_> {
     }
 }
 
-const HELPERS: &str = r#"const VOTE_OUTSIDE: u32 = 0x10000u;
-const VOTE_INSIDE: u32 = 0x10001u;
-"#;
-
 const INIT: &str = r#"let frame = sweep_frames[1u + ray.direction];
 (*state).dir = frame.xyz;
 (*state).line_mask = bitcast<u32>(frame.w) - 1u;"#;
@@ -144,6 +140,8 @@ impl Condenser for InsideCondenser<'_> {
             Parameter::new("T_END", ParameterValue::F32(T_END)),
             Parameter::new("MISS_T", ParameterValue::F32(super::intersect::MISS_T)),
             Parameter::new("TRUST_NORMALS", ParameterValue::Bool(self.trust_normals)),
+            Parameter::new("VOTE_OUTSIDE", ParameterValue::U32(VOTE_OUTSIDE)),
+            Parameter::new("VOTE_INSIDE", ParameterValue::U32(VOTE_INSIDE)),
         ]
     }
     fn bindings(&self) -> Vec<Binding> {
@@ -154,7 +152,7 @@ impl Condenser for InsideCondenser<'_> {
         ]
     }
     fn helpers(&self) -> String {
-        format!("{TRIANGLE_WGSL}\n{TRAVERSAL_WGSL}\n{HELPERS}")
+        format!("{TRIANGLE_WGSL}\n{TRAVERSAL_WGSL}")
     }
 }
 
