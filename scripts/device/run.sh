@@ -241,6 +241,10 @@ cudalean) # the card or the API: cuda_twin/lean.cu's line points for `largest` (
   for i in 1 2; do for n in l1f npl; do echo -n "cuda_${n}_$i " | tee -a $W/res.tsv; /tmp/x_$n $W/tab 7 blk 2>&1 | tee -a $W/res.tsv; done
     one cl_leanpoints_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanpoints.wgsl -- --estimator largest; one cl_leanfloor_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanfloor.wgsl -- --estimator largest; done
   rm -f $W/tab/*.bin ;;
+robust) # what the driver's robust buffer access costs: lscli_norobust (wgpu-hal patched to enable neither robustBufferAccess nor robustBufferAccess2, naga's buffer checks left off as with robustness2) with LS_TRUSTED=nobounds (no naga index checks either: every access unchecked) against lscli, the default kernel for both estimators and the lean line points (variant leanpoints), 1080p with 16 directions, three rounds alternating
+  one rb_dump LS_DUMP_WGSL=$W/k_rb.wgsl -- --estimator largest; mkdir -p /tmp/vrb; python3 .device/variants.py $W/k_rb.wgsl /tmp/vrb leanpoints > /dev/null
+  for i in 1 2 3; do for e in integral largest; do one rb_base_${e}_$i X=1 -- --estimator $e; L=/tmp/b/lscli_norobust one rb_norobust_${e}_$i LS_TRUSTED=nobounds -- --estimator $e; done
+    one rb_lean_base_$i LS_WGSL_OVERRIDE=/tmp/vrb/leanpoints.wgsl -- --estimator largest; L=/tmp/b/lscli_norobust one rb_lean_norobust_$i LS_TRUSTED=nobounds LS_WGSL_OVERRIDE=/tmp/vrb/leanpoints.wgsl -- --estimator largest; done ;;
 warm) # what the warm-ups and the push cost at 1080p with 16 directions: nowarm (no warm-up: wrong output, times it) and nopush against the base kernel, both estimators, two rounds alternating
   for e in integral largest; do one wm_base_${e}_0 LS_DUMP_WGSL=$W/k_wm_$e.wgsl -- --estimator $e; mkdir -p /tmp/vwm_$e; python3 .device/variants.py $W/k_wm_$e.wgsl /tmp/vwm_$e nowarm nopush > /dev/null; done
   for i in 1 2; do for e in integral largest; do one wm_base_${e}_$i X=1 -- --estimator $e
