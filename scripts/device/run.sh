@@ -241,6 +241,13 @@ cudalean) # the card or the API: cuda_twin/lean.cu's line points for `largest` (
   for i in 1 2; do for n in l1f npl; do echo -n "cuda_${n}_$i " | tee -a $W/res.tsv; /tmp/x_$n $W/tab 7 blk 2>&1 | tee -a $W/res.tsv; done
     one cl_leanpoints_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanpoints.wgsl -- --estimator largest; one cl_leanfloor_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanfloor.wgsl -- --estimator largest; done
   rm -f $W/tab/*.bin ;;
+cudaleanint) # cudalean for `integral`: lean.cu's line points with its dominance stack (l0f) against their WGSL twin (variant leanintegral), the tables of an `integral` run, two rounds
+  export PATH=/usr/local/cuda/bin:$PATH; mkdir -p $W/tabi
+  LS_DUMP_TABLES=$W/tabi $L ao --scene 1920x1080 -q --json --out /tmp/o.npy > $W/tabi.json; cp $W/tabi/user_*.bin $W/tabi/depth.bin
+  (cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=0u -use_fast_math -o /tmp/x_l0f lean.cu > $W/b_l0f.txt 2>&1)
+  k=$W/k_cli.wgsl; one cli_dump LS_DUMP_WGSL=$k -- ; mkdir -p /tmp/vcli; python3 .device/variants.py $k /tmp/vcli leanintegral > /dev/null
+  for i in 1 2; do echo -n "cuda_l0f_$i " | tee -a $W/res.tsv; /tmp/x_l0f $W/tabi 7 blk 2>&1 | tee -a $W/res.tsv; one cli_leanintegral_$i LS_WGSL_OVERRIDE=/tmp/vcli/leanintegral.wgsl -- ; done
+  rm -f $W/tabi/*.bin ;;
 robust) # what the driver's robust buffer access costs: lscli_norobust (wgpu-hal patched to enable neither robustBufferAccess nor robustBufferAccess2, naga's buffer checks left off as with robustness2) with LS_TRUSTED=nobounds (no naga index checks either: every access unchecked) against lscli, the default kernel for both estimators, the lean line points (variant leanpoints), their loads and store alone (leanfloor) and the framework's floor (nopush, `largest`), 1080p with 16 directions, two rounds alternating
   one rb_dump LS_DUMP_WGSL=$W/k_rb.wgsl -- --estimator largest; mkdir -p /tmp/vrb; python3 .device/variants.py $W/k_rb.wgsl /tmp/vrb leanpoints leanfloor nopush > /dev/null
   for i in 1 2; do for e in integral largest; do one rb_base_${e}_$i X=1 -- --estimator $e; L=/tmp/b/lscli_norobust one rb_norobust_${e}_$i LS_TRUSTED=nobounds -- --estimator $e; done
