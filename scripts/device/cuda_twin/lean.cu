@@ -317,23 +317,20 @@ __global__ void __launch_bounds__(64, 1) sweep(Bufs b) {
 int main(int argc, char** argv) {
     const char* dir = argc > 1 ? argv[1] : "data";
     int runs = argc > 2 ? atoi(argv[2]) : 5;
-    auto params = slurp(dir, "params.bin"), parts = slurp(dir, "parts.bin"), rays = slurp(dir, "rays.bin");
-    auto depth0 = slurp(dir, "depth.bin");
-    SweepParams hp; memcpy(&hp, params.data(), sizeof hp);
-    u32 W = hp.dims[0], H = hp.dims[1], cells = W * H;
-    const float* d0 = (const float*)depth0.data();
-    auto planes = depth_planes(d0, W, H);
+    DumpedTables t = load_tables(dir);
+    const SweepParams& hp = t.hp;
+    u32 W = t.W, H = t.H, cells = t.cells;
     Bufs b;
-    b.params = upload<SweepParams>(params);
-    b.parts = upload<PartRecord>(parts);
-    b.rays = upload<RayRecord>(rays);
-    b.depth = upload<float>(planes);
+    b.params = t.d_params;
+    b.parts = t.d_parts;
+    b.rays = t.d_rays;
+    b.depth = t.d_depth;
     size_t out_bytes = 2 * (size_t)cells * 4;
     CK(cudaMalloc(&b.output, out_bytes));
     CK(cudaMalloc(&b.stack, (size_t)hp.thread_count * STACK_CAP * 8));
     CK(cudaMalloc(&b.slopes, (size_t)hp.thread_count * STACK_CAP * 4));
     CK(cudaMalloc(&b.aux, HYBRID ? (size_t)hp.thread_count * STACK_CAP * 16 : 16));
-    b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, parts, rays, MEMORY_CELLS, BLOCKS ? 64u : 1u);
+    b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, t.parts, t.rays, MEMORY_CELLS, BLOCKS ? 64u : 1u);
     cudaFuncAttributes attr; CK(cudaFuncGetAttributes(&attr, sweep));
     printf("{\"threads\": %u, \"regs\": %d, \"local_bytes\": %zu, ", hp.thread_count, attr.numRegs, attr.localSizeBytes);
     u32 blocks = (hp.thread_count + 63) / 64;
@@ -347,7 +344,7 @@ int main(int argc, char** argv) {
     });
     std::vector<float> out(2 * (size_t)cells), ao(cells);
     CK(cudaMemcpy(out.data(), b.output, out_bytes, cudaMemcpyDeviceToHost));
-    printf("], \"mean_ao\": %.10f}\n", finish_image(out, d0, W, H, hp.directions_swept, ao.data()));
+    printf("], \"mean_ao\": %.10f}\n", finish_image(out, t.depth(), W, H, hp.directions_swept, ao.data()));
     if (argc > 4) { FILE* f = fopen(argv[4], "wb"); fwrite(ao.data(), 4, cells, f); fclose(f); }
     return 0;
 }

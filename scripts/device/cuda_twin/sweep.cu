@@ -540,24 +540,21 @@ __global__ void finish(const float* acc, const float* depth, float* result, u32 
 int main(int argc, char** argv) {
     const char* dir = argc > 1 ? argv[1] : "data";
     int runs = argc > 2 ? atoi(argv[2]) : 5;
-    auto params = slurp(dir, "params.bin"), parts = slurp(dir, "parts.bin"), rays = slurp(dir, "rays.bin");
-    auto table = slurp(dir, "table.bin"), depth0 = slurp(dir, "depth.bin");
-    SweepParams hp; memcpy(&hp, params.data(), sizeof hp);
-    u32 W = hp.dims[0], H = hp.dims[1], cells = W * H;
-    const float* d0 = (const float*)depth0.data();
-    auto planes = depth_planes(d0, W, H);
+    DumpedTables t = load_tables(dir);
+    const SweepParams& hp = t.hp;
+    u32 cells = t.cells;
     Bufs b;
-    b.params = upload<SweepParams>(params);
-    b.parts = upload<PartRecord>(parts);
-    b.rays = upload<RayRecord>(rays);
-    b.cell_ray = upload<u32>(table);
-    b.depth = upload<float>(planes);
+    b.params = t.d_params;
+    b.parts = t.d_parts;
+    b.rays = t.d_rays;
+    b.cell_ray = upload<u32>(slurp(dir, "table.bin"));
+    b.depth = t.d_depth;
     size_t out_bytes = 2 * (size_t)cells * 4;
     CK(cudaMalloc(&b.output, out_bytes));
     CK(cudaMalloc(&b.stack_entries, (size_t)hp.thread_count * STACK_CAPACITY * 16));
     CK(cudaMalloc(&b.stack_slopes, (size_t)hp.thread_count * STACK_CAPACITY * 4));
     float* result; CK(cudaMalloc(&result, (size_t)cells * 4));
-    b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, parts, rays, MEMORY_CELLS, MEMORY_ALIGN_STEPS);
+    b.order = longest_first(argc > 3 ? argv[3] : nullptr, hp, t.parts, t.rays, MEMORY_CELLS, MEMORY_ALIGN_STEPS);
     cudaFuncAttributes attr; CK(cudaFuncGetAttributes(&attr, CHAINS > 1 ? sweep_chains : sweep));
     printf("{\"threads\": %u, \"regs\": %d, \"local_bytes\": %zu, ", hp.thread_count, attr.numRegs, attr.localSizeBytes);
     u32 blocks = (hp.thread_count + 63) / 64;
@@ -576,7 +573,7 @@ int main(int argc, char** argv) {
     });
     std::vector<float> out(2 * (size_t)cells);
     CK(cudaMemcpy(out.data(), b.output, out_bytes, cudaMemcpyDeviceToHost));
-    double mean = finish_image(out, d0, W, H, hp.directions_swept, nullptr);
+    double mean = finish_image(out, t.depth(), t.W, t.H, hp.directions_swept, nullptr);
     printf("], \"mean_ao\": %.10f}\n", mean);
     return 0;
 }

@@ -57,6 +57,32 @@ static std::vector<char> depth_planes(const float* d0, u32 W, u32 H) {
     return planes;
 }
 
+// What both mains read from an `LS_DUMP_TABLES` folder: the raw tables (the workgroup order is
+// ranked from `parts` and `rays`), the parameters, the depth as dumped (row-major, `depth0`) and
+// the device copies of the parameters, parts, rays and depth planes.
+struct DumpedTables {
+    std::vector<char> params, parts, rays, depth0;
+    SweepParams hp;
+    u32 W, H, cells;
+    const SweepParams* d_params;
+    const PartRecord* d_parts;
+    const RayRecord* d_rays;
+    const float* d_depth;
+    const float* depth() const { return (const float*)depth0.data(); }
+};
+static DumpedTables load_tables(const char* dir) {
+    DumpedTables t;
+    t.params = slurp(dir, "params.bin"); t.parts = slurp(dir, "parts.bin"); t.rays = slurp(dir, "rays.bin");
+    t.depth0 = slurp(dir, "depth.bin");
+    memcpy(&t.hp, t.params.data(), sizeof t.hp);
+    t.W = t.hp.dims[0]; t.H = t.hp.dims[1]; t.cells = t.W * t.H;
+    t.d_params = upload<SweepParams>(t.params);
+    t.d_parts = upload<PartRecord>(t.parts);
+    t.d_rays = upload<RayRecord>(t.rays);
+    t.d_depth = upload<float>(depth_planes(t.depth(), t.W, t.H));
+    return t;
+}
+
 // The dispatch's workgroups of 64 longest walk first (src/workgroup_order.rs), ranked by each
 // workgroup's own longest walk (`lpt`) or its block's (`blk`, as built); warm-ups of `memory`
 // cells start at a multiple of `align` steps. Uploaded; null for `mode` neither.
