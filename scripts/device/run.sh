@@ -248,6 +248,14 @@ cudaleanint) # cudalean for `integral`: lean.cu's line points with its dominance
   k=$W/k_cli.wgsl; one cli_dump LS_DUMP_WGSL=$k -- ; mkdir -p /tmp/vcli; python3 .device/variants.py $k /tmp/vcli leanintegral > /dev/null
   for i in 1 2; do echo -n "cuda_l0f_$i " | tee -a $W/res.tsv; /tmp/x_l0f $W/tabi 7 blk 2>&1 | tee -a $W/res.tsv; one cli_leanintegral_$i LS_WGSL_OVERRIDE=/tmp/vcli/leanintegral.wgsl -- ; done
   rm -f $W/tabi/*.bin ;;
+cudatwin) # the product's algorithm in CUDA on this card: cuda_twin/sweep.cu (fast math; its timing adds a finish like the crate's) over the tables of the same call against the WGSL kernel's sweep and finish, both estimators, two rounds alternating
+  export PATH=/usr/local/cuda/bin:$PATH
+  for e in largest integral; do n=$([ $e = largest ] && echo 1 || echo 0); mkdir -p $W/tt_$e
+    LS_DUMP_TABLES=$W/tt_$e $L ao --scene 1920x1080 -q --json --out /tmp/o.npy --estimator $e > $W/tt_$e.json; cp $W/tt_$e/user_*.bin $W/tt_$e/depth.bin
+    (cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=${n}u -use_fast_math -o /tmp/x_tw$n sweep.cu > $W/b_tw$n.txt 2>&1); done
+  for i in 1 2; do for e in largest integral; do n=$([ $e = largest ] && echo 1 || echo 0)
+    echo -n "cuda_tw_${e}_$i " | tee -a $W/res.tsv; /tmp/x_tw$n $W/tt_$e 7 blk 2>&1 | tee -a $W/res.tsv; one tw_wgsl_${e}_$i X=1 -- --estimator $e; done; done
+  rm -f $W/tt_*/*.bin ;;
 robust) # what the driver's robust buffer access costs: lscli_norobust (wgpu-hal patched to enable neither robustBufferAccess nor robustBufferAccess2, naga's buffer checks left off as with robustness2) with LS_TRUSTED=nobounds (no naga index checks either: every access unchecked) against lscli, the default kernel for both estimators, the lean line points (variant leanpoints), their loads and store alone (leanfloor) and the framework's floor (nopush, `largest`), 1080p with 16 directions, two rounds alternating
   one rb_dump LS_DUMP_WGSL=$W/k_rb.wgsl -- --estimator largest; mkdir -p /tmp/vrb; python3 .device/variants.py $W/k_rb.wgsl /tmp/vrb leanpoints leanfloor nopush > /dev/null
   for i in 1 2; do for e in integral largest; do one rb_base_${e}_$i X=1 -- --estimator $e; L=/tmp/b/lscli_norobust one rb_norobust_${e}_$i LS_TRUSTED=nobounds -- --estimator $e; done
