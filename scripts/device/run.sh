@@ -256,6 +256,11 @@ cudatwin) # the product's algorithm in CUDA on this card: cuda_twin/sweep.cu (fa
   for i in 1 2; do for e in largest integral; do n=$([ $e = largest ] && echo 1 || echo 0)
     echo -n "cuda_tw_${e}_$i " | tee -a $W/res.tsv; /tmp/x_tw$n $W/tt_$e 7 blk 2>&1 | tee -a $W/res.tsv; one tw_wgsl_${e}_$i X=1 -- --estimator $e; done; done
   rm -f $W/tt_*/*.bin ;;
+pairs) # the lean sweeps with two stack slots to a vec4<u32> (variants leanintegral_pairs, leanpoints_pairs: 8 bytes a slot, as lean.cu's float2) against 16 (leanintegral, leanpoints), 1080p with 16 directions, two rounds alternating
+  for e in integral largest; do one pr_dump_$e LS_DUMP_WGSL=$W/k_pr_$e.wgsl -- --estimator $e; mkdir -p /tmp/vpr_$e; done
+  python3 .device/variants.py $W/k_pr_integral.wgsl /tmp/vpr_integral leanintegral leanintegral_pairs > /dev/null; python3 .device/variants.py $W/k_pr_largest.wgsl /tmp/vpr_largest leanpoints leanpoints_pairs > /dev/null
+  for i in 1 2; do for v in leanintegral leanintegral_pairs; do one pr_${v}_$i LS_WGSL_OVERRIDE=/tmp/vpr_integral/$v.wgsl -- ; done
+    for v in leanpoints leanpoints_pairs; do one pr_${v}_$i LS_WGSL_OVERRIDE=/tmp/vpr_largest/$v.wgsl -- --estimator largest; done; done ;;
 robust) # what the driver's robust buffer access costs: lscli_norobust (wgpu-hal patched to enable neither robustBufferAccess nor robustBufferAccess2, naga's buffer checks left off as with robustness2) with LS_TRUSTED=nobounds (no naga index checks either: every access unchecked) against lscli, the default kernel for both estimators, the lean line points (variant leanpoints), their loads and store alone (leanfloor) and the framework's floor (nopush, `largest`), 1080p with 16 directions, two rounds alternating
   one rb_dump LS_DUMP_WGSL=$W/k_rb.wgsl -- --estimator largest; mkdir -p /tmp/vrb; python3 .device/variants.py $W/k_rb.wgsl /tmp/vrb leanpoints leanfloor nopush > /dev/null
   for i in 1 2; do for e in integral largest; do one rb_base_${e}_$i X=1 -- --estimator $e; L=/tmp/b/lscli_norobust one rb_norobust_${e}_$i LS_TRUSTED=nobounds -- --estimator $e; done

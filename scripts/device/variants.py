@@ -995,6 +995,34 @@ def lean(src, floor, suffix=""):
             "RECEIVE", f"atomicAdd(&output[cur.cell], lean_receive{suffix}(&s, f32(j), cur.own, sl));\n            lean_push{suffix}(&s, f32(j), cur.height, sl);")
     out = src[:i] + body + src[j:]
     return out.replace("@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", LEAN_FNS + "@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", 1)
+# `leanintegral` / `leanpoints` with two stack slots to a `vec4<u32>` (8 bytes a slot, as
+# lean.cu's float2, against 16): whether the slot's width is part of the lean WGSL's gap to CUDA.
+LEAN_SLOT = """fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
+    return bitcast<vec2<f32>>(stack_entries[k * params.thread_count + (*s).thread].xy);
+}
+fn lean_set(s: ptr<function, LeanStack>, k: u32, e: vec2<f32>) {
+    stack_entries[k * params.thread_count + (*s).thread] = vec4<u32>(bitcast<vec2<u32>>(e), 0u, 0u);
+}"""
+LEAN_SLOT_PAIRS = """fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
+    let v = stack_entries[(k >> 1u) * params.thread_count + (*s).thread];
+    return bitcast<vec2<f32>>(select(v.xy, v.zw, (k & 1u) == 1u));
+}
+fn lean_set(s: ptr<function, LeanStack>, k: u32, e: vec2<f32>) {
+    let i = (k >> 1u) * params.thread_count + (*s).thread;
+    let b = bitcast<vec2<u32>>(e);
+    if ((k & 1u) == 0u) {
+        stack_entries[i].x = b.x;
+        stack_entries[i].y = b.y;
+    } else {
+        stack_entries[i].z = b.x;
+        stack_entries[i].w = b.y;
+    }
+}"""
+def lean_pairs(src, suffix):
+    out = lean(src, False, suffix)
+    if out.count(LEAN_SLOT) != 1:
+        raise ValueError("lean_slot / lean_set not found")
+    return out.replace(LEAN_SLOT, LEAN_SLOT_PAIRS)
 functions = {
     "private_stack": private_stack,
     "vecwalk2_private": lambda src: private_stack(rep(src, vecwalk2)),
@@ -1012,6 +1040,8 @@ functions = {
     "leanpoints": lambda src: lean(src, False),
     "leanfloor": lambda src: lean(src, True),
     "leanintegral": lambda src: lean(src, False, "_integral"),
+    "leanpoints_pairs": lambda src: lean_pairs(src, ""),
+    "leanintegral_pairs": lambda src: lean_pairs(src, "_integral"),
 }
 names = sys.argv[3:] or list(variants) + list(functions)
 for name in names:
