@@ -725,6 +725,13 @@ variants = {
 # that neighbour is more than 3 units off); Timonen's hull on those heights, walked to the
 # tangent; warm-ups from the reach, unaligned. `leanintegral`: the same line points for `integral`,
 # with lean.cu's dominance stack and slope bounds. `leanfloor`: the loads and the store only.
+# The lean sweeps' stack slot: one to a `vec4<u32>` (16 bytes); `LEAN_SLOT_PAIRS` packs two.
+LEAN_SLOT = """fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
+    return bitcast<vec2<f32>>(stack_entries[k * params.thread_count + (*s).thread].xy);
+}
+fn lean_set(s: ptr<function, LeanStack>, k: u32, e: vec2<f32>) {
+    stack_entries[k * params.thread_count + (*s).thread] = vec4<u32>(bitcast<vec2<u32>>(e), 0u, 0u);
+}"""
 LEAN_FNS = """
 struct LeanRay {
     major0: i32,
@@ -781,12 +788,7 @@ struct LeanStack {
     hh: f32,
     hs: f32,
 }
-fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
-    return bitcast<vec2<f32>>(stack_entries[k * params.thread_count + (*s).thread].xy);
-}
-fn lean_set(s: ptr<function, LeanStack>, k: u32, e: vec2<f32>) {
-    stack_entries[k * params.thread_count + (*s).thread] = vec4<u32>(bitcast<vec2<u32>>(e), 0u, 0u);
-}
+""" + LEAN_SLOT + """
 fn lean_receive(s: ptr<function, LeanStack>, x: f32, hp: f32, sl: f32) -> f32 {
     if ((*s).top == (*s).bottom) {
         return 0.0;
@@ -997,12 +999,6 @@ def lean(src, floor, suffix=""):
     return out.replace("@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", LEAN_FNS + "@compute @workgroup_size(WORKGROUP_SIZE)\nfn sweep(", 1)
 # `leanintegral` / `leanpoints` with two stack slots to a `vec4<u32>` (8 bytes a slot, as
 # lean.cu's float2, against 16): whether the slot's width is part of the lean WGSL's gap to CUDA.
-LEAN_SLOT = """fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
-    return bitcast<vec2<f32>>(stack_entries[k * params.thread_count + (*s).thread].xy);
-}
-fn lean_set(s: ptr<function, LeanStack>, k: u32, e: vec2<f32>) {
-    stack_entries[k * params.thread_count + (*s).thread] = vec4<u32>(bitcast<vec2<u32>>(e), 0u, 0u);
-}"""
 LEAN_SLOT_PAIRS = """fn lean_slot(s: ptr<function, LeanStack>, k: u32) -> vec2<f32> {
     let v = stack_entries[(k >> 1u) * params.thread_count + (*s).thread];
     return bitcast<vec2<f32>>(select(v.xy, v.zw, (k & 1u) == 1u));
