@@ -24,6 +24,17 @@ one() { # name env... -- args...
   if env "${envs[@]}" $L ao $S "$@" > $W/r/$name.json 2> $W/r/$name.err; then summ $name $W/r/$name.json | tee -a $W/res.tsv
   else echo "$name FAILED $(tail -c 300 $W/r/$name.err)" | tee -a $W/res.tsv; fi
 }
+tables() { # DIR args...: the tables of a 1080p run with these args dumped into DIR as cuda_twin reads them (the depth as depth.bin)
+  local dir=$1; shift; mkdir -p $dir
+  LS_DUMP_TABLES=$dir $L ao --scene 1920x1080 -q --json --out /tmp/o.npy "$@" > $dir.json; cp $dir/user_*.bin $dir/depth.bin
+}
+cuda() { # NAME SOURCE FLAGS...: cuda_twin/SOURCE built with the device's nvcc (fast math) as /tmp/x_NAME, its log in $W/b_NAME.txt
+  local name=$1 src=$2; shift 2
+  (cd scripts/device/cuda_twin && PATH=/usr/local/cuda/bin:$PATH nvcc -O3 -arch=sm_90 -use_fast_math "$@" -o /tmp/x_$name $src > $W/b_$name.txt 2>&1)
+}
+cuda_run() { # LABEL NAME DIR: /tmp/x_NAME over the tables in DIR, seven runs, longest first by block, its JSON line into res.tsv
+  echo -n "$1 " | tee -a $W/res.tsv; /tmp/x_$2 $3 7 blk 2>&1 | tee -a $W/res.tsv
+}
 for phase in "$@"; do case $phase in
 quick)
   one base1 LS_DUMP_WGSL=$W/k1080.wgsl -- ; one base2 X=1 -- ; one base3 X=1 --
@@ -234,27 +245,21 @@ slope) # the ends hull's chords limited by their rise (variants chordslope2, 8, 
     S="--scene $sz -q --json --out /tmp/o.npy" one cs_ends_${sz}_${d}_$i X=1 -- --estimator largest --directions $d --ends-hull
     for v in chordslope2 chordslope8 chordslope32; do S="--scene $sz -q --json --out /tmp/o.npy" one cs_${v}_${sz}_${d}_$i LS_WGSL_OVERRIDE=/tmp/vcs_${sz}_$d/$v.wgsl -- --estimator largest --directions $d --ends-hull; done; done; done ;;
 cudalean) # the card or the API: cuda_twin/lean.cu's line points for `largest` (l1f) and their loads and store alone (npl), fast math, built here with the device's nvcc, against their WGSL twins (variants leanpoints, leanfloor) in the same call, 1080p with 16 directions, two rounds
-  export PATH=/usr/local/cuda/bin:$PATH; mkdir -p $W/tab
-  LS_DUMP_TABLES=$W/tab $L ao --scene 1920x1080 -q --json --out /tmp/o.npy --estimator largest > $W/tab.json; cp $W/tab/user_*.bin $W/tab/depth.bin
-  (cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=1u -use_fast_math -o /tmp/x_l1f lean.cu > $W/b_l1f.txt 2>&1 & cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=1u -DNOPUSH -use_fast_math -o /tmp/x_npl lean.cu > $W/b_npl.txt 2>&1 & wait)
+  tables $W/tab --estimator largest
+  cuda l1f lean.cu -DESTIMATOR=1u & cuda npl lean.cu -DESTIMATOR=1u -DNOPUSH & wait
   k=$W/k_cl.wgsl; one cl_dump LS_DUMP_WGSL=$k -- --estimator largest; mkdir -p /tmp/vcl; python3 .device/variants.py $k /tmp/vcl leanpoints leanfloor > /dev/null
-  for i in 1 2; do for n in l1f npl; do echo -n "cuda_${n}_$i " | tee -a $W/res.tsv; /tmp/x_$n $W/tab 7 blk 2>&1 | tee -a $W/res.tsv; done
+  for i in 1 2; do for n in l1f npl; do cuda_run cuda_${n}_$i $n $W/tab; done
     one cl_leanpoints_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanpoints.wgsl -- --estimator largest; one cl_leanfloor_$i LS_WGSL_OVERRIDE=/tmp/vcl/leanfloor.wgsl -- --estimator largest; done
   rm -f $W/tab/*.bin ;;
 cudaleanint) # cudalean for `integral`: lean.cu's line points with its dominance stack (l0f) against their WGSL twin (variant leanintegral), the tables of an `integral` run, two rounds
-  export PATH=/usr/local/cuda/bin:$PATH; mkdir -p $W/tabi
-  LS_DUMP_TABLES=$W/tabi $L ao --scene 1920x1080 -q --json --out /tmp/o.npy > $W/tabi.json; cp $W/tabi/user_*.bin $W/tabi/depth.bin
-  (cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=0u -use_fast_math -o /tmp/x_l0f lean.cu > $W/b_l0f.txt 2>&1)
+  tables $W/tabi; cuda l0f lean.cu -DESTIMATOR=0u
   k=$W/k_cli.wgsl; one cli_dump LS_DUMP_WGSL=$k -- ; mkdir -p /tmp/vcli; python3 .device/variants.py $k /tmp/vcli leanintegral > /dev/null
-  for i in 1 2; do echo -n "cuda_l0f_$i " | tee -a $W/res.tsv; /tmp/x_l0f $W/tabi 7 blk 2>&1 | tee -a $W/res.tsv; one cli_leanintegral_$i LS_WGSL_OVERRIDE=/tmp/vcli/leanintegral.wgsl -- ; done
+  for i in 1 2; do cuda_run cuda_l0f_$i l0f $W/tabi; one cli_leanintegral_$i LS_WGSL_OVERRIDE=/tmp/vcli/leanintegral.wgsl -- ; done
   rm -f $W/tabi/*.bin ;;
 cudatwin) # the product's algorithm in CUDA on this card: cuda_twin/sweep.cu (fast math; its timing adds a finish like the crate's) over the tables of the same call against the WGSL kernel's sweep and finish, both estimators, two rounds alternating
-  export PATH=/usr/local/cuda/bin:$PATH
-  for e in largest integral; do n=$([ $e = largest ] && echo 1 || echo 0); mkdir -p $W/tt_$e
-    LS_DUMP_TABLES=$W/tt_$e $L ao --scene 1920x1080 -q --json --out /tmp/o.npy --estimator $e > $W/tt_$e.json; cp $W/tt_$e/user_*.bin $W/tt_$e/depth.bin
-    (cd scripts/device/cuda_twin && nvcc -O3 -arch=sm_90 -DESTIMATOR=${n}u -use_fast_math -o /tmp/x_tw$n sweep.cu > $W/b_tw$n.txt 2>&1); done
+  for e in largest integral; do n=$([ $e = largest ] && echo 1 || echo 0); tables $W/tt_$e --estimator $e; cuda tw$n sweep.cu -DESTIMATOR=${n}u; done
   for i in 1 2; do for e in largest integral; do n=$([ $e = largest ] && echo 1 || echo 0)
-    echo -n "cuda_tw_${e}_$i " | tee -a $W/res.tsv; /tmp/x_tw$n $W/tt_$e 7 blk 2>&1 | tee -a $W/res.tsv; one tw_wgsl_${e}_$i X=1 -- --estimator $e; done; done
+    cuda_run cuda_tw_${e}_$i tw$n $W/tt_$e; one tw_wgsl_${e}_$i X=1 -- --estimator $e; done; done
   rm -f $W/tt_*/*.bin ;;
 pairs) # the lean sweeps with two stack slots to a vec4<u32> (variants leanintegral_pairs, leanpoints_pairs: 8 bytes a slot, as lean.cu's float2) against 16 (leanintegral, leanpoints), 1080p with 16 directions, two rounds alternating
   for e in integral largest; do one pr_dump_$e LS_DUMP_WGSL=$W/k_pr_$e.wgsl -- --estimator $e; mkdir -p /tmp/vpr_$e; done
