@@ -203,3 +203,22 @@ fn visit_stops(v: WalkVisit, sin_t: f32, sin_star: ptr<function, f32>, occlusion
     return v.bound <= *occlusion;
 }
 
+
+// Drops the far end beyond every receiver's reach (the nearest receiver's, in pinhole mode) for
+// good: each entry once, so O(1) per sample over the ray. `far_step` is the ray step of the
+// bottom entry, so that a step that drops nothing reads no entry, and the loop is entered only
+// where that entry is out of reach, so that a common step runs none (naga bounds every loop
+// with a counter).
+fn drop_far_end(state: ptr<function, CondenserState>, sample: Sample) {
+    if ((*state).bottom != (*state).top
+        && f32(sample.step - (*state).far_step) * sample.step_length > MAX_REACH_CELLS) {
+        loop {
+            if ((*state).bottom == (*state).top) { break; }
+            if (f32(sample.step - (*state).far_step) * sample.step_length <= MAX_REACH_CELLS) { break; }
+            (*state).bottom += 1u;
+            if ((*state).bottom < (*state).top) {
+                (*state).far_step = entry_step(stack_entry(state, (*state).bottom).entry.w);
+            }
+        }
+    }
+}

@@ -257,23 +257,30 @@ fn vector_helpers_are_generated_on_request() {
 }
 
 /// Hand-written shaders that are whole modules, validated by naga as they are; the others
-/// are pieces that the kernel generator or an app's kernel builder (`ao_*`, `inpaint_*`,
-/// `inside_lines.wgsl`, `inside_triangle.wgsl`) assembles, validated with every kernel built.
+/// are pieces that the kernel generator (with its stores' `atomic_add_f32_cas.wgsl`) or an
+/// app's kernel builder (`ao_*`, `inpaint_*`, `inside_*`, the demo's `running_max_field.wgsl`)
+/// assembles, validated with every kernel built.
 const WHOLE_SHADERS: [&str; 4] =
     ["ao_brute.wgsl", "buffer_to_texture.wgsl", "depth_to_buffer.wgsl", "scene_depth.wgsl"];
-const ASSEMBLED_PIECES: [&str; 13] = [
-    "ao_ends_hull_push.wgsl",
+const ASSEMBLED_PIECES: [&str; 19] = [
+    "ao_directional.wgsl",
+    "ao_ends_hull.wgsl",
+    "ao_no_tangents.wgsl",
     "ao_occluder.wgsl",
-    "ao_offset_push.wgsl",
+    "ao_offset_stack.wgsl",
     "ao_stack_helpers.wgsl",
+    "ao_tangents.wgsl",
+    "atomic_add_f32_cas.wgsl",
     "direct.wgsl",
     "direct_finish.wgsl",
     "inpaint_accumulator.wgsl",
     "inpaint_condenser.wgsl",
     "inside_bvh.wgsl",
+    "inside_condenser.wgsl",
     "inside_lines.wgsl",
     "inside_triangle.wgsl",
     "prelude.wgsl",
+    "running_max_field.wgsl",
     "two_pass.wgsl",
 ];
 

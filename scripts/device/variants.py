@@ -8,7 +8,16 @@ out_dir = sys.argv[2]
 # The push's call in the digest and the warm-up: before a11dbd0 it passed the entry below the
 # head, since then the state keeps it.
 SECOND_ARG = ", second" if "stack_push(state, sample, fetched, second);" in src else ""
-PUSH_DIGEST = f"(*state).occlusion = occlusion;\nstack_push(state, sample, fetched{SECOND_ARG});"
+# The walk's result as the digest stores it: since the walk moved into shaders/ as
+# `stack_walk`, a call; before, the digest's own local.
+WALK_FN = "fn stack_walk(state: ptr<function, CondenserState>, sample: Sample, z: f32) -> f32 {\n"
+WALKED = "stack_walk(state, sample, z)" if WALK_FN in src else "occlusion"
+# A variant that stores something else still runs the walk (for its visit count).
+WALK_KEPT = f"_ = {WALKED};\n" if WALK_FN in src else ""
+# The far-end drop's entry test: since it moved into shaders/, in `drop_far_end`.
+DROP_IF = ("    if ((*state).bottom != (*state).top\n        && f32(sample.step - (*state).far_step)"
+           if "fn drop_far_end(" in src else "if ((*state).bottom != (*state).top\n    && f32(sample.step - (*state).far_step)")
+PUSH_DIGEST = f"(*state).occlusion = {WALKED};\nstack_push(state, sample, fetched{SECOND_ARG});"
 WARM = ("if (!depth_valid(fetched.x)) { return; }\nstack_push(state, sample, fetched"
         + (", stack_second(state));" if SECOND_ARG else ");"))
 VISIT_STOPS = "fn visit_stops(v: WalkVisit, sin_t: f32, sin_star: ptr<function, f32>, occlusion: ptr<function, f32>) -> bool {\n"
@@ -27,7 +36,7 @@ def rep(s, pairs):
     return s
 
 
-nopush = [(PUSH_DIGEST, "(*state).occlusion = occlusion;"), (WARM, "if (!depth_valid(fetched.x)) { return; }")]
+nopush = [(PUSH_DIGEST, f"(*state).occlusion = {WALKED};"), (WARM, "if (!depth_valid(fetched.x)) { return; }")]
 nostore = [(STORE_NATIVE, "if (data == 123.25) { atomicAdd(&output[lane_index(sample)], data); }")]
 nofetch = [(FETCH, "let v = -f32(sample.cell & 1023u) * 0.01 - 100.0;\nreturn vec3<f32>(v, v - 0.01, v + 0.01);")]
 # The digest only passes its fetched depth on: the framework's walk, fetch and store alone.
@@ -41,11 +50,11 @@ noslope = [(SLOPE, "elevation_sin(bitcast<f32>(e.z), step_world_sq)")]
 # Every visit of the walk, the head's and the second's included, goes through `visit_stops`.
 count = [(VISIT_STOPS, "var<private> visits: u32;\n" + VISIT_STOPS + "    visits += 1u;\n"),
          ("var occlusion = 0.0;\n", "var occlusion = 0.0;\nvisits = 0u;\n"),
-         (PUSH_DIGEST, f"(*state).occlusion = f32(visits) * 0.001;\nstack_push(state, sample, fetched{SECOND_ARG});")]
+         (PUSH_DIGEST, f"{WALK_KEPT}(*state).occlusion = f32(visits) * 0.001;\nstack_push(state, sample, fetched{SECOND_ARG});")]
 
 # `count` for direction d only (the others emit 0): the visits of each pixel's sample of that
 # direction, for scripts/device/warp_divergence.py.
-count_direction = lambda d: count[:2] + [(PUSH_DIGEST, "(*state).occlusion = select(0.0, f32(visits) * 0.001, "
+count_direction = lambda d: count[:2] + [(PUSH_DIGEST, f"{WALK_KEPT}(*state).occlusion = select(0.0, f32(visits) * 0.001, "
                                           f"sample.direction == {d}u);\nstack_push(state, sample, fetched{SECOND_ARG});")]
 
 # Only direction d's threads sweep (every other thread returns at once): with about 1/16 of
@@ -164,8 +173,7 @@ push_cuts = {
     "nochord": [("    if (HULL && !head_pops && live >= 2u) {", "    if (false) {"),
                 ("        if (HULL && !popping && live >= 3u) {", "        if (false) {"),
                 ("            if (HULL && !pops && top - 1u > bottom) {", "            if (false) {")],
-    "nodrop": [("if ((*state).bottom != (*state).top\n    && f32(sample.step - (*state).far_step)",
-                "if (false\n    && f32(sample.step - (*state).far_step)")],
+    "nodrop": [(DROP_IF, DROP_IF.replace("(*state).bottom != (*state).top", "false"))],
 }
 # The SnapToGrid step in vector operations (2-D kernels), no loop or array indexed by axis.
 WALK_SNAP = """    var pos: array<f32, DIM>;
@@ -568,6 +576,10 @@ def linehull(src):
     a = src.index("fn stack_push(state: ptr<function, CondenserState>")
     b = src.index("\n}\n", a) + 3
     src = src[:a] + LINEHULL_PUSH + src[b:]
+    if WALK_FN in src:
+        a = src.index(WALK_FN)
+        b = src.index("\n}\n", a) + 3
+        return src[:a] + WALK_FN + LINEHULL_WALK + "return (*state).occlusion;\n}\n" + src[b:]
     a = src.index("let hp = -z;\\nlet rho = line_offset_of(sample);".replace("\\n", "\n"))
     b = src.index("(*state).occlusion = occlusion;\n", a) + len("(*state).occlusion = occlusion;\n")
     return src[:a] + LINEHULL_WALK + src[b:]

@@ -2,6 +2,9 @@
 
 use crate::traits::{DirectOutput, DirectStore, WordSum};
 
+/// The compare-exchange f32 add of devices without f32 atomics.
+const ATOMIC_ADD_F32_CAS: &str = include_str!("../../../shaders/atomic_add_f32_cas.wgsl");
+
 /// Adds a `u32` sweep datum to `output[sample.cell]` with `atomicAdd`. Combined with packed
 /// data (e.g. `(1u << 16u) | vote`) this is the 16/16-bit vote counter of thesis alg. 16.
 #[derive(Debug, Clone, Copy, Default)]
@@ -48,19 +51,6 @@ impl DirectStore for AtomicAddF32 {
         Some(WordSum::F32)
     }
     fn helpers(&self) -> String {
-        if self.native {
-            String::new()
-        } else {
-            r#"fn atomic_add_f32_cas(index: u32, value: f32) {
-    var old = atomicLoad(&output[index]);
-    loop {
-        let swapped = atomicCompareExchangeWeak(&output[index], old, bitcast<u32>(bitcast<f32>(old) + value));
-        if (swapped.exchanged) { break; }
-        old = swapped.old_value;
-    }
-}
-"#
-            .into()
-        }
+        if self.native { String::new() } else { ATOMIC_ADD_F32_CAS.into() }
     }
 }

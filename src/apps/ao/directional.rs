@@ -21,6 +21,9 @@ use linesweep_wgsl::{Accumulator, Binding, Parameter, ParameterValue, WgslType, 
 use super::AoError;
 use super::estimator::depth_valid;
 
+// The sky's `sky_add`.
+const SKY_WGSL: &str = include_str!("../../../shaders/ao_directional.wgsl");
+
 /// A hemisphere environment map of RGB values (see the module docs for its layout).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvMap {
@@ -119,14 +122,10 @@ impl Accumulator for SkyAccumulator<'_> {
         Some(WordSum::F32)
     }
     fn add(&self) -> String {
-        r#"let turns = fract(azimuth[direction] / 6.283185307179586);
-let x = min(u32(turns * f32(ENV_WIDTH)), ENV_WIDTH - 1u);
-let elevation = asin(clamp(data, 0.0, 1.0));
-let y = min(u32((1.0 - elevation / 1.5707963267948966) * f32(ENV_HEIGHT)), ENV_HEIGHT - 1u);
-let t = 3u * (y * ENV_WIDTH + x);
-let open = 1.0 - clamp(data, 0.0, 1.0);
-*state += vec4<f32>(env[t], env[t + 1u], env[t + 2u], 0.0) * open;"#
-            .into()
+        "sky_add(state, data, direction);".into()
+    }
+    fn helpers(&self) -> String {
+        SKY_WGSL.into()
     }
     fn finish(&self) -> String {
         "if (!depth_valid(depth_at(cell))) { return vec4<f32>(bitcast<f32>(0x7fc00000u)); }\n\

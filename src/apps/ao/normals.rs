@@ -325,56 +325,12 @@ fn largest_pixel(depth: &DepthMap, camera: Camera, invalid_below: f32) -> f32 {
 
 /// The condenser's WGSL hooks `tangent_sin(sample)` and `tangent_drop(state)`, read from the
 /// bindings `normal` (chunked, `vec2<f32>` per pixel) and `normal_azimuth` (`vec4<f32>` per
-/// direction) when `enabled`, with `receiver_drop(sample)` and `receiver_served(state,
-/// sample)` for the scan and the two sweeps; else both hooks give 0 (no normal map).
+/// direction) when `enabled` (`shaders/ao_tangents.wgsl`, with the scan's `scan_receiver`, the
+/// second sweep's `second_sweep_range` and `keep_served`, the two sweeps' split); else both
+/// hooks give 0 (no normal map, `shaders/ao_no_tangents.wgsl`).
 pub fn tangent_wgsl(enabled: bool) -> &'static str {
-    if enabled {
-        r#"// Sine of the receiver's tangent elevation along its azimuth (src/apps/ao/normals.rs).
-fn tangent_sin(sample: Sample) -> f32 {
-    let n = normal_at(sample.cell);
-    let u = normal_azimuth[sample.direction].xy;
-    let nz = sqrt(max(1.0 - n.x * n.x - n.y * n.y, 0.0));
-    let a = -(n.x * u.x + n.y * u.y);
-    return a / max(sqrt(a * a + nz * nz), 1e-30);
+    if enabled { TANGENTS_WGSL } else { NO_TANGENTS_WGSL }
 }
 
-// Bound of the margins (normals.rs MAX_DROP), so that `drop * steps * step_length` stays finite.
-const MAX_DROP: f32 = 1e30;
-
-// The stack margin the receiver of `sample` needs (Tangents::drop_at): world height per pixel
-// of distance, |s| P for a downhill tangent slope s < 0, else 0.
-fn receiver_drop(sample: Sample) -> f32 {
-    let n = normal_at(sample.cell);
-    let a4 = normal_azimuth[sample.direction];
-    let nz = sqrt(max(1.0 - n.x * n.x - n.y * n.y, 0.0));
-    let a = -(n.x * a4.x + n.y * a4.y);
-    let s = clamp(a / max(nz, 1.0 / MAX_DROP), -MAX_DROP, MAX_DROP);
-    return select(0.0, min(-s * a4.z, MAX_DROP), s < 0.0);
-}
-
-// Whether the current sweep serves the receiver of `sample`: the first (sweep 0) those whose
-// margin is 0, the second (sweep 1) those with a downhill tangent.
-fn receiver_served(state: ptr<function, CondenserState>, sample: Sample) -> bool {
-    let downhill = sample.cell != NO_CELL && receiver_drop(sample) > 0.0;
-    return downhill == ((*state).sweep == 1u);
-}
-
-// World height per pixel of distance by which an older occluder must be lower than a newer
-// one to be popped: 0 in the first sweep, whose receivers need none; in the second the
-// largest margin of its receivers (the scan's).
-fn tangent_drop(state: ptr<function, CondenserState>) -> f32 {
-    return select(0.0, (*state).drop, (*state).sweep == 1u);
-}
-"#
-    } else {
-        r#"// No normal map: every tangent elevation is 0.
-fn tangent_sin(sample: Sample) -> f32 {
-    return 0.0;
-}
-
-fn tangent_drop(state: ptr<function, CondenserState>) -> f32 {
-    return 0.0;
-}
-"#
-    }
-}
+const TANGENTS_WGSL: &str = include_str!("../../../shaders/ao_tangents.wgsl");
+const NO_TANGENTS_WGSL: &str = include_str!("../../../shaders/ao_no_tangents.wgsl");

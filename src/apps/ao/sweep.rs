@@ -386,66 +386,33 @@ impl DirectStore for ObscuranceStore {
 
 const HELPERS: &str = include_str!("../../../shaders/ao_stack_helpers.wgsl");
 
-// The push of the stacks that hold at every receiver offset (`StackKind::Dominance` and
+// The push and walk of the stacks that hold at every receiver offset (`StackKind::Dominance` and
 // `StackKind::OffsetHull`).
-const OFFSET_PUSH: &str = include_str!("../../../shaders/ao_offset_push.wgsl");
-
-// A pixel that is no geometry has a zero normal, whose margin is 0.
-// The scan with a normal map: the largest margin of the receivers, and the steps of the first
-// and last receiver that needs one (the second sweep's).
-const SCAN: &str = r#"if (sample.cell == NO_CELL) { return; }
-let drop = receiver_drop(sample);
-(*state).drop = max((*state).drop, drop);
-if (drop > 0.0) {
-    (*state).again_first = min((*state).again_first, sample.step);
-    (*state).again_end = sample.step + 1u;
-}"#;
+const OFFSET_STACK: &str = include_str!("../../../shaders/ao_offset_stack.wgsl");
 
 // The state before its scan with a normal map: no receiver of the second sweep yet.
 const INIT_AGAIN: &str = "(*state).again_first = 0xffffffffu;";
 
-// With a normal map, the second sweep serves the receivers with a downhill tangent, from an
-// emptied stack popped by their margin; the first sweep served the others.
-const SECOND_RANGE: &str = r#"(*state).sweep = 1u;
-(*state).top = 0u;
-(*state).bottom = 0u;
-return vec2<u32>((*state).again_first, (*state).again_end);"#;
-
 // With a normal map, whether the current sweep keeps the sample (`kept`; one that is no
 // geometry is the first sweep's), and the digest of a receiver it does not serve: a push.
 const DIGEST_KEPT: &str = "(*state).kept = select(0u, 1u, (*state).sweep == 0u);\n";
-const DIGEST_UNSERVED: &str = r#"let served = receiver_served(state, sample);
-(*state).kept = select(0u, 1u, served);
-if (!served) {
-    stack_push(state, sample, fetched);
-    return;
-}
-"#;
+const DIGEST_UNSERVED: &str =
+    "if (!keep_served(state, sample)) {\n    stack_push(state, sample, fetched);\n    return;\n}\n";
 
 const WARM_UP: &str = r#"if (!depth_valid(fetched.x)) { return; }
 stack_push(state, sample, fetched);"#;
 
-// The digest up to the far-end drop, which every sample needs; then `DIGEST_WALK`.
+// The digest up to the far-end drop, which every sample needs; then (after `DIGEST_UNSERVED`
+// with a normal map) `DIGEST_WALK`.
 const DIGEST_DROP: &str = r#"(*state).occlusion = 0.0;
 let z = fetched.x;
 if (!depth_valid(z)) { return; }
-// Drop the far end beyond every receiver's reach (the nearest receiver's, in pinhole mode)
-// for good: each entry once, so O(1) per sample over the ray.
-// `far_step` is the ray step of the bottom entry, so that a step that drops nothing reads no
-// entry, and the loop is entered only where that entry is out of reach, so that a common step
-// runs none (naga bounds every loop with a counter).
-if ((*state).bottom != (*state).top
-    && f32(sample.step - (*state).far_step) * sample.step_length > MAX_REACH_CELLS) {
-    loop {
-        if ((*state).bottom == (*state).top) { break; }
-        if (f32(sample.step - (*state).far_step) * sample.step_length <= MAX_REACH_CELLS) { break; }
-        (*state).bottom += 1u;
-        if ((*state).bottom < (*state).top) {
-            (*state).far_step = entry_step(stack_entry(state, (*state).bottom).entry.w);
-        }
-    }
-}
+drop_far_end(state, sample);
 "#;
+
+// The receiver's walk of the stack (`stack_walk` of the stack kind's piece), then the push.
+const DIGEST_WALK: &str = r#"(*state).occlusion = stack_walk(state, sample, z);
+stack_push(state, sample, fetched);"#;
 
 /// Ray steps per block of `largest`'s hull: an entry is popped as lying under a chord only
 /// when the chord's far end is in the same block of steps (and within the reach of the new
@@ -453,111 +420,12 @@ if ((*state).bottom != (*state).top
 /// before it, and a segment warmed up from a block boundary holds what the whole ray holds.
 pub const HULL_BLOCK_STEPS: u32 = 64;
 
-/// Stack slots the walk's loop reads per iteration (`e0`-`e3` of `DIGEST_WALK`).
+/// Stack slots the walk's loop reads per iteration (`e0`-`e3` of `stack_walk` in
+/// `shaders/ao_offset_stack.wgsl`).
 pub(crate) const WALK_SLOTS: u64 = 4;
 
-// The receiver's walk of the stack, then the push.
-const DIGEST_WALK: &str = r#"let hp = -z;
-let rho = line_offset_of(sample);
-let step_world = sample.step_length * receiver_pixel_size(z);
-let step_world_sq = step_world * step_world;
-let sin_t = tangent_sin(sample);
-var sin_star = sin_t;
-var occlusion = 0.0;
-// The head and the slot below it (both in registers) are visited side by side: their
-// elevations are computed before either is added, so that a GPU waits on one chain of
-// latencies for both. Only a third visit on reads the stack's array.
-let top = (*state).top;
-let live = top - (*state).bottom;
-let head_visit = walk_visit(live_head(state), sample.step, step_world, step_world_sq, hp, rho);
-let second_visit = walk_visit(live_second(state), sample.step, step_world, step_world_sq, hp, rho);
-var walking = live >= 1u;
-if (walking) {
-    walking = !visit_stops(head_visit, sin_t, &sin_star, &occlusion);
-}
-if (walking && live >= 2u) {
-    walking = !visit_stops(second_visit, sin_t, &sin_star, &occlusion);
-} else {
-    walking = false;
-}
-// From the third visit on, the walk reads the stack's slots four at a time (clamped to the
-// bottom one): their loads are issued together before any of them is visited, so that a long
-// walk waits on one memory latency per four entries, not per entry.
-if (walking) {
-    let bottom = (*state).bottom;
-    var slot = top - 2u;
-    loop {
-        if (slot <= bottom) { break; }
-        let s = slot - 1u;
-        let e0 = live_slot(state, s);
-        let e1 = live_slot(state, max(s, bottom + 1u) - 1u);
-        let e2 = live_slot(state, max(s, bottom + 2u) - 2u);
-        let e3 = live_slot(state, max(s, bottom + 3u) - 3u);
-        if (visit_stops(walk_visit(e0, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
-                        &occlusion) || s == bottom) { break; }
-        if (visit_stops(walk_visit(e1, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
-                        &occlusion) || s == bottom + 1u) { break; }
-        if (visit_stops(walk_visit(e2, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
-                        &occlusion) || s == bottom + 2u) { break; }
-        if (visit_stops(walk_visit(e3, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
-                        &occlusion)) { break; }
-        slot = s - 3u;
-    }
-}
-(*state).occlusion = occlusion;
-stack_push(state, sample, fetched);"#;
-
-// The push of `StackKind::EndsHull`: every entry is tested by its heights at the two ends of
-// the receivers' offsets, -1/2 and 1/2 (`end_heights`), alone. The entry below the new one
-// pops where it is no higher at both, or where it lies on or under the chord from the new one
-// to the entry below it (that one within the new sample's reach) at both. The head's test
-// reads the state's `second`, not a slot, so a push that pops at most the head (flat ground,
-// a convex slope) touches no stack memory but the head's own slot; only a second pop on enters
-// the loop. No slope bounds: the walk stops at the tangent instead.
-const ENDS_HULL_PUSH: &str = include_str!("../../../shaders/ao_ends_hull_push.wgsl");
-
-// The receiver's walk of `StackKind::EndsHull`, then the push: from the head outwards, each
-// entry at the receiver's own offset, until the reach ends, the elevation falls (past the
-// tangent every farther hull entry is lower and, being farther, weighs less) or the weight
-// cannot beat the best (no elevation sine exceeds 1). The head's visit reads the state only;
-// the loop starts at the second entry, also in the state.
-const ENDS_HULL_WALK: &str = r#"let hp = -z;
-let rho = line_offset_of(sample);
-let step_world = sample.step_length * receiver_pixel_size(z);
-var occlusion = 0.0;
-var prev = -2.0;
-let top = (*state).top;
-let bottom = (*state).bottom;
-var walking = top != bottom;
-if (walking) {
-    let e = (*state).head;
-    let d = f32(sample.step - entry_step(e.w)) * step_world;
-    let sn = elevation_sin(occluder_height(entry_occluder(e), rho) - hp, d * d);
-    walking = d <= MAX_DISTANCE && top - 1u != bottom;
-    if (d <= MAX_DISTANCE) {
-        occlusion = max(sn, 0.0) * falloff_weight(d);
-    }
-    prev = sn;
-}
-if (walking) {
-    var e = (*state).second;
-    var k = top - 2u;
-    loop {
-        let d = f32(sample.step - entry_step(e.w)) * step_world;
-        if (d > MAX_DISTANCE) { break; }
-        let sn = elevation_sin(occluder_height(entry_occluder(e), rho) - hp, d * d);
-        if (sn < prev) { break; }
-        let w = falloff_weight(d);
-        if (w <= occlusion) { break; }
-        occlusion = max(occlusion, sn * w);
-        prev = sn;
-        if (k == bottom) { break; }
-        k -= 1u;
-        e = stack_slot(state, k).entry;
-    }
-}
-(*state).occlusion = occlusion;
-stack_push(state, sample, fetched);"#;
+// The push and walk of `StackKind::EndsHull`.
+const ENDS_HULL: &str = include_str!("../../../shaders/ao_ends_hull.wgsl");
 
 /// The depth map's binding of the AO kernels: `pixels` f32 depths, or with `column_plane`
 /// the two planes of [`depth_planes`], in buffers of at most `max_binding_bytes`.
@@ -652,8 +520,7 @@ impl Condenser for ObscuranceCondenser<'_> {
             Some(_) => (DIGEST_KEPT, DIGEST_UNSERVED),
             None => ("", ""),
         };
-        let walk = if self.stack == StackKind::EndsHull { ENDS_HULL_WALK } else { DIGEST_WALK };
-        format!("{kept}{DIGEST_DROP}{unserved}{walk}")
+        format!("{kept}{DIGEST_DROP}{unserved}{DIGEST_WALK}")
     }
     fn emit(&self) -> String {
         "return (*state).occlusion;".into()
@@ -696,9 +563,9 @@ impl Condenser for ObscuranceCondenser<'_> {
         }
     }
     fn helpers(&self) -> String {
-        let push = if self.stack == StackKind::EndsHull { ENDS_HULL_PUSH } else { OFFSET_PUSH };
+        let stack = if self.stack == StackKind::EndsHull { ENDS_HULL } else { OFFSET_STACK };
         format!(
-            "{HELPERS}\n{push}\n{}\n{OCCLUDER_WGSL}\n{}",
+            "{HELPERS}\n{stack}\n{}\n{OCCLUDER_WGSL}\n{}",
             self.stack_memory.wgsl(self.capacity),
             tangent_wgsl(self.tangents.is_some())
         )
@@ -723,12 +590,13 @@ impl Condenser for ObscuranceCondenser<'_> {
     }
     fn scan(&self) -> Option<String> {
         // With a normal map the stack's margin is the largest its receivers need.
-        self.tangents.is_some().then(|| SCAN.into())
+        self.tangents.is_some().then(|| "scan_receiver(state, sample);".into())
     }
     fn second_sweep(&self) -> Option<SecondSweep> {
-        self.tangents
-            .is_some()
-            .then(|| SecondSweep { range: SECOND_RANGE.into(), keeps: "return (*state).kept == 1u;".into() })
+        self.tangents.is_some().then(|| SecondSweep {
+            range: "return second_sweep_range(state);".into(),
+            keeps: "return (*state).kept == 1u;".into(),
+        })
     }
 }
 

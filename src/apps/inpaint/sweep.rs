@@ -97,28 +97,6 @@ fn state_struct() -> StructDef {
 
 const ACCUMULATOR_HELPERS: &str = include_str!("../../../shaders/inpaint_accumulator.wgsl");
 
-const ADD: &str = r#"if (WEIGHT == 2u) {
-    if ((direction & 1u) == 0u) {
-        (*state).pending = data;
-        (*state).pending_direction = direction;
-        return;
-    }
-    var behind = NO_HIT;
-    if ((*state).pending_direction == direction - 1u) { behind = (*state).pending; }
-    (*state).pending_direction = NO_HIT;
-    add_line(state, behind, data);
-    return;
-}
-if (data == NO_HIT) { return; }
-var w = 1.0;
-if (WEIGHT == 1u) { w = 1.0 / hit_distance((*state).cell, data); }
-(*state).sum += w * hit_colour(data);
-(*state).weight += w;"#;
-
-const FINISH: &str = r#"if (is_known(cell)) { return hit_colour(cell); }
-if (state.weight > 0.0) { return state.sum / state.weight; }
-return vec4<f32>(bitcast<f32>(0x7fc00000u));"#;
-
 impl Accumulator for HitMean<'_> {
     fn name(&self) -> &str {
         "HitMean"
@@ -133,10 +111,10 @@ impl Accumulator for HitMean<'_> {
         "return InpaintState(vec4<f32>(0.0), 0.0, cell, NO_HIT, NO_HIT);".into()
     }
     fn add(&self) -> String {
-        ADD.into()
+        "hit_mean_add(state, data, direction);".into()
     }
     fn finish(&self) -> String {
-        FINISH.into()
+        "return hit_mean_finish(state, cell);".into()
     }
     fn gathers(&self) -> String {
         "return !is_known(cell);".into()

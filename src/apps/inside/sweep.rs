@@ -28,6 +28,9 @@ pub const TRIANGLE_WGSL: &str = include_str!("../../../shaders/inside_triangle.w
 /// WGSL of the BVH next-hit traversal (after [`TRIANGLE_WGSL`]).
 pub const TRAVERSAL_WGSL: &str = include_str!("../../../shaders/inside_bvh.wgsl");
 
+/// WGSL of the condenser's init and digest (after [`TRAVERSAL_WGSL`]).
+const CONDENSER_WGSL: &str = include_str!("../../../shaders/inside_condenser.wgsl");
+
 /// Vote of a sample that is outside.
 pub const VOTE_OUTSIDE: u32 = 1 << 16;
 /// Vote of a sample that is inside.
@@ -68,43 +71,6 @@ impl InsideCondenser<'_> {
     }
 }
 
-const INIT: &str = r#"let frame = sweep_frames[1u + ray.direction];
-(*state).dir = frame.xyz;
-(*state).line_mask = bitcast<u32>(frame.w) - 1u;"#;
-
-const DIGEST: &str = r#"let dir = (*state).dir;
-let r = sample.step & (*state).line_mask & (MAX_LINES - 1u);
-let t_here = f32(sample.step - r);
-if (sample.step <= (*state).line_mask) {
-    let pos = sample.position + sweep_frames[0].xyz;
-    let h = next_hit(ray_frame(pos, dir), T_START, NO_HIT);
-    (*state).line[r] = vec4<f32>(pos, h.t);
-    (*state).next[r] = h.id;
-    (*state).bits[r] = 0u;
-    (*state).votes[r] = select(1u, select(0u, 1u, segment_agrees(0u, h.id, dir)), TRUST_NORMALS);
-}
-if ((*state).line[r].w < t_here) {
-    let f = ray_frame((*state).line[r].xyz, dir);
-    loop {
-        let t = (*state).line[r].w;
-        if (!(t < t_here)) {
-            break;
-        }
-        let id = (*state).next[r];
-        let bit = hit_bit(id);
-        var bits = (*state).bits[r] ^ bit;
-        if (TRUST_NORMALS) {
-            bits = select((*state).bits[r] & ~bit, (*state).bits[r] | bit, hit_enters(id, dir));
-        }
-        let h = next_hit(f, t, id);
-        (*state).line[r].w = h.t;
-        (*state).next[r] = h.id;
-        (*state).bits[r] = bits;
-        (*state).votes[r] = select(1u, select(0u, 1u, segment_agrees(bits, h.id, dir)), TRUST_NORMALS);
-    }
-}
-(*state).vote = select(0u, select(VOTE_OUTSIDE, VOTE_INSIDE, (*state).bits[r] != 0u), (*state).votes[r] != 0u);"#;
-
 impl Condenser for InsideCondenser<'_> {
     fn name(&self) -> &str {
         "InsideCondenser"
@@ -124,10 +90,10 @@ impl Condenser for InsideCondenser<'_> {
         WgslType::U32
     }
     fn init(&self) -> String {
-        INIT.into()
+        "line_votes_init(state, ray);".into()
     }
     fn digest(&self) -> String {
-        DIGEST.into()
+        "line_votes_digest(state, sample);".into()
     }
     fn emit(&self) -> String {
         "return (*state).vote;".into()
@@ -152,7 +118,7 @@ impl Condenser for InsideCondenser<'_> {
         ]
     }
     fn helpers(&self) -> String {
-        format!("{TRIANGLE_WGSL}\n{TRAVERSAL_WGSL}")
+        format!("{TRIANGLE_WGSL}\n{TRAVERSAL_WGSL}\n{CONDENSER_WGSL}")
     }
 }
 

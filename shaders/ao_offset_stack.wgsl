@@ -1,5 +1,5 @@
-// A piece of the AO sweep kernel (src/apps/ao/sweep.rs assembles it): the push of the dominance
-// stack and of the offset hull.
+// A piece of the AO sweep kernel (src/apps/ao/sweep.rs assembles it): the push and the walk of
+// the dominance stack and of the offset hull.
 // Pushes the occluder of `sample` (geometry; `depths` its `occluder_depths`) onto the stack:
 // pops every entry that is no higher for any receiver, by the tangent margin (it can never
 // occlude a later pixel), and where the stack is the hull (HULL: `largest` without normals)
@@ -87,4 +87,58 @@ fn stack_push(state: ptr<function, CondenserState>, sample: Sample, depths: vec3
     (*state).second_hi = below.s.hi;
     (*state).top = top + 1u;
     (*state).bottom = bottom;
+}
+
+// The obscurance of the receiver of `sample` (geometry, depth `z`) along its azimuth: the walk
+// of the stack from the head outwards, each entry at the receiver's own line offset, until
+// `visit_stops`. The head and the slot below it (both in registers) are visited side by side:
+// their elevations are computed before either is added, so that a GPU waits on one chain of
+// latencies for both. Only a third visit on reads the stack's array.
+fn stack_walk(state: ptr<function, CondenserState>, sample: Sample, z: f32) -> f32 {
+    let hp = -z;
+    let rho = line_offset_of(sample);
+    let step_world = sample.step_length * receiver_pixel_size(z);
+    let step_world_sq = step_world * step_world;
+    let sin_t = tangent_sin(sample);
+    var sin_star = sin_t;
+    var occlusion = 0.0;
+    let top = (*state).top;
+    let live = top - (*state).bottom;
+    let head_visit = walk_visit(live_head(state), sample.step, step_world, step_world_sq, hp, rho);
+    let second_visit = walk_visit(live_second(state), sample.step, step_world, step_world_sq, hp, rho);
+    var walking = live >= 1u;
+    if (walking) {
+        walking = !visit_stops(head_visit, sin_t, &sin_star, &occlusion);
+    }
+    if (walking && live >= 2u) {
+        walking = !visit_stops(second_visit, sin_t, &sin_star, &occlusion);
+    } else {
+        walking = false;
+    }
+    // From the third visit on, the walk reads the stack's slots four at a time (clamped to the
+    // bottom one, WALK_SLOTS in sweep.rs): their loads are issued together before any of them
+    // is visited, so that a long walk waits on one memory latency per four entries, not per
+    // entry.
+    if (walking) {
+        let bottom = (*state).bottom;
+        var slot = top - 2u;
+        loop {
+            if (slot <= bottom) { break; }
+            let s = slot - 1u;
+            let e0 = live_slot(state, s);
+            let e1 = live_slot(state, max(s, bottom + 1u) - 1u);
+            let e2 = live_slot(state, max(s, bottom + 2u) - 2u);
+            let e3 = live_slot(state, max(s, bottom + 3u) - 3u);
+            if (visit_stops(walk_visit(e0, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                            &occlusion) || s == bottom) { break; }
+            if (visit_stops(walk_visit(e1, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                            &occlusion) || s == bottom + 1u) { break; }
+            if (visit_stops(walk_visit(e2, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                            &occlusion) || s == bottom + 2u) { break; }
+            if (visit_stops(walk_visit(e3, sample.step, step_world, step_world_sq, hp, rho), sin_t, &sin_star,
+                            &occlusion)) { break; }
+            slot = s - 3u;
+        }
+    }
+    return occlusion;
 }
