@@ -620,7 +620,12 @@ fn ray_segments_equal_whole_rays() {
 /// `largest`'s ends hull (`AoParams::ends_hull`) lets a chord reach back past a
 /// segment's warm-up, so a segment can keep an entry the whole ray pops: its result depends on
 /// where a device cuts its rays, by little (on lavapipe RMSE 2.2e-4 and at most 0.0037 with
-/// 1-sample segments, 9e-6 and 0.0009 with 37). The workgroup order still changes nothing.
+/// 1-sample segments, 9e-6 and 0.0009 with 37). Its pops at near-ties of the chord test also
+/// depend on how a device rounds the end heights: a driver may fuse `occluder_height`'s
+/// multiply and add (NVIDIA's does, lavapipe's and the CPU twin's do not; WGSL's `fma` may be
+/// unfused too, so it cannot pin them), which on the H100 set 32 of this scene's 10,800 pixels
+/// apart from the twin's whole rays, RMSE 5.6e-5 and at most 0.0038. The CPU twin with a fused
+/// height against lavapipe gives the same 32. The workgroup order still changes nothing.
 #[test]
 fn ends_hull_segments_stay_near_whole_rays() {
     let Some(ctx) = common::gpu() else { return };
@@ -629,7 +634,13 @@ fn ends_hull_segments_stay_near_whole_rays() {
     assert_eq!(whole.stack_kind(), StackKind::EndsHull);
     let cpu = sweep_cpu(&depth, &whole).unwrap();
     let reference = sweep(&ctx, &depth, &whole).unwrap();
-    assert!(max_error(&reference.ao, &cpu) <= 1e-5, "whole rays vs CPU");
+    let (err, worst) = (rmse(&reference.ao, &cpu), max_error(&reference.ao, &cpu));
+    let apart = reference.ao.iter().zip(&cpu).filter(|(a, b)| (**a - **b).abs() > 1e-5).count();
+    println!("whole rays vs CPU: RMSE {err:.2e}, at most {worst:.4}, {apart} pixels apart");
+    assert!(
+        apart * 100 <= cpu.len() && err <= 2e-4 && worst <= 0.01,
+        "whole rays vs CPU: {apart} pixels apart, RMSE {err}, at most {worst}"
+    );
     for steps in [1, 16, 37] {
         let thread =
             AoParams { segment_steps: Some(steps), workgroup_order: WorkgroupOrder::Thread, ..whole.clone() };

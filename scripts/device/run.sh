@@ -287,7 +287,7 @@ hang) # T=NAME (default gpu_direct_float), N runs (8) of .device/t_NAME.gz with 
   done ;;
 tests)
   [ -e /work/main ] || { mkdir -p /work && ln -s "$(pwd)" /work/main; }
-  for t in /tmp/b/t_*; do echo "== $t"; CI=true timeout 200 $t --test-threads 3 2>&1 | tail -4; done > $W/tests.log 2>&1; grep -E "==|test result" $W/tests.log ;;
+  for t in /tmp/b/t_*; do echo "== $t"; CI=true timeout 200 $t --test-threads 3 2>&1 | grep -v " \.\.\. ok$"; done > $W/tests.log 2>&1; grep -E "==|test result|FAILED|panicked" $W/tests.log ;;
 esac; done
 kill %1 2>/dev/null
 cp $W/res.tsv $OUT/; cd $W && tar czf $OUT/all.tgz . && ls -la $OUT
