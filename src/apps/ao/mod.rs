@@ -287,7 +287,9 @@ pub struct AoParams {
     /// above the 0.005 the default keeps; chords limited in span or rise keep the bound but
     /// are slower than the default, `docs/ao_h100_history.md`). Its chords may also reach
     /// back past a segment's warm-up, so a result can depend on where a device cuts its rays,
-    /// by RMSE about 1e-4 (`ends_hull_segments_stay_near_whole_rays` in `tests/ao.rs`).
+    /// by RMSE about 1e-4, and its pops at near-ties on whether the driver fuses a multiply and
+    /// add (NVIDIA's does: RMSE 5.6e-5 against the CPU twin on the test's scene; both in
+    /// `ends_hull_segments_stay_near_whole_rays` in `tests/ao.rs`).
     pub ends_hull: bool,
     /// The order the sweep dispatch runs its workgroups in (by device unless set; the run
     /// report says which ran). Reported in kebab case.
